@@ -1,1 +1,6 @@
-# Filled in as the folder grows.
+# Benchmarks: separate programs that print figures (never tests). One subfolder per area.
+foreach(dir sim render model recorder latency)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
+    add_subdirectory(${dir})
+  endif()
+endforeach()
