@@ -6,3 +6,26 @@ target_include_directories(h2r_messages PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 
 # h2r_idl: the idlc-generated C types and topic descriptors.
 idlc_generate(TARGET h2r_idl FILES h2r.idl WARNINGS no-implicit-extensibility)
+
+# The IDL text, compiled in: recordings carry it as their schema.
+set(_idl_c ${CMAKE_CURRENT_BINARY_DIR}/h2r_idl_text.c)
+add_custom_command(
+  OUTPUT ${_idl_c}
+  COMMAND ${CMAKE_COMMAND} -DIN=${CMAKE_CURRENT_SOURCE_DIR}/h2r.idl -DOUT=${_idl_c}
+          -P ${PROJECT_SOURCE_DIR}/cmake/EmbedText.cmake
+  DEPENDS h2r.idl ${PROJECT_SOURCE_DIR}/cmake/EmbedText.cmake)
+
+# Version string every service reports.
+execute_process(COMMAND git rev-parse --short HEAD WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+                OUTPUT_VARIABLE _git OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+if(NOT _git)
+  set(_git "nogit")
+endif()
+
+# h2r_bus: the bus seam, its Cyclone and in-memory implementations, the service edge.
+add_library(h2r_bus
+  bus/topics.cpp bus/cyclone_bus.cpp bus/memory_bus.cpp bus/service_host.cpp ${_idl_c})
+target_include_directories(h2r_bus PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(h2r_bus PRIVATE H2R_VERSION="${PROJECT_VERSION}+${_git}")
+target_link_libraries(h2r_bus PUBLIC h2r_messages CycloneDDS::ddsc Threads::Threads
+                              PRIVATE h2r_idl CLI11::CLI11)

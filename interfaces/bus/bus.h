@@ -1,0 +1,73 @@
+// The one seam between service cores and the transport: publish, subscribe, spin.
+// Implementations: CycloneBus (DDS, interfaces/bus/cyclone_bus.h) and MemoryBus (in-process,
+// for tests, interfaces/bus/memory_bus.h). Recordings drive a CycloneBus through PublishCdr.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <span>
+#include <vector>
+
+#include "bus/topics.h"
+
+namespace h2r::bus {
+
+// A message as raw CDR bytes, the way the recorder stores it.
+struct CdrSample {
+  const TopicInfo* topic = nullptr;
+  std::vector<uint8_t> bytes;     // 4-byte encapsulation header + payload
+  int64_t source_wall_ns = 0;     // writer's source timestamp
+  int64_t received_wall_ns = 0;
+};
+
+// Loss and delivery counters of one bus, for heartbeats and exit reports.
+struct BusCounters {
+  uint64_t published = 0;
+  uint64_t delivered = 0;
+  uint64_t lost = 0;       // samples the middleware reports lost or rejected
+  uint64_t malformed = 0;  // CDR input that failed validation
+};
+
+class Bus {
+ public:
+  virtual ~Bus() = default;
+
+  template <typename T>
+  void Publish(const T& msg) {
+    PublishErased(Topic<T>(), &msg);
+  }
+  // Handlers run inside Spin(), on the spinning thread, in arrival order per topic.
+  template <typename T>
+  void Subscribe(std::function<void(const T&)> handler) {
+    SubscribeErased(Topic<T>(), [h = std::move(handler)](const void* m) {
+      h(*static_cast<const T*>(m));
+    });
+  }
+  // Creates the writer for T now, so that discovery completes before the first Publish.
+  template <typename T>
+  void Advertise() {
+    AdvertiseErased(Topic<T>());
+  }
+
+  // Raw CDR: replay publishes recorded bytes; the recorder takes bytes without decoding.
+  // PublishCdr returns false (and counts it malformed) for bytes that are not a valid sample.
+  virtual bool PublishCdr(const TopicInfo& topic, std::span<const uint8_t> cdr) = 0;
+  virtual void SubscribeCdr(const TopicInfo& topic,
+                            std::function<void(const CdrSample&)> handler) = 0;
+
+  // Waits up to `timeout` for incoming messages and delivers them. Returns the number
+  // delivered. Returns early when Wake() is called.
+  virtual int Spin(std::chrono::milliseconds timeout) = 0;
+  // Makes a blocked Spin() return. Thread-safe.
+  virtual void Wake() = 0;
+
+  virtual BusCounters counters() const = 0;
+
+ protected:
+  virtual void PublishErased(const TopicInfo& topic, const void* msg) = 0;
+  virtual void SubscribeErased(const TopicInfo& topic, std::function<void(const void*)> h) = 0;
+  virtual void AdvertiseErased(const TopicInfo& topic) = 0;
+};
+
+}  // namespace h2r::bus

@@ -1,0 +1,247 @@
+#include "bus/cyclone_bus.h"
+
+#include <cstring>
+
+#include "dds/dds.h"
+#include "dds/ddsi/ddsi_serdata.h"
+
+namespace h2r::bus {
+namespace {
+
+constexpr uint32_t kBatch = 64;
+
+// Owns a dds_qos_t.
+struct QosDeleter {
+  void operator()(dds_qos_t* q) const { dds_delete_qos(q); }
+};
+using QosPtr = std::unique_ptr<dds_qos_t, QosDeleter>;
+
+QosPtr MakeQos(Qos profile) {
+  QosPtr qos(dds_create_qos());
+  dds_qset_reliability(qos.get(), DDS_RELIABILITY_RELIABLE, DDS_SECS(10));
+  dds_qset_durability(qos.get(), DDS_DURABILITY_VOLATILE);
+  switch (profile) {
+    case Qos::kControl: dds_qset_history(qos.get(), DDS_HISTORY_KEEP_ALL, 0); break;
+    case Qos::kState: dds_qset_history(qos.get(), DDS_HISTORY_KEEP_LAST, 64); break;
+    case Qos::kSensor: dds_qset_history(qos.get(), DDS_HISTORY_KEEP_LAST, 8); break;
+    case Qos::kLiveness:
+      // Late joiners (a study starting) see every live service's newest heartbeat at once;
+      // the data dies with the writer, so a dead service disappears.
+      dds_qset_history(qos.get(), DDS_HISTORY_KEEP_LAST, 1);
+      dds_qset_durability(qos.get(), DDS_DURABILITY_TRANSIENT_LOCAL);
+      break;
+  }
+  return qos;
+}
+
+std::string Err(const char* what, dds_return_t rc) {
+  return std::string(what) + ": " + dds_strretcode(rc);
+}
+
+}  // namespace
+
+std::unique_ptr<CycloneBus> CycloneBus::Create(uint32_t domain, std::string* error) {
+  const dds_entity_t pp = dds_create_participant(domain, nullptr, nullptr);
+  if (pp < 0) {
+    if (error) *error = Err(("cannot join DDS domain " + std::to_string(domain)).c_str(), pp);
+    return nullptr;
+  }
+  const dds_entity_t ws = dds_create_waitset(pp);
+  const dds_entity_t guard = dds_create_guardcondition(pp);
+  if (ws < 0 || guard < 0 || dds_waitset_attach(ws, guard, 0) < 0) {
+    if (error) *error = "cannot create the DDS waitset";
+    dds_delete(pp);
+    return nullptr;
+  }
+  return std::unique_ptr<CycloneBus>(new CycloneBus(domain, pp, ws, guard));
+}
+
+CycloneBus::CycloneBus(uint32_t domain, int32_t participant, int32_t waitset, int32_t guard)
+    : domain_(domain), participant_(participant), waitset_(waitset), guard_(guard) {}
+
+CycloneBus::~CycloneBus() { dds_delete(participant_); }
+
+CycloneBus::Endpoint& CycloneBus::Ensure(const TopicInfo& topic) {
+  Endpoint& ep = endpoints_[&topic];
+  if (ep.topic == 0) {
+    QosPtr qos = MakeQos(topic.qos);
+    const std::string name(topic.name);
+    ep.topic = dds_create_topic(participant_, topic.descriptor, name.c_str(), qos.get(), nullptr);
+    // A topic that cannot be created is a programming error (bad name or descriptor).
+    if (ep.topic < 0) {
+      fprintf(stderr, "fatal: %s\n", Err(("dds_create_topic " + name).c_str(), ep.topic).c_str());
+      abort();
+    }
+  }
+  return ep;
+}
+
+int32_t CycloneBus::EnsureWriter(const TopicInfo& topic) {
+  Endpoint& ep = Ensure(topic);
+  if (ep.writer == 0) {
+    QosPtr qos = MakeQos(topic.qos);
+    ep.writer = dds_create_writer(participant_, ep.topic, qos.get(), nullptr);
+    if (ep.writer < 0) {
+      fprintf(stderr, "fatal: %s\n", Err("dds_create_writer", ep.writer).c_str());
+      abort();
+    }
+  }
+  return ep.writer;
+}
+
+int32_t CycloneBus::MakeReader(const TopicInfo& topic, Endpoint& ep) {
+  QosPtr qos = MakeQos(topic.qos);
+  const dds_entity_t reader = dds_create_reader(participant_, ep.topic, qos.get(), nullptr);
+  if (reader < 0) {
+    fprintf(stderr, "fatal: %s\n", Err("dds_create_reader", reader).c_str());
+    abort();
+  }
+  const dds_entity_t cond = dds_create_readcondition(reader, DDS_ANY_STATE);
+  dds_waitset_attach(waitset_, cond, reader);
+  return reader;
+}
+
+void CycloneBus::AdvertiseErased(const TopicInfo& topic) { EnsureWriter(topic); }
+
+void CycloneBus::PublishErased(const TopicInfo& topic, const void* msg) {
+  const dds_entity_t writer = EnsureWriter(topic);
+  void* sample = dds_alloc(topic.descriptor->m_size);
+  std::memset(sample, 0, topic.descriptor->m_size);
+  topic.to_c(msg, sample);
+  const dds_return_t rc = dds_write(writer, sample);
+  dds_sample_free(sample, topic.descriptor, DDS_FREE_ALL);
+  if (rc < 0) {
+    ++counters_.lost;
+    fprintf(stderr, "warning: %s\n", Err(("dds_write " + std::string(topic.name)).c_str(), rc).c_str());
+    return;
+  }
+  ++counters_.published;
+}
+
+bool CycloneBus::PublishCdr(const TopicInfo& topic, std::span<const uint8_t> cdr) {
+  void* cpp = topic.new_cpp();
+  std::string error;
+  const bool ok = DeserializeCdr(topic, cdr, cpp, &error);
+  if (ok) {
+    PublishErased(topic, cpp);
+  } else {
+    ++counters_.malformed;
+  }
+  topic.delete_cpp(cpp);
+  return ok;
+}
+
+void CycloneBus::SubscribeErased(const TopicInfo& topic, std::function<void(const void*)> h) {
+  Endpoint& ep = Ensure(topic);
+  if (ep.reader == 0) ep.reader = MakeReader(topic, ep);
+  ep.handlers.push_back(std::move(h));
+}
+
+void CycloneBus::SubscribeCdr(const TopicInfo& topic,
+                              std::function<void(const CdrSample&)> handler) {
+  Endpoint& ep = Ensure(topic);
+  if (ep.cdr_reader == 0) ep.cdr_reader = MakeReader(topic, ep);
+  ep.cdr_handlers.push_back(std::move(handler));
+}
+
+int CycloneBus::DrainTyped(const TopicInfo& topic, Endpoint& ep) {
+  int delivered = 0;
+  for (;;) {
+    void* samples[kBatch] = {nullptr};
+    dds_sample_info_t infos[kBatch];
+    const int n = dds_take(ep.reader, samples, infos, kBatch, kBatch);
+    if (n <= 0) break;
+    std::vector<void*> messages;
+    for (int i = 0; i < n; ++i) {
+      if (!infos[i].valid_data) continue;
+      void* cpp = topic.new_cpp();
+      topic.from_c(samples[i], cpp);
+      messages.push_back(cpp);
+    }
+    dds_return_loan(ep.reader, samples, n);
+    for (void* cpp : messages) {
+      // Copy: a handler may subscribe more handlers.
+      const auto handlers = ep.handlers;
+      for (const auto& h : handlers) h(cpp);
+      topic.delete_cpp(cpp);
+      ++delivered;
+    }
+    if (static_cast<uint32_t>(n) < kBatch) break;
+  }
+  return delivered;
+}
+
+int CycloneBus::DrainCdr(const TopicInfo& topic, Endpoint& ep) {
+  int delivered = 0;
+  for (;;) {
+    ddsi_serdata* data[kBatch];
+    dds_sample_info_t infos[kBatch];
+    const int n = dds_takecdr(ep.cdr_reader, data, kBatch, infos, DDS_ANY_STATE);
+    if (n <= 0) break;
+    const int64_t now = WallNowNs();
+    std::vector<CdrSample> samples;
+    for (int i = 0; i < n; ++i) {
+      if (infos[i].valid_data) {
+        CdrSample s;
+        s.topic = &topic;
+        s.bytes.resize(ddsi_serdata_size(data[i]));
+        ddsi_serdata_to_ser(data[i], 0, s.bytes.size(), s.bytes.data());
+        s.source_wall_ns = infos[i].source_timestamp;
+        s.received_wall_ns = now;
+        samples.push_back(std::move(s));
+      }
+      ddsi_serdata_unref(data[i]);
+    }
+    for (const CdrSample& s : samples) {
+      const auto handlers = ep.cdr_handlers;
+      for (const auto& h : handlers) h(s);
+      ++delivered;
+    }
+    if (static_cast<uint32_t>(n) < kBatch) break;
+  }
+  return delivered;
+}
+
+int CycloneBus::Spin(std::chrono::milliseconds timeout) {
+  dds_attach_t triggered[kBatch];
+  const dds_return_t n =
+      dds_waitset_wait(waitset_, triggered, kBatch, DDS_MSECS(timeout.count()));
+  if (n > 0) {
+    bool woken = false;
+    dds_take_guardcondition(guard_, &woken);
+  }
+  // Drain every reader: cheap for a dozen topics, and nothing waits behind a busy one.
+  int delivered = 0;
+  for (const TopicInfo* topic : AllTopics()) {
+    auto it = endpoints_.find(topic);
+    if (it == endpoints_.end()) continue;
+    if (it->second.reader != 0) delivered += DrainTyped(*topic, it->second);
+    if (it->second.cdr_reader != 0) delivered += DrainCdr(*topic, it->second);
+  }
+  counters_.delivered += static_cast<uint64_t>(delivered);
+  return delivered;
+}
+
+void CycloneBus::Wake() { dds_set_guardcondition(guard_, true); }
+
+uint32_t CycloneBus::MatchedReaders(const TopicInfo& topic) {
+  dds_publication_matched_status_t status;
+  if (dds_get_publication_matched_status(EnsureWriter(topic), &status) < 0) return 0;
+  return status.current_count;
+}
+
+BusCounters CycloneBus::counters() const {
+  BusCounters c = counters_;
+  for (const auto& [topic, ep] : endpoints_) {
+    for (dds_entity_t reader : {ep.reader, ep.cdr_reader}) {
+      if (reader == 0) continue;
+      dds_sample_lost_status_t lost;
+      dds_sample_rejected_status_t rejected;
+      if (dds_get_sample_lost_status(reader, &lost) == 0) c.lost += lost.total_count;
+      if (dds_get_sample_rejected_status(reader, &rejected) == 0) c.lost += rejected.total_count;
+    }
+  }
+  return c;
+}
+
+}  // namespace h2r::bus

@@ -1,0 +1,63 @@
+// The Cyclone DDS implementation of the bus: one participant on one domain, a topic, writer
+// and reader per message type as needed, one waitset. Single-threaded: call everything but
+// Wake() from the thread that spins.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <unordered_map>
+
+#include "bus/bus.h"
+
+namespace h2r::bus {
+
+class CycloneBus final : public Bus {
+ public:
+  // Joins `domain`. The Cyclone configuration comes from CYCLONEDDS_URI, as for any Cyclone
+  // program (deploy/cyclonedds/ holds the project's). Returns nullptr with *error on failure.
+  static std::unique_ptr<CycloneBus> Create(uint32_t domain, std::string* error);
+  ~CycloneBus() override;
+  CycloneBus(const CycloneBus&) = delete;
+  CycloneBus& operator=(const CycloneBus&) = delete;
+
+  bool PublishCdr(const TopicInfo& topic, std::span<const uint8_t> cdr) override;
+  void SubscribeCdr(const TopicInfo& topic,
+                    std::function<void(const CdrSample&)> handler) override;
+  int Spin(std::chrono::milliseconds timeout) override;
+  void Wake() override;
+  BusCounters counters() const override;
+
+  uint32_t domain() const { return domain_; }
+  // Number of remote readers matched by this process's writer of `topic` (0 if none yet).
+  uint32_t MatchedReaders(const TopicInfo& topic);
+
+ protected:
+  void PublishErased(const TopicInfo& topic, const void* msg) override;
+  void SubscribeErased(const TopicInfo& topic, std::function<void(const void*)> h) override;
+  void AdvertiseErased(const TopicInfo& topic) override;
+
+ private:
+  struct Endpoint {
+    int32_t topic = 0;
+    int32_t writer = 0;
+    int32_t reader = 0;
+    int32_t cdr_reader = 0;
+    std::vector<std::function<void(const void*)>> handlers;
+    std::vector<std::function<void(const CdrSample&)>> cdr_handlers;
+  };
+  CycloneBus(uint32_t domain, int32_t participant, int32_t waitset, int32_t guard);
+  Endpoint& Ensure(const TopicInfo& topic);
+  int32_t EnsureWriter(const TopicInfo& topic);
+  int32_t MakeReader(const TopicInfo& topic, Endpoint& ep);
+  int DrainTyped(const TopicInfo& topic, Endpoint& ep);
+  int DrainCdr(const TopicInfo& topic, Endpoint& ep);
+
+  uint32_t domain_;
+  int32_t participant_;
+  int32_t waitset_;
+  int32_t guard_;
+  std::unordered_map<const TopicInfo*, Endpoint> endpoints_;
+  BusCounters counters_;
+};
+
+}  // namespace h2r::bus

@@ -1,0 +1,97 @@
+#include "bus/memory_bus.h"
+
+#include <algorithm>
+
+namespace h2r::bus {
+
+MemoryBus::MemoryBus(MemoryHub& hub) : hub_(hub) {
+  std::lock_guard lock(hub_.mu_);
+  hub_.members_.push_back(this);
+}
+
+MemoryBus::~MemoryBus() {
+  std::lock_guard lock(hub_.mu_);
+  std::erase(hub_.members_, this);
+}
+
+void MemoryBus::PublishErased(const TopicInfo& topic, const void* msg) {
+  {
+    std::lock_guard lock(mu_);
+    ++counters_.published;
+  }
+  std::lock_guard hub_lock(hub_.mu_);
+  for (MemoryBus* member : hub_.members_) member->Enqueue(topic, msg);
+}
+
+void MemoryBus::Enqueue(const TopicInfo& topic, const void* msg) {
+  std::lock_guard lock(mu_);
+  if (!handlers_.contains(&topic) && !cdr_handlers_.contains(&topic)) return;
+  std::shared_ptr<void> copy(topic.clone_cpp(msg), topic.delete_cpp);
+  queue_.push_back({&topic, std::move(copy), WallNowNs()});
+  cv_.notify_one();
+}
+
+bool MemoryBus::PublishCdr(const TopicInfo& topic, std::span<const uint8_t> cdr) {
+  std::shared_ptr<void> msg(topic.new_cpp(), topic.delete_cpp);
+  std::string error;
+  if (!DeserializeCdr(topic, cdr, msg.get(), &error)) {
+    std::lock_guard lock(mu_);
+    ++counters_.malformed;
+    return false;
+  }
+  PublishErased(topic, msg.get());
+  return true;
+}
+
+void MemoryBus::SubscribeErased(const TopicInfo& topic, std::function<void(const void*)> h) {
+  std::lock_guard lock(mu_);
+  handlers_[&topic].push_back(std::move(h));
+}
+
+void MemoryBus::SubscribeCdr(const TopicInfo& topic,
+                             std::function<void(const CdrSample&)> handler) {
+  std::lock_guard lock(mu_);
+  cdr_handlers_[&topic].push_back(std::move(handler));
+}
+
+int MemoryBus::Spin(std::chrono::milliseconds timeout) {
+  std::deque<Pending> batch;
+  {
+    std::unique_lock lock(mu_);
+    cv_.wait_for(lock, timeout, [&] { return !queue_.empty() || woken_; });
+    woken_ = false;
+    batch.swap(queue_);
+  }
+  int delivered = 0;
+  for (const Pending& p : batch) {
+    std::vector<std::function<void(const void*)>> typed;
+    std::vector<std::function<void(const CdrSample&)>> raw;
+    {
+      std::lock_guard lock(mu_);
+      if (auto it = handlers_.find(p.topic); it != handlers_.end()) typed = it->second;
+      if (auto it = cdr_handlers_.find(p.topic); it != cdr_handlers_.end()) raw = it->second;
+    }
+    for (const auto& h : typed) h(p.msg.get());
+    if (!raw.empty()) {
+      CdrSample s{p.topic, SerializeCdr(*p.topic, p.msg.get()), p.wall_ns, WallNowNs()};
+      for (const auto& h : raw) h(s);
+    }
+    ++delivered;
+  }
+  std::lock_guard lock(mu_);
+  counters_.delivered += static_cast<uint64_t>(delivered);
+  return delivered;
+}
+
+void MemoryBus::Wake() {
+  std::lock_guard lock(mu_);
+  woken_ = true;
+  cv_.notify_one();
+}
+
+BusCounters MemoryBus::counters() const {
+  std::lock_guard lock(mu_);
+  return counters_;
+}
+
+}  // namespace h2r::bus

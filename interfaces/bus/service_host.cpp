@@ -1,0 +1,104 @@
+#include "bus/service_host.h"
+
+#include <CLI/CLI.hpp>
+#include <csignal>
+#include <cstdlib>
+#include <unistd.h>
+
+namespace h2r::bus {
+
+std::string SoftwareVersion() { return H2R_VERSION; }
+
+void AddCommonFlags(CLI::App& app, CommonFlags& flags) {
+  if (const char* env = std::getenv("H2R_DOMAIN")) flags.domain = std::strtoul(env, nullptr, 10);
+  app.add_option("--domain", flags.domain, "DDS domain id (default: $H2R_DOMAIN or 0)")
+      ->check(CLI::Range(0, 230));
+  app.add_option("--config", flags.config, "YAML configuration file")->check(CLI::ExistingFile);
+}
+
+ShutdownSignal::ShutdownSignal() {
+  sigset_t set;
+  sigemptyset(&set);
+  sigaddset(&set, SIGINT);
+  sigaddset(&set, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &set, nullptr);
+  thread_ = std::thread([this, set] {
+    const timespec poll{0, 100'000'000};
+    while (!quit_.load()) {
+      const int signo = sigtimedwait(&set, nullptr, &poll);
+      if (signo > 0) Request(signo);
+    }
+  });
+}
+
+ShutdownSignal::~ShutdownSignal() {
+  quit_ = true;
+  thread_.join();
+}
+
+void ShutdownSignal::OnSignal(std::function<void()> callback) {
+  std::lock_guard lock(mu_);
+  callback_ = std::move(callback);
+}
+
+void ShutdownSignal::Request(int signo) {
+  signal_ = signo;
+  std::lock_guard lock(mu_);
+  if (callback_) callback_();
+}
+
+std::unique_ptr<ServiceHost> ServiceHost::Create(const std::string& service, uint32_t domain,
+                                                 std::string* error) {
+  auto bus = CycloneBus::Create(domain, error);
+  if (!bus) return nullptr;
+  return std::unique_ptr<ServiceHost>(new ServiceHost(service, std::move(bus)));
+}
+
+ServiceHost::ServiceHost(std::string service, std::unique_ptr<CycloneBus> bus)
+    : service_(std::move(service)), bus_(std::move(bus)) {
+  char host[256] = {0};
+  gethostname(host, sizeof(host) - 1);
+  instance_ = service_ + "@" + host + ":" + std::to_string(getpid());
+  shutdown_.OnSignal([this] { bus_->Wake(); });
+  bus_->Advertise<ServiceHeartbeat>();
+}
+
+ServiceHost::~ServiceHost() { shutdown_.OnSignal({}); }
+
+void ServiceHost::Heartbeat(bool stopping) {
+  ServiceHeartbeat hb;
+  hb.instance = instance_;
+  hb.service = service_;
+  hb.version = SoftwareVersion();
+  char host[256] = {0};
+  gethostname(host, sizeof(host) - 1);
+  hb.host = host;
+  hb.pid = getpid();
+  hb.wall_ns = WallNowNs();
+  hb.stopping = stopping;
+  hb.busy_episode = busy_episode_;
+  const BusCounters c = bus_->counters();
+  hb.dropped = dropped_ + c.lost;
+  hb.late = late_;
+  bus_->Publish(hb);
+}
+
+int ServiceHost::Run(std::chrono::milliseconds tick, const std::function<void()>& on_tick) {
+  using Clock = std::chrono::steady_clock;
+  auto next_heartbeat = Clock::now();
+  while (!shutdown_.requested()) {
+    const auto now = Clock::now();
+    if (now >= next_heartbeat) {
+      Heartbeat(false);
+      next_heartbeat = now + std::chrono::seconds(1);
+    }
+    bus_->Spin(tick);
+    if (on_tick) on_tick();
+  }
+  AnnounceStop();
+  return 0;
+}
+
+void ServiceHost::AnnounceStop() { Heartbeat(true); }
+
+}  // namespace h2r::bus

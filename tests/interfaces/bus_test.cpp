@@ -1,0 +1,209 @@
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <set>
+#include <thread>
+
+#include "bus/cyclone_bus.h"
+#include "bus/memory_bus.h"
+
+namespace h2r::bus {
+namespace {
+
+using namespace std::chrono_literals;
+
+WorldState SampleWorld() {
+  WorldState w;
+  w.episode_id = "ep-1";
+  w.sim_time_ns = 123456789;
+  w.seq = 42;
+  w.scenario = Scenario::kFactory;
+  w.phase = Phase::kTransport;
+  w.joints = {{"j1", 0.5, -0.1, 2.0}, {"j2", 1.5, 0.0, -3.0}};
+  w.gripper = {0.25, true, "gear_3"};
+  w.bodies.push_back({"link_1", "jaco_link1.obj", {0.1f, 0.2f, 0.3f, 1}, {1, 1, 1},
+                      {{0.1, 0.2, 0.3}, {1, 0, 0, 0}}, 7});
+  w.objects.push_back({"gear_3", "gear", "grey", "spur", "small", {}, {0.08, 0.08, 0.02}, 3});
+  w.places.push_back({"reject_bin", "bin", {}, {0.2, 0.2, 0.1}});
+  w.plan.target_object = "gear_3";
+  w.plan.relation = Relation::kInside;
+  return w;
+}
+
+void ExpectSame(const WorldState& a, const WorldState& b) {
+  EXPECT_EQ(a.episode_id, b.episode_id);
+  EXPECT_EQ(a.sim_time_ns, b.sim_time_ns);
+  EXPECT_EQ(a.seq, b.seq);
+  EXPECT_EQ(a.scenario, b.scenario);
+  EXPECT_EQ(a.phase, b.phase);
+  ASSERT_EQ(a.joints.size(), b.joints.size());
+  EXPECT_EQ(a.joints[1].name, b.joints[1].name);
+  EXPECT_EQ(a.joints[1].effort, b.joints[1].effort);
+  EXPECT_EQ(a.gripper.held_object, b.gripper.held_object);
+  ASSERT_EQ(a.bodies.size(), b.bodies.size());
+  EXPECT_EQ(a.bodies[0].label, b.bodies[0].label);
+  EXPECT_EQ(a.bodies[0].color.g, b.bodies[0].color.g);
+  ASSERT_EQ(a.objects.size(), b.objects.size());
+  EXPECT_EQ(a.objects[0].extents.z, b.objects[0].extents.z);
+  EXPECT_EQ(a.places[0].id, b.places[0].id);
+  EXPECT_EQ(a.plan.relation, b.plan.relation);
+}
+
+TEST(Topics, EveryTopicHasAUniqueName) {
+  std::set<std::string_view> names;
+  for (const TopicInfo* t : AllTopics()) {
+    EXPECT_TRUE(names.insert(t->name).second) << t->name;
+    EXPECT_EQ(FindTopic(t->name), t);
+  }
+  EXPECT_EQ(FindTopic("h2r/NoSuchTopic"), nullptr);
+  EXPECT_NE(IdlText().find("struct WorldState"), std::string_view::npos);
+}
+
+TEST(Cdr, RoundTripKeepsEveryField) {
+  const WorldState w = SampleWorld();
+  const std::vector<uint8_t> cdr = SerializeCdr(w);
+  ASSERT_GE(cdr.size(), 8u);
+  EXPECT_EQ(cdr[1], 0x09) << "appendable types are delimited XCDR2, little endian";
+  EXPECT_EQ(cdr.size() % 4, 0u);
+  WorldState back;
+  std::string error;
+  ASSERT_TRUE(DeserializeCdr(cdr, &back, &error)) << error;
+  ExpectSame(w, back);
+}
+
+TEST(Cdr, TruncatedOrCorruptBytesAreRefusedNotCrashed) {
+  const std::vector<uint8_t> cdr = SerializeCdr(SampleWorld());
+  int refused = 0;
+  for (size_t n = 0; n < cdr.size(); ++n) {
+    WorldState back;
+    std::string error;
+    if (!DeserializeCdr(std::span(cdr.data(), n), &back, &error)) {
+      ++refused;
+      EXPECT_FALSE(error.empty());
+    }
+  }
+  EXPECT_GT(refused, static_cast<int>(cdr.size()) / 2);
+  std::vector<uint8_t> bad = cdr;
+  bad[1] = 0x55;
+  WorldState back;
+  std::string error;
+  EXPECT_FALSE(DeserializeCdr(bad, &back, &error));
+  EXPECT_NE(error.find("encapsulation"), std::string::npos);
+  // A string length far past the end.
+  bad = cdr;
+  for (size_t i = 8; i < 12 && i < bad.size(); ++i) bad[i] = 0xff;
+  EXPECT_FALSE(DeserializeCdr(bad, &back, &error));
+}
+
+TEST(MemoryBus, DeliversTypedAndCdrInOrder) {
+  MemoryHub hub;
+  MemoryBus a(hub), b(hub);
+  std::vector<int64_t> got;
+  std::vector<std::vector<uint8_t>> raw;
+  b.Subscribe<WorldState>([&](const WorldState& w) { got.push_back(w.sim_time_ns); });
+  b.SubscribeCdr(Topic<WorldState>(), [&](const CdrSample& s) { raw.push_back(s.bytes); });
+  WorldState w = SampleWorld();
+  for (int i = 0; i < 3; ++i) {
+    w.sim_time_ns = i;
+    a.Publish(w);
+  }
+  EXPECT_EQ(b.Spin(10ms), 3);
+  EXPECT_EQ(got, (std::vector<int64_t>{0, 1, 2}));
+  ASSERT_EQ(raw.size(), 3u);
+  EXPECT_EQ(raw[2], SerializeCdr(w));
+  EXPECT_EQ(a.Spin(1ms), 0) << "a subscribed to nothing";
+}
+
+TEST(MemoryBus, PublishCdrDecodesAndRefusesGarbage) {
+  MemoryHub hub;
+  MemoryBus a(hub), b(hub);
+  std::string text;
+  b.Subscribe<Reminder>([&](const Reminder& r) { text = r.text; });
+  Reminder r;
+  r.episode_id = "e";
+  r.text = "no, the blue cup";
+  EXPECT_TRUE(a.PublishCdr(Topic<Reminder>(), SerializeCdr(r)));
+  const std::vector<uint8_t> junk = {0, 9, 0, 0, 1, 2};
+  EXPECT_FALSE(a.PublishCdr(Topic<Reminder>(), junk));
+  EXPECT_EQ(a.counters().malformed, 1u);
+  b.Spin(10ms);
+  EXPECT_EQ(text, "no, the blue cup");
+}
+
+TEST(MemoryBus, WakeReturnsABlockedSpin) {
+  MemoryHub hub;
+  MemoryBus a(hub);
+  a.Subscribe<Reminder>([](const Reminder&) {});
+  std::thread t([&] {
+    std::this_thread::sleep_for(50ms);
+    a.Wake();
+  });
+  const auto start = std::chrono::steady_clock::now();
+  a.Spin(10s);
+  t.join();
+  EXPECT_LT(std::chrono::steady_clock::now() - start, 5s);
+}
+
+// A domain id of this test process's own, so parallel test runs never hear each other.
+uint32_t PrivateDomain(uint32_t offset) { return 100 + (getpid() + offset) % 100; }
+
+template <typename Pred>
+bool SpinUntil(Bus& a, Bus& b, Pred done, std::chrono::milliseconds limit = 10s) {
+  const auto end = std::chrono::steady_clock::now() + limit;
+  while (!done()) {
+    if (std::chrono::steady_clock::now() > end) return false;
+    a.Spin(5ms);
+    b.Spin(5ms);
+  }
+  return true;
+}
+
+TEST(CycloneBus, TypedAndRawCdrAcrossParticipants) {
+  std::string error;
+  const uint32_t domain = PrivateDomain(0);
+  auto pub = CycloneBus::Create(domain, &error);
+  ASSERT_TRUE(pub) << error;
+  auto sub = CycloneBus::Create(domain, &error);
+  ASSERT_TRUE(sub) << error;
+  std::vector<WorldState> typed;
+  std::vector<CdrSample> raw;
+  sub->Subscribe<WorldState>([&](const WorldState& w) { typed.push_back(w); });
+  sub->SubscribeCdr(Topic<WorldState>(), [&](const CdrSample& s) { raw.push_back(s); });
+  pub->Advertise<WorldState>();
+  ASSERT_TRUE(SpinUntil(*pub, *sub, [&] { return pub->MatchedReaders(Topic<WorldState>()) >= 2; }));
+  const WorldState w = SampleWorld();
+  pub->Publish(w);
+  ASSERT_TRUE(SpinUntil(*pub, *sub, [&] { return typed.size() == 1 && raw.size() == 1; }));
+  ExpectSame(w, typed[0]);
+  EXPECT_EQ(raw[0].bytes, SerializeCdr(w)) << "our serializer writes what Cyclone writes";
+  // Replay path: the raw bytes published again arrive unchanged.
+  ASSERT_TRUE(pub->PublishCdr(Topic<WorldState>(), raw[0].bytes));
+  ASSERT_TRUE(SpinUntil(*pub, *sub, [&] { return raw.size() == 2; }));
+  EXPECT_EQ(raw[1].bytes, raw[0].bytes);
+  EXPECT_EQ(sub->counters().lost, 0u);
+}
+
+TEST(CycloneBus, TwoDomainsDoNotHearEachOther) {
+  std::string error;
+  auto a1 = CycloneBus::Create(PrivateDomain(1), &error);
+  auto a2 = CycloneBus::Create(PrivateDomain(1), &error);
+  auto b1 = CycloneBus::Create(PrivateDomain(2), &error);
+  ASSERT_TRUE(a1 && a2 && b1) << error;
+  int on_a = 0, on_b = 0;
+  a2->Subscribe<Reminder>([&](const Reminder&) { ++on_a; });
+  b1->Subscribe<Reminder>([&](const Reminder&) { ++on_b; });
+  a1->Advertise<Reminder>();
+  ASSERT_TRUE(SpinUntil(*a1, *a2, [&] { return a1->MatchedReaders(Topic<Reminder>()) >= 1; }));
+  Reminder r;
+  r.episode_id = "x";
+  a1->Publish(r);
+  ASSERT_TRUE(SpinUntil(*a2, *b1, [&] { return on_a == 1; }));
+  // Give the other domain ample time to (wrongly) hear it.
+  for (int i = 0; i < 20; ++i) b1->Spin(10ms);
+  EXPECT_EQ(on_b, 0);
+  EXPECT_EQ(a1->MatchedReaders(Topic<Reminder>()), 1u);
+}
+
+}  // namespace
+}  // namespace h2r::bus
