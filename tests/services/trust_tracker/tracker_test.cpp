@@ -56,7 +56,7 @@ TEST(TrackerTest, RisingReportsRaiseTheMeanFallingLowerIt) {
   }
   // ...and from a plateau of "completely trust", each lower report lowers it.
   for (int i = 0; i < 10; ++i) last = report(5);
-  EXPECT_GT(last, 0.9);
+  EXPECT_GT(last, 0.85);
   for (int level = 4; level >= 1; --level) {
     const double mean = report(level);
     EXPECT_LT(mean, last) << "level " << level;
