@@ -1,1 +1,12 @@
-# Filled in as the folder grows.
+# recorder/: the MCAP library (h2r_mcap) and the recording tools' logic (h2r_recording_tools).
+
+# h2r_mcap: MCAP records, writer and reader (https://mcap.dev/spec). No DDS.
+add_library(h2r_mcap
+  mcap/status.cpp
+  mcap/crc32.cpp
+  mcap/codec.cpp
+  mcap/compression.cpp
+  mcap/writer.cpp
+)
+target_include_directories(h2r_mcap PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(h2r_mcap PRIVATE PkgConfig::ZSTD PkgConfig::LZ4)

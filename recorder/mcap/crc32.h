@@ -1,0 +1,26 @@
+// CRC-32 (IEEE 802.3, reflected polynomial 0xEDB88320), the checksum MCAP uses for chunks, the
+// data section, the summary section and attachments.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <span>
+
+namespace h2r::mcap {
+
+/// Incremental CRC-32. Crc32 c; c.Update(a); c.Update(b); c.Final() == Crc32::Of(a + b).
+class Crc32 final {
+ public:
+  void Update(const void* data, size_t size);
+  void Update(std::span<const uint8_t> bytes) { Update(bytes.data(), bytes.size()); }
+  /// The CRC of everything passed to Update so far (the object stays usable).
+  uint32_t Final() const { return state_ ^ 0xFFFFFFFFu; }
+
+  static uint32_t Of(const void* data, size_t size);
+  static uint32_t Of(std::span<const uint8_t> bytes) { return Of(bytes.data(), bytes.size()); }
+
+ private:
+  uint32_t state_ = 0xFFFFFFFFu;
+};
+
+}  // namespace h2r::mcap
