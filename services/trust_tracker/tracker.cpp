@@ -18,6 +18,38 @@ double LevelToFraction(int level) {
          (kMaxLevel - kMinLevel);
 }
 
+bool TrackerConfigFromJson(const nlohmann::json& node, TrackerConfig* config, std::string* error,
+                           std::string_view path) {
+  auto fail = [&](const std::string& msg) {
+    if (error) *error = std::string(path) + msg;
+    return false;
+  };
+  if (node.is_null()) return true;
+  if (!node.is_object()) return fail(": must be an object of {name: number}");
+  TrackerConfig c = *config;
+  for (const auto& [key, value] : node.items()) {
+    if (!value.is_number()) return fail("." + key + ": must be a number");
+    const double v = value.get<double>();
+    const std::string got = ", got " + value.dump();
+    if (!std::isfinite(v)) return fail("." + key + ": must be finite");
+    if (key == "prior_alpha" || key == "prior_beta") {
+      if (!(v > 0)) return fail("." + key + ": must be > 0" + got);
+      (key == "prior_alpha" ? c.prior_alpha : c.prior_beta) = v;
+    } else if (key == "report_weight" || key == "success_weight" || key == "failure_weight") {
+      if (!(v >= 0)) return fail("." + key + ": must be >= 0" + got);
+      (key == "report_weight" ? c.report_weight
+                              : key == "success_weight" ? c.success_weight : c.failure_weight) = v;
+    } else if (key == "forgetting") {
+      if (!(v > 0 && v <= 1)) return fail("." + key + ": must be in (0, 1]" + got);
+      c.forgetting = v;
+    } else {
+      return fail("." + key + ": unknown parameter");
+    }
+  }
+  *config = c;
+  return true;
+}
+
 TrustTracker::TrustTracker(TrackerConfig config) : config_(config) {
   // Keep the parameters in their meaningful ranges rather than fail later with NaNs.
   config_.prior_alpha = std::max(config_.prior_alpha, 1e-6);

@@ -26,8 +26,11 @@
 #include <optional>
 #include <set>
 #include <string>
+#include <string_view>
 #include <tuple>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 #include "messages.h"
 #include "trust_stats.h"
@@ -50,6 +53,14 @@ struct TrackerConfig {
   /// Forgetting factor lambda in (0, 1]: 1 keeps all evidence; 0.8 remembers about 5 updates.
   double forgetting = 0.8;
 };
+
+/// Reads a TrackerConfig from a JSON object {prior_alpha, prior_beta, report_weight,
+/// success_weight, failure_weight, forgetting} over `config`'s values. Unknown keys, non-numbers
+/// and out-of-range values (priors > 0, weights >= 0, forgetting in (0, 1]) are refused with the
+/// key path, e.g. "trust_tracker.forgetting: must be in (0, 1], got 1.5"; `config` is then left
+/// unchanged. A null node keeps the defaults.
+bool TrackerConfigFromJson(const nlohmann::json& node, TrackerConfig* config, std::string* error,
+                           std::string_view path = "trust_tracker");
 
 /// One participant's state.
 struct ParticipantTrustState {

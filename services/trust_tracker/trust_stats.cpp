@@ -7,6 +7,7 @@
 #include <iomanip>
 #include <limits>
 #include <map>
+#include <numbers>
 #include <numeric>
 #include <ostream>
 #include <set>
@@ -518,7 +519,7 @@ TrustAnalysis Analyze(const std::vector<TrustRow>& rows) {
 double MixtureDensity(const std::array<int, kNumLevels>& counts, double x) {
   const int total = std::accumulate(counts.begin(), counts.end(), 0);
   if (total == 0) return 0;
-  const double k = 1.0 / std::sqrt(2.0 * M_PI);
+  const double k = 1.0 / std::sqrt(2.0 * std::numbers::pi);
   double sum = 0;
   for (int i = 0; i < kNumLevels; ++i) {
     const double d = x - (i + 1);

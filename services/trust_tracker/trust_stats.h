@@ -108,6 +108,9 @@ struct MannWhitneyResult {
 ///  - p is clipped to [0, 1].
 /// When every pooled value is equal, s = 0, z = -inf and p = 1 (scipy gives 1.0 too, after
 /// clipping 2.0). An empty sample or a non-finite value is an error (scipy raises).
+/// The exact counts are exact 128-bit integers; when C(n1 + n2, n1) exceeds 1e36 (e.g. 8 vs
+/// 150000, which scipy cannot tabulate in practice) the normal approximation is used instead and
+/// `method` says so.
 Result<MannWhitneyResult> MannWhitneyU(const std::vector<double>& x, const std::vector<double>& y);
 
 /// Per case: Table I(a) and the data behind Fig. 4.

@@ -205,5 +205,27 @@ TEST(TrackerTest, DeterministicForTheSameMessages) {
   EXPECT_EQ(run(), run());
 }
 
+TEST(TrackerConfigTest, FromJsonAndRefusals) {
+  TrackerConfig c;
+  std::string error;
+  ASSERT_TRUE(TrackerConfigFromJson(nlohmann::json{{"forgetting", 0.5}, {"report_weight", 3}}, &c,
+                                    &error))
+      << error;
+  EXPECT_DOUBLE_EQ(c.forgetting, 0.5);
+  EXPECT_DOUBLE_EQ(c.report_weight, 3.0);
+  EXPECT_DOUBLE_EQ(c.failure_weight, 1.0);
+  EXPECT_TRUE(TrackerConfigFromJson(nullptr, &c, &error));
+  EXPECT_FALSE(TrackerConfigFromJson(nlohmann::json{{"forgetting", 1.5}}, &c, &error));
+  EXPECT_EQ(error, "trust_tracker.forgetting: must be in (0, 1], got 1.5");
+  EXPECT_FALSE(TrackerConfigFromJson(nlohmann::json{{"prior_beta", 0}}, &c, &error));
+  EXPECT_FALSE(TrackerConfigFromJson(nlohmann::json{{"weight", 1}}, &c, &error));
+  EXPECT_EQ(error, "trust_tracker.weight: unknown parameter");
+  EXPECT_FALSE(TrackerConfigFromJson(nlohmann::json{{"report_weight", "2"}}, &c, &error, "cfg"));
+  EXPECT_EQ(error, "cfg.report_weight: must be a number");
+  EXPECT_FALSE(TrackerConfigFromJson(nlohmann::json{{"success_weight", -1}}, &c, &error));
+  EXPECT_DOUBLE_EQ(c.forgetting, 0.5);  // refused configs change nothing
+  EXPECT_DOUBLE_EQ(c.success_weight, 0.5);
+}
+
 }  // namespace
 }  // namespace h2r::trust

@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <numbers>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
@@ -341,7 +342,7 @@ TEST(MixtureDensityTest, IsEquationTwo) {
   const int ls[] = {1, 2, 5};
   const double w[] = {0.3, 0.1, 0.6};
   for (int i = 0; i < 3; ++i) {
-    want += w[i] * std::exp(-(x - ls[i]) * (x - ls[i]) / 2) / std::sqrt(2 * M_PI);
+    want += w[i] * std::exp(-(x - ls[i]) * (x - ls[i]) / 2) / std::sqrt(2 * std::numbers::pi);
   }
   EXPECT_NEAR(MixtureDensity(counts, x), want, 1e-15);
   // A mixture of unit Gaussians integrates to one.
