@@ -1,0 +1,62 @@
+// h2r-model: the model's own developer tool (the lead's `h2r dataset/train/eval` call the same
+// library functions).
+//   h2r-model synth --out DIR [--count N] [--seed S]     synthetic dataset
+//   h2r-model train --data DIR --out MODEL [--seed S] [--epochs E] [--threads T]
+//   h2r-model eval  --model MODEL --data DIR [--split test]
+#include <CLI/CLI.hpp>
+#include <iostream>
+
+#include "model/synthetic.h"
+#include "model/train.h"
+
+int main(int argc, char** argv) {
+  using namespace h2r::model;
+  CLI::App app{"H2R-AT model developer tool"};
+  app.require_subcommand(1);
+  std::string out_dir, data, model_path, split = "test";
+  SyntheticOptions so;
+  TrainOptions to;
+  auto* synth = app.add_subcommand("synth", "write a synthetic dataset");
+  synth->add_option("--out", out_dir, "dataset directory")->required();
+  synth->add_option("--count", so.count, "samples");
+  synth->add_option("--seed", so.seed, "seed");
+  auto* train = app.add_subcommand("train", "train a model from scratch");
+  train->add_option("--data", data, "dataset directory")->required();
+  train->add_option("--out", model_path, "model file")->required();
+  train->add_option("--seed", to.seed, "seed");
+  train->add_option("--epochs", to.epochs, "epochs");
+  train->add_option("--threads", to.threads, "threads");
+  train->add_option("--batch", to.batch_size, "minibatch size");
+  train->add_option("--lr", to.learning_rate, "learning rate");
+  auto* eval = app.add_subcommand("eval", "score a model on a dataset split");
+  eval->add_option("--model", model_path, "model file")->required();
+  eval->add_option("--data", data, "dataset directory")->required();
+  eval->add_option("--split", split, "split: train, val, test or all");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;
+  }
+  if (synth->parsed()) {
+    std::string error;
+    auto w = DatasetWriter::Open(out_dir, {so.width, so.height}, &error);
+    if (w == nullptr) {
+      std::cerr << "h2r-model synth: " << error << "\n";
+      return 2;
+    }
+    for (const Sample& s : GenerateSynthetic(so)) {
+      if (!w->Add(s, &error)) {
+        std::cerr << "h2r-model synth: " << error << "\n";
+        return 1;
+      }
+    }
+    if (!w->Close(&error)) {
+      std::cerr << "h2r-model synth: " << error << "\n";
+      return 1;
+    }
+    std::cerr << "wrote " << w->Count() << " samples to " << out_dir << "\n";
+    return 0;
+  }
+  if (train->parsed()) return TrainMain(data, model_path, to, std::cout, std::cerr);
+  return EvalMain(model_path, data, split, std::cout, std::cerr);
+}
