@@ -20,6 +20,48 @@ def levels(rng, n, probs):
     return [int(v) for v in rng.choice([1, 2, 3, 4, 5], size=n, p=probs)]
 
 
+def study_analysis(rng, before_k, before_f, after):
+    """A small study (40 participants, cases 0..4, both phases) and its Table I, computed here
+    with numpy and scipy the way trust_stats.h defines it."""
+    rows = []
+    for i in range(40):
+        who = f"p{i:02d}"
+        for case in range(5):
+            scenario = "kitchen" if case <= 2 else "factory"
+            if case == 0:
+                b = a = [0.0, 0.02, 0.1, 0.5, 0.38]
+            else:
+                b, a = (before_k if case <= 2 else before_f), after
+            rows.append([who, scenario, case, "before", levels(rng, 1, b)[0]])
+            rows.append([who, scenario, case, "after", levels(rng, 1, a)[0]])
+
+    def lv(cases, phase):
+        return [float(r[4]) for r in rows if r[2] in cases and r[3] == phase]
+
+    cases = []
+    for c in range(5):
+        b, a = lv([c], "before"), lv([c], "after")
+        res = mannwhitneyu(b, a)
+        cases.append({"case": c, "n_before": len(b), "n_after": len(a),
+                      "median_before": float(np.median(b)), "median_after": float(np.median(a)),
+                      "mean_before": float(np.mean(b)), "mean_after": float(np.mean(a)),
+                      "U": float(res.statistic), "p": float(res.pvalue)})
+    between = []
+    for phase in ("before", "after"):
+        for ca, cb in (([1], [2]), ([3], [4]), ([1, 2], [3, 4])):
+            va, vb = lv(ca, phase), lv(cb, phase)
+            res = mannwhitneyu(va, vb)
+            between.append({"phase": phase, "a": "+".join(map(str, ca)),
+                            "b": "+".join(map(str, cb)), "mean_a": float(np.mean(va)),
+                            "mean_b": float(np.mean(vb)), "U": float(res.statistic),
+                            "p": float(res.pvalue)})
+    basis = np.mean(lv([0], "before") + lv([0], "after"))
+    ratio = float(np.mean(lv([1, 2, 3, 4], "after")) / basis)
+    return {"rows": rows, "expected": {"cases": cases, "between": between,
+                                       "restoration_ratio": ratio,
+                                       "restoration_basis": "no_mistake_mean"}}
+
+
 def main():
     rng = np.random.default_rng(20211)
     vectors = []
@@ -79,7 +121,8 @@ def main():
     add("ties_unequal_3_vs_200", [2, 2, 5], levels(rng, 200, after))
 
     out = {"scipy_version": scipy.__version__, "numpy_version": np.__version__,
-           "generator": "tests/services/trust_tracker/make_golden.py", "vectors": vectors}
+           "generator": "tests/services/trust_tracker/make_golden.py", "vectors": vectors,
+           "analysis": study_analysis(rng, before_k, before_f, after)}
     path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "mannwhitney_golden.json")
     with open(path, "w") as f:
         json.dump(out, f, indent=1)

@@ -44,6 +44,44 @@ TEST(MannWhitneyTest, MatchesScipyGoldenVectors) {
   EXPECT_GE(asymptotic, 8);
 }
 
+// The whole Table I of a small study, against numpy / scipy (make_golden.py's "analysis").
+TEST(AnalyzeTest, MatchesScipyOnAGoldenStudy) {
+  const std::string path =
+      std::string(H2R_SOURCE_DIR) + "/tests/services/trust_tracker/mannwhitney_golden.json";
+  std::ifstream in(path);
+  ASSERT_TRUE(in) << path;
+  const nlohmann::json golden = nlohmann::json::parse(in)["analysis"];
+  std::vector<TrustRow> rows;
+  for (const auto& r : golden["rows"]) {
+    rows.push_back({r[0].get<std::string>(), r[1].get<std::string>(), r[2].get<int>(),
+                    r[3].get<std::string>() == "before" ? ReportPhase::kBefore
+                                                        : ReportPhase::kAfter,
+                    r[4].get<int>()});
+  }
+  const nlohmann::json got = ToJson(Analyze(rows));
+  const nlohmann::json& want = golden["expected"];
+  EXPECT_EQ(got["restoration_basis"], want["restoration_basis"]);
+  EXPECT_NEAR(got["restoration_ratio"].get<double>(), want["restoration_ratio"].get<double>(),
+              1e-12);
+  auto near_all = [](const nlohmann::json& g, const nlohmann::json& w) {
+    ASSERT_EQ(g.size(), w.size());
+    for (size_t i = 0; i < w.size(); ++i) {
+      for (const auto& [key, value] : w[i].items()) {
+        SCOPED_TRACE(std::to_string(i) + "." + key);
+        if (value.is_number()) {
+          const double want_v = value.get<double>();
+          const double tol = key == "p" ? 1e-9 * want_v : 1e-12 * std::max(1.0, std::abs(want_v));
+          EXPECT_NEAR(g[i][key].get<double>(), want_v, tol);
+        } else {
+          EXPECT_EQ(g[i][key], value);
+        }
+      }
+    }
+  };
+  near_all(got["cases"], want["cases"]);
+  near_all(got["between"], want["between"]);
+}
+
 TEST(MannWhitneyTest, SwappingSamplesMirrorsU) {
   const std::vector<double> x = {1, 2, 2, 4, 5, 5, 5}, y = {3, 3, 4, 1, 2, 5, 4, 4, 4, 1};
   const auto a = MannWhitneyU(x, y), b = MannWhitneyU(y, x);
