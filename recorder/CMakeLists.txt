@@ -7,6 +7,7 @@ add_library(h2r_mcap
   mcap/codec.cpp
   mcap/compression.cpp
   mcap/writer.cpp
+  mcap/reader.cpp
 )
 target_include_directories(h2r_mcap PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(h2r_mcap PRIVATE PkgConfig::ZSTD PkgConfig::LZ4)

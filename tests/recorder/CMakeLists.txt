@@ -11,3 +11,5 @@ target_compile_definitions(h2r_recorder_test_samples PRIVATE
 h2r_add_test(test_mcap_reference_readers
   SOURCES test_reference_readers.cpp
   LIBS h2r_mcap h2r_recorder_test_samples nlohmann_json::nlohmann_json)
+
+h2r_add_test(test_mcap SOURCES test_mcap.cpp LIBS h2r_mcap)
