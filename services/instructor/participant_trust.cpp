@@ -55,8 +55,7 @@ const Field kFields[] = {
     {"failed_correction_drop", &ParticipantTrustParams::failed_correction_drop, 0, false, kInf},
     {"uncorrected_success_repair", &ParticipantTrustParams::uncorrected_success_repair, 0, false,
      1},
-    {"uncorrected_failure_drop", &ParticipantTrustParams::uncorrected_failure_drop, 0, false,
-     kInf},
+    {"uncorrected_failure_drop", &ParticipantTrustParams::uncorrected_failure_drop, 0, false, kInf},
     {"no_mistake_gain", &ParticipantTrustParams::no_mistake_gain, 0, false, 1},
     {"failure_drop_without_mistake", &ParticipantTrustParams::failure_drop_without_mistake, 0,
      false, kInf},
@@ -144,8 +143,7 @@ ParticipantTrust ParticipantTrust::FromSeed(uint64_t participant_index, uint64_t
   std::normal_distribution<double> unit(0.0, 1.0);
   // Draw the traits in a fixed order.
   ParticipantTraits t;
-  t.propensity =
-      std::clamp(params.propensity_mean + params.propensity_sd * unit(rng), 1.5, kMax);
+  t.propensity = std::clamp(params.propensity_mean + params.propensity_sd * unit(rng), 1.5, kMax);
   t.mistake_sensitivity = std::exp(params.mistake_sensitivity_log_sd * unit(rng));
   t.promptness_sensitivity = std::exp(params.promptness_sensitivity_log_sd * unit(rng));
   // Beta(a, b) from two gammas.
@@ -160,17 +158,26 @@ ParticipantTrust ParticipantTrust::FromSeed(uint64_t participant_index, uint64_t
 
 ParticipantTrust::ParticipantTrust(const ParticipantTraits& traits,
                                    const ParticipantTrustParams& params)
-    : traits_(traits), params_(params), prior_(Clamp15(traits.propensity)),
-      damaged_(prior_) {}
+    : traits_(traits), params_(params), prior_(Clamp15(traits.propensity)), damaged_(prior_) {}
 
 double ParticipantTrust::Drop(Mistake mistake, Scenario scenario) const {
   double base = 0;
   switch (mistake) {
-    case Mistake::kNone: base = 0; break;
-    case Mistake::kWrongAction: base = params_.drop_wrong_action; break;
-    case Mistake::kWrongRegion: base = params_.drop_wrong_region; break;
-    case Mistake::kWrongPose: base = params_.drop_wrong_pose; break;
-    case Mistake::kWrongSpatialRelation: base = params_.drop_wrong_spatial_relation; break;
+    case Mistake::kNone:
+      base = 0;
+      break;
+    case Mistake::kWrongAction:
+      base = params_.drop_wrong_action;
+      break;
+    case Mistake::kWrongRegion:
+      base = params_.drop_wrong_region;
+      break;
+    case Mistake::kWrongPose:
+      base = params_.drop_wrong_pose;
+      break;
+    case Mistake::kWrongSpatialRelation:
+      base = params_.drop_wrong_spatial_relation;
+      break;
   }
   const double stakes =
       scenario == Scenario::kKitchen ? params_.kitchen_stakes : params_.factory_stakes;
@@ -203,8 +210,8 @@ int ParticipantTrust::LevelAfter(const Observed& seen, std::mt19937_64& rng) {
   const double s_m = traits_.mistake_sensitivity;
   const double stakes =
       seen.scenario == Scenario::kKitchen ? params_.kitchen_stakes : params_.factory_stakes;
-  const double response_s = std::max(0.0, seen.latency_ms) / 1000.0 +
-                            std::max(0.0, seen.resume_delay_s);
+  const double response_s =
+      std::max(0.0, seen.latency_ms) / 1000.0 + std::max(0.0, seen.resume_delay_s);
   const double prompt = Promptness(response_s);
   double a;
   if (seen.mistake == Mistake::kNone) {

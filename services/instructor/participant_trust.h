@@ -41,11 +41,10 @@
 #pragma once
 
 #include <cstdint>
+#include <nlohmann/json.hpp>
 #include <random>
 #include <string>
 #include <string_view>
-
-#include <nlohmann/json.hpp>
 
 #include "messages.h"
 
@@ -56,8 +55,8 @@ struct ParticipantTrustParams {
   // Individual differences (drawn once per participant).
   double propensity_mean = 3.8;  ///< between neutral and trust
   double propensity_sd = 0.5;
-  double mistake_sensitivity_log_sd = 0.3;    ///< S_m: 0.74x .. 1.35x for +-1 sd
-  double promptness_sensitivity_log_sd = 0.4; ///< S_p: 0.67x .. 1.49x for +-1 sd
+  double mistake_sensitivity_log_sd = 0.3;     ///< S_m: 0.74x .. 1.35x for +-1 sd
+  double promptness_sensitivity_log_sd = 0.4;  ///< S_p: 0.67x .. 1.49x for +-1 sd
   double forgiveness_a = 6.0;  ///< F ~ Beta(6, 2): mean 0.75, most between 0.5 and 0.95
   double forgiveness_b = 2.0;
   double noise_sd_min = 0.25;  ///< report noise sd, drawn uniformly in [min, max]
@@ -68,7 +67,7 @@ struct ParticipantTrustParams {
   double drop_wrong_pose = 2.1;              ///< a grasp that can tip the cup or drop the gear
   double drop_wrong_region = 1.8;            ///< the wrong object: wrong but harmless so far
   double drop_wrong_spatial_relation = 1.5;  ///< right object, wrong place: least dangerous
-  double kitchen_stakes = 1.15;  ///< serving water to a person: a spill lands near them
+  double kitchen_stakes = 1.15;              ///< serving water to a person: a spill lands near them
   double factory_stakes = 1.0;
 
   // Repair.
@@ -96,17 +95,17 @@ bool Validate(const ParticipantTrustParams& params, std::string* error);
 /// Reads parameters from a JSON object of {name: number}, over the defaults. Unknown keys,
 /// non-numbers and out-of-range values are refused with the path, e.g.
 /// "participant_trust.forgiveness_a: must be > 0". `path` prefixes the messages.
-bool ParamsFromJson(const nlohmann::json& node, ParticipantTrustParams* params,
-                    std::string* error, std::string_view path = "participant_trust");
+bool ParamsFromJson(const nlohmann::json& node, ParticipantTrustParams* params, std::string* error,
+                    std::string_view path = "participant_trust");
 
 /// What the participant saw of an episode by the time of the after-report.
 struct Observed {
   Mistake mistake = Mistake::kNone;
   Scenario scenario = Scenario::kKitchen;
-  bool corrected = false;       ///< the robot applied a correction (before the deadline)
-  bool success = false;         ///< the task then succeeded, as judged physically
-  double latency_ms = -1;       ///< Reminder -> CorrectionCommand wall time; < 0 unknown (0 s)
-  double resume_delay_s = 0;    ///< sim time from the alert to the resumed task
+  bool corrected = false;     ///< the robot applied a correction (before the deadline)
+  bool success = false;       ///< the task then succeeded, as judged physically
+  double latency_ms = -1;     ///< Reminder -> CorrectionCommand wall time; < 0 unknown (0 s)
+  double resume_delay_s = 0;  ///< sim time from the alert to the resumed task
 };
 
 /// Observed from the simulator's outcome: corrected = correction_applied, success, latency_ms;
@@ -139,8 +138,7 @@ class ParticipantTrust final {
   /// The level reported having just seen `mistake` in `scenario` (kNone: an episode without a
   /// mistake so far). `severity` scales the loss: 1 is the mistake as it usually shows, 0 not
   /// noticeable, 2 a spill or a drop. Sets the episode's damaged trust D.
-  int LevelBefore(Mistake mistake, Scenario scenario, std::mt19937_64& rng,
-                  double severity = 1.0);
+  int LevelBefore(Mistake mistake, Scenario scenario, std::mt19937_64& rng, double severity = 1.0);
   /// The level reported after the episode's end; moves the prior for the next episode. Without a
   /// LevelBefore for this episode, D is computed from `seen.mistake` at severity 1.
   int LevelAfter(const Observed& seen, std::mt19937_64& rng);
@@ -161,8 +159,8 @@ class ParticipantTrust final {
 
   ParticipantTraits traits_;
   ParticipantTrustParams params_;
-  double prior_ = 3.8;     // T_k
-  double damaged_ = 3.8;   // D of the current episode
+  double prior_ = 3.8;    // T_k
+  double damaged_ = 3.8;  // D of the current episode
   bool before_pending_ = false;
 };
 

@@ -37,8 +37,9 @@ bool TrackerConfigFromJson(const nlohmann::json& node, TrackerConfig* config, st
       (key == "prior_alpha" ? c.prior_alpha : c.prior_beta) = v;
     } else if (key == "report_weight" || key == "success_weight" || key == "failure_weight") {
       if (!(v >= 0)) return fail("." + key + ": must be >= 0" + got);
-      (key == "report_weight" ? c.report_weight
-                              : key == "success_weight" ? c.success_weight : c.failure_weight) = v;
+      (key == "report_weight"    ? c.report_weight
+       : key == "success_weight" ? c.success_weight
+                                 : c.failure_weight) = v;
     } else if (key == "forgetting") {
       if (!(v > 0 && v <= 1)) return fail("." + key + ": must be in (0, 1]" + got);
       c.forgetting = v;

@@ -23,14 +23,13 @@
 
 #include <cstdint>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <set>
 #include <string>
 #include <string_view>
 #include <tuple>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "messages.h"
 #include "trust_stats.h"
@@ -72,8 +71,8 @@ struct ParticipantTrustState {
 /// Everything the tracker refused or could not place, so nothing is lost silently.
 struct TrackerCounters {
   uint64_t accepted_reports = 0;
-  uint64_t rejected_reports = 0;    ///< bad level, empty participant or episode id
-  uint64_t duplicate_reports = 0;   ///< same episode, participant and phase seen before
+  uint64_t rejected_reports = 0;   ///< bad level, empty participant or episode id
+  uint64_t duplicate_reports = 0;  ///< same episode, participant and phase seen before
   uint64_t outcomes_applied = 0;
   uint64_t unmatched_outcomes = 0;  ///< an outcome for an episode without any report yet
   uint64_t duplicate_outcomes = 0;
@@ -115,13 +114,12 @@ class TrustTracker final {
   // Decays the evidence towards the prior, then adds (a, b) pseudo-observations.
   void Update(ParticipantTrustState& s, double add_alpha, double add_beta) const;
   TrustEstimate MakeEstimate(const std::string& episode_id, int64_t sim_time_ns,
-                             const std::string& participant,
-                             const ParticipantTrustState& s) const;
+                             const std::string& participant, const ParticipantTrustState& s) const;
 
   TrackerConfig config_;
   std::map<std::string, ParticipantTrustState> participants_;
-  std::map<std::string, std::string> episode_participant_;  // episode id -> participant
-  std::map<std::string, bool> outcome_applied_;             // episode id -> applied
+  std::map<std::string, std::string> episode_participant_;    // episode id -> participant
+  std::map<std::string, bool> outcome_applied_;               // episode id -> applied
   std::set<std::tuple<std::string, std::string, int>> seen_;  // (episode, participant, phase)
   std::vector<TrustReport> reports_;
   TrackerCounters counters_;

@@ -7,16 +7,15 @@
 #include <iomanip>
 #include <limits>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <numbers>
 #include <numeric>
-#include <ostream>
-#include <set>
-#include <sstream>
-
-#include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <ostream>
+#include <set>
+#include <sstream>
 
 namespace h2r::trust {
 namespace {
@@ -56,12 +55,11 @@ Result<std::vector<Record>> SplitRecords(std::string_view text, std::string_view
     // Read fields until the end of the record.
     while (true) {
       std::string field;
-      bool quoted = false;
       // Skip leading blanks of the field.
       size_t j = i;
       while (j < text.size() && (text[j] == ' ' || text[j] == '\t')) ++j;
       if (j < text.size() && text[j] == '"') {
-        quoted = any_quoted = true;
+        any_quoted = true;
         i = j + 1;
         const int open_line = line;
         while (true) {
@@ -87,9 +85,8 @@ Result<std::vector<Record>> SplitRecords(std::string_view text, std::string_view
         // Only blanks may follow the closing quote.
         while (i < text.size() && (text[i] == ' ' || text[i] == '\t')) ++i;
         if (i < text.size() && text[i] != ',' && text[i] != '\n' && text[i] != '\r') {
-          return Result<std::vector<Record>>::Error(std::string(source) + ":" +
-                                                    std::to_string(line) +
-                                                    ": text after a closing quote");
+          return Result<std::vector<Record>>::Error(
+              std::string(source) + ":" + std::to_string(line) + ": text after a closing quote");
         }
       } else {
         size_t start = i;
@@ -103,7 +100,6 @@ Result<std::vector<Record>> SplitRecords(std::string_view text, std::string_view
         }
         field = std::string(Trim(text.substr(start, i - start)));
       }
-      (void)quoted;
       rec.fields.push_back(std::move(field));
       if (i < text.size() && text[i] == ',') {
         ++i;
@@ -191,8 +187,8 @@ std::optional<double> ExactTwoSidedP(int m, int n, int64_t u) {
     total += c[k];
     if (k <= mn - u) tail += c[k];
   }
-  const double p = 2.0 * static_cast<double>(static_cast<long double>(tail) /
-                                             static_cast<long double>(total));
+  const double p =
+      2.0 * static_cast<double>(static_cast<long double>(tail) / static_cast<long double>(total));
   return std::clamp(p, 0.0, 1.0);
 }
 
@@ -212,12 +208,18 @@ nlohmann::json OptJson(const std::optional<double>& v) {
 
 std::string CaseName(int case_number) {
   switch (case_number) {
-    case 0: return "no mistake";
-    case 1: return "wrong action";
-    case 2: return "wrong region";
-    case 3: return "wrong pose";
-    case 4: return "wrong spatial relation";
-    default: return "case " + std::to_string(case_number);
+    case 0:
+      return "no mistake";
+    case 1:
+      return "wrong action";
+    case 2:
+      return "wrong region";
+    case 3:
+      return "wrong pose";
+    case 4:
+      return "wrong spatial relation";
+    default:
+      return "case " + std::to_string(case_number);
   }
 }
 
@@ -273,8 +275,8 @@ Result<std::vector<TrustRow>> ParseTrustCsv(std::string_view text, std::string_v
                     ":1: empty file: expected a header participant,scenario,case,phase,level");
   }
   const Record& header = records[first];
-  constexpr std::array<std::string_view, 5> kColumns = {"participant", "scenario", "case",
-                                                        "phase", "level"};
+  constexpr std::array<std::string_view, 5> kColumns = {"participant", "scenario", "case", "phase",
+                                                        "level"};
   std::array<int, 5> col{-1, -1, -1, -1, -1};
   for (size_t i = 0; i < header.fields.size(); ++i) {
     const std::string name = Lower(Trim(header.fields[i]));
@@ -305,7 +307,9 @@ Result<std::vector<TrustRow>> ParseTrustCsv(std::string_view text, std::string_v
       return R::Error(at + std::to_string(rec.fields.size()) + " fields, the header has " +
                       std::to_string(header.fields.size()));
     }
-    auto field = [&](size_t c) -> const std::string& { return rec.fields[static_cast<size_t>(col[c])]; };
+    auto field = [&](size_t c) -> const std::string& {
+      return rec.fields[static_cast<size_t>(col[c])];
+    };
     TrustRow row;
     row.participant = field(0);
     if (row.participant.empty()) return R::Error(at + "empty participant");
@@ -412,8 +416,8 @@ Result<MannWhitneyResult> MannWhitneyU(const std::vector<double>& x, const std::
   res.method = MwuMethod::kAsymptotic;
   const double n = n1 + n2;
   const double mu = static_cast<double>(n1) * n2 / 2.0;
-  const double s = std::sqrt(static_cast<double>(n1) * n2 / 12.0 *
-                             ((n + 1.0) - tie_term / (n * (n - 1.0))));
+  const double s =
+      std::sqrt(static_cast<double>(n1) * n2 / 12.0 * ((n + 1.0) - tie_term / (n * (n - 1.0))));
   const double numerator = u - mu - 0.5;
   double p;
   if (s > 0) {
@@ -572,9 +576,7 @@ std::string FormatP(const std::optional<MannWhitneyResult>& t) {
   return Fixed(t->p, 4);
 }
 
-std::string FormatU(const std::optional<MannWhitneyResult>& t) {
-  return t ? Fixed(t->u, 1) : "–";
-}
+std::string FormatU(const std::optional<MannWhitneyResult>& t) { return t ? Fixed(t->u, 1) : "–"; }
 
 std::string FormatOpt(const std::optional<double>& v, int digits = 3) {
   return v ? Fixed(*v, digits) : "–";
@@ -610,9 +612,11 @@ struct PaperBetween {
 // Keyed by phase ("before"/"after") + " " + a + " " + b.
 const std::map<std::string, PaperBetween>& PaperBetweens() {
   static const std::map<std::string, PaperBetween> k = {
-      {"before 1 2", {"1.336", "1.252", "0.0936"}}, {"before 3 4", {"1.510", "1.600", "0.1824"}},
+      {"before 1 2", {"1.336", "1.252", "0.0936"}},
+      {"before 3 4", {"1.510", "1.600", "0.1824"}},
       {"before 1+2 3+4", {"1.294", "1.555", "<.001"}},
-      {"after 1 2", {"4.174", "4.148", "0.4614"}},  {"after 3 4", {"4.187", "4.194", "0.3550"}},
+      {"after 1 2", {"4.174", "4.148", "0.4614"}},
+      {"after 3 4", {"4.187", "4.194", "0.3550"}},
       {"after 1+2 3+4", {"4.161", "4.191", "0.2451"}}};
   return k;
 }
@@ -650,8 +654,8 @@ std::string ToMarkdown(const TrustAnalysis& analysis) {
       const bool has = it != PaperBetweens().end();
       md << "| " << la << " | " << lb << " | " << FormatOpt(b.mean_a) << " | "
          << (has ? it->second.mean_a : "–") << " | " << FormatOpt(b.mean_b) << " | "
-         << (has ? it->second.mean_b : "–") << " | " << FormatU(b.test) << " | "
-         << FormatP(b.test) << " | " << (has ? it->second.p : "–") << " |\n";
+         << (has ? it->second.mean_b : "–") << " | " << FormatU(b.test) << " | " << FormatP(b.test)
+         << " | " << (has ? it->second.p : "–") << " |\n";
     }
   }
   md << "\n### Restoration\n\n";

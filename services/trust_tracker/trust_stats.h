@@ -8,13 +8,12 @@
 
 #include <array>
 #include <iosfwd>
+#include <nlohmann/json_fwd.hpp>
 #include <optional>
 #include <string>
 #include <string_view>
 #include <utility>
 #include <vector>
-
-#include <nlohmann/json_fwd.hpp>
 
 namespace h2r::trust {
 
@@ -185,8 +184,8 @@ bool WriteCurvesPng(const TrustAnalysis& analysis, const std::string& path, std:
 /// What `h2r trust-stats` was asked to do.
 struct TrustStatsOptions {
   std::string csv_path;
-  bool json = false;        ///< JSON on `out` instead of Markdown
-  std::string curves_png;   ///< when not empty, also write Fig. 4 here
+  bool json = false;       ///< JSON on `out` instead of Markdown
+  std::string curves_png;  ///< when not empty, also write Fig. 4 here
 };
 
 /// The body of `h2r trust-stats --csv FILE [--json] [--curves PNG]`: reads, analyses, prints.

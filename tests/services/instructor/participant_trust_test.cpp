@@ -195,8 +195,8 @@ TEST(ParticipantTrustTest, ObservedFromOutcome) {
 TEST(ParticipantTrustParamsTest, FromJsonAndRefusals) {
   ParticipantTrustParams p;
   std::string error;
-  ASSERT_TRUE(ParamsFromJson(nlohmann::json{{"propensity_mean", 3.2}, {"carryover", 0}}, &p,
-                             &error))
+  ASSERT_TRUE(
+      ParamsFromJson(nlohmann::json{{"propensity_mean", 3.2}, {"carryover", 0}}, &p, &error))
       << error;
   EXPECT_DOUBLE_EQ(p.propensity_mean, 3.2);
   EXPECT_DOUBLE_EQ(p.carryover, 0.0);
@@ -212,8 +212,8 @@ TEST(ParticipantTrustParamsTest, FromJsonAndRefusals) {
   EXPECT_NE(error.find("carryover: must be <= 1"), std::string::npos);
   EXPECT_FALSE(ParamsFromJson(nlohmann::json{{"propensity_sd", "wide"}}, &p, &error, "cfg.trust"));
   EXPECT_EQ(error, "cfg.trust.propensity_sd: must be a number");
-  EXPECT_FALSE(ParamsFromJson(nlohmann::json{{"noise_sd_min", 0.9}, {"noise_sd_max", 0.2}}, &p,
-                              &error));
+  EXPECT_FALSE(
+      ParamsFromJson(nlohmann::json{{"noise_sd_min", 0.9}, {"noise_sd_max", 0.2}}, &p, &error));
   EXPECT_NE(error.find("noise_sd_min"), std::string::npos);
   EXPECT_FALSE(ParamsFromJson(nlohmann::json::array({1, 2}), &p, &error));
   // A refused config leaves the parameters as they were.

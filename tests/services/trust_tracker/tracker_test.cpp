@@ -208,8 +208,8 @@ TEST(TrackerTest, DeterministicForTheSameMessages) {
 TEST(TrackerConfigTest, FromJsonAndRefusals) {
   TrackerConfig c;
   std::string error;
-  ASSERT_TRUE(TrackerConfigFromJson(nlohmann::json{{"forgetting", 0.5}, {"report_weight", 3}}, &c,
-                                    &error))
+  ASSERT_TRUE(
+      TrackerConfigFromJson(nlohmann::json{{"forgetting", 0.5}, {"report_weight", 3}}, &c, &error))
       << error;
   EXPECT_DOUBLE_EQ(c.forgetting, 0.5);
   EXPECT_DOUBLE_EQ(c.report_weight, 3.0);

@@ -8,11 +8,10 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
-#include <numbers>
-#include <sstream>
-
 #include <nlohmann/json.hpp>
+#include <numbers>
 #include <opencv2/imgcodecs.hpp>
+#include <sstream>
 
 namespace h2r::trust {
 namespace {
@@ -53,10 +52,10 @@ TEST(AnalyzeTest, MatchesScipyOnAGoldenStudy) {
   const nlohmann::json golden = nlohmann::json::parse(in)["analysis"];
   std::vector<TrustRow> rows;
   for (const auto& r : golden["rows"]) {
-    rows.push_back({r[0].get<std::string>(), r[1].get<std::string>(), r[2].get<int>(),
-                    r[3].get<std::string>() == "before" ? ReportPhase::kBefore
-                                                        : ReportPhase::kAfter,
-                    r[4].get<int>()});
+    rows.push_back(
+        {r[0].get<std::string>(), r[1].get<std::string>(), r[2].get<int>(),
+         r[3].get<std::string>() == "before" ? ReportPhase::kBefore : ReportPhase::kAfter,
+         r[4].get<int>()});
   }
   const nlohmann::json got = ToJson(Analyze(rows));
   const nlohmann::json& want = golden["expected"];
@@ -194,23 +193,24 @@ INSTANTIATE_TEST_SUITE_P(
                "bad.csv:1: missing column 'level'"},
         BadCsv{"duplicate column", "participant,scenario,case,phase,level,Level\n",
                "bad.csv:1: column 'level' appears twice"},
-        BadCsv{"level 7",
-               "participant,scenario,case,phase,level\np1,kitchen,1,before,2\np1,kitchen,1,after,7\n",
-               "bad.csv:3: level '7'"},
+        BadCsv{
+            "level 7",
+            "participant,scenario,case,phase,level\np1,kitchen,1,before,2\np1,kitchen,1,after,7\n",
+            "bad.csv:3: level '7'"},
         BadCsv{"unknown level name",
                "participant,scenario,case,phase,level\np1,kitchen,1,before,meh\n",
                "bad.csv:2: level 'meh'"},
-        BadCsv{"unknown phase",
-               "participant,scenario,case,phase,level\np1,kitchen,1,during,2\n",
+        BadCsv{"unknown phase", "participant,scenario,case,phase,level\np1,kitchen,1,during,2\n",
                "bad.csv:2: phase 'during'"},
         BadCsv{"non-numeric case",
                "participant,scenario,case,phase,level\np1,kitchen,one,before,2\n",
                "bad.csv:2: case 'one'"},
         BadCsv{"negative case", "participant,scenario,case,phase,level\np1,kitchen,-1,before,2\n",
                "bad.csv:2: case '-1'"},
-        BadCsv{"too few fields",
-               "participant,scenario,case,phase,level\np1,kitchen,1,before,2\n\np1,kitchen,1,after\n",
-               "bad.csv:4: 4 fields, the header has 5"},
+        BadCsv{
+            "too few fields",
+            "participant,scenario,case,phase,level\np1,kitchen,1,before,2\n\np1,kitchen,1,after\n",
+            "bad.csv:4: 4 fields, the header has 5"},
         BadCsv{"too many fields",
                "participant,scenario,case,phase,level\np1,kitchen,1,before,2,extra\n",
                "bad.csv:2: 6 fields, the header has 5"},
@@ -292,8 +292,7 @@ TEST(AnalyzeTest, TablesFromHandComputedData) {
   const BetweenStats& pooled = a.between[2];
   EXPECT_DOUBLE_EQ(*pooled.mean_a, 10.0 / 7.0);
   EXPECT_DOUBLE_EQ(*pooled.mean_b, 2.0);
-  EXPECT_DOUBLE_EQ(pooled.test->u,
-                   MannWhitneyU({1, 1, 2, 1, 1, 2, 2}, {2, 2, 3, 1, 2}).value().u);
+  EXPECT_DOUBLE_EQ(pooled.test->u, MannWhitneyU({1, 1, 2, 1, 1, 2, 2}, {2, 2, 3, 1, 2}).value().u);
   EXPECT_EQ(a.between[3].phase, ReportPhase::kAfter);
   // No case 0: restoration over the top of the scale.
   EXPECT_EQ(a.restoration_basis, RestorationBasis::kScaleMaximum);
@@ -330,8 +329,10 @@ TEST(AnalyzeTest, NoAfterReportsNoRatio) {
 TEST(AnalyzeTest, JsonLayoutIsExact) {
   std::vector<TrustRow> rows;
   for (int c = 1; c <= 4; ++c) {
-    Append(rows, Rows(c <= 2 ? "kitchen" : "factory", c, ReportPhase::kBefore, {1, 2, 1, c % 3 + 1}));
-    Append(rows, Rows(c <= 2 ? "kitchen" : "factory", c, ReportPhase::kAfter, {4, 5, 4, c % 2 + 3}));
+    Append(rows,
+           Rows(c <= 2 ? "kitchen" : "factory", c, ReportPhase::kBefore, {1, 2, 1, c % 3 + 1}));
+    Append(rows,
+           Rows(c <= 2 ? "kitchen" : "factory", c, ReportPhase::kAfter, {4, 5, 4, c % 2 + 3}));
   }
   const nlohmann::json j = ToJson(Analyze(rows));
   std::vector<std::string> keys;
@@ -341,9 +342,9 @@ TEST(AnalyzeTest, JsonLayoutIsExact) {
   ASSERT_EQ(j["cases"].size(), 4u);
   std::vector<std::string> case_keys;
   for (const auto& [k, v] : j["cases"][0].items()) case_keys.push_back(k);
-  EXPECT_EQ(case_keys, (std::vector<std::string>{"U", "case", "mean_after", "mean_before",
-                                                 "median_after", "median_before", "n_after",
-                                                 "n_before", "p"}));
+  EXPECT_EQ(case_keys,
+            (std::vector<std::string>{"U", "case", "mean_after", "mean_before", "median_after",
+                                      "median_before", "n_after", "n_before", "p"}));
   ASSERT_EQ(j["between"].size(), 6u);
   std::vector<std::string> between_keys;
   for (const auto& [k, v] : j["between"][0].items()) between_keys.push_back(k);
@@ -393,8 +394,9 @@ TEST(MixtureDensityTest, IsEquationTwo) {
 // ---------- Fig. 4 and the CLI body ----------
 
 std::filesystem::path TempDir() {
-  auto dir = std::filesystem::temp_directory_path() /
-             ("h2r_trust_stats_test_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()));
+  auto dir =
+      std::filesystem::temp_directory_path() /
+      ("h2r_trust_stats_test_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()));
   std::filesystem::create_directories(dir);
   return dir;
 }
