@@ -11,3 +11,8 @@ add_library(h2r_mcap
 )
 target_include_directories(h2r_mcap PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(h2r_mcap PRIVATE PkgConfig::ZSTD PkgConfig::LZ4)
+
+# h2r_recording_tools: the logic of `h2r info` and `h2r recover` (the CLI lives in services/h2r).
+add_library(h2r_recording_tools info.cpp recover.cpp)
+target_include_directories(h2r_recording_tools PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(h2r_recording_tools PUBLIC h2r_mcap nlohmann_json::nlohmann_json)

@@ -13,3 +13,5 @@ h2r_add_test(test_mcap_reference_readers
   LIBS h2r_mcap h2r_recorder_test_samples nlohmann_json::nlohmann_json)
 
 h2r_add_test(test_mcap SOURCES test_mcap.cpp LIBS h2r_mcap)
+
+h2r_add_test(test_recording_tools SOURCES test_tools.cpp LIBS h2r_recording_tools)
