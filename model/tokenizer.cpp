@@ -242,6 +242,7 @@ bool ReadWhole(const std::string& path, std::string* out) {
 }
 }  // namespace
 
+Lexicon::Lexicon() = default;
 Lexicon::Lexicon(Lexicon&&) noexcept = default;
 Lexicon& Lexicon::operator=(Lexicon&&) noexcept = default;
 Lexicon::~Lexicon() = default;
@@ -256,6 +257,8 @@ Lexicon::Lexicon(const Paths& paths) {
     std::getline(in, line);
     while (std::getline(in, line)) {
       std::string w = line.substr(0, line.find('/'));
+      // Capitalised entries are names ("Tasse", "Nimes"): not evidence of English words.
+      if (w.empty() || std::isupper(static_cast<unsigned char>(w[0]))) continue;
       while (!w.empty() && (w.back() == '\r' || w.back() == ' ')) w.pop_back();
       std::transform(w.begin(), w.end(), w.begin(),
                      [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
@@ -593,18 +596,24 @@ InputCheck CheckInput(std::string_view text, const Vocabulary& vocab, const Lexi
     return {Status::kForeignLanguage,
             std::to_string(int(foreign_letters * 100 + 0.5)) + "% of the letters are non-ASCII"};
   }
-  int known = 0, mashed = 0;
+  // A word in the vocabulary or English scores 1, a likely misspelling of a vocabulary word
+  // scores 1/2; below 60% of the words the text is not (usable) English.
+  int known = 0, misspelt = 0, mashed = 0;
   std::string first_unknown;
   for (const auto& w : words) {
     if (vocab.Find(w) >= 2 || (lexicon != nullptr && lexicon->IsEnglish(w))) {
       ++known;
-    } else {
-      if (first_unknown.empty()) first_unknown = w;
-      if (LooksLikeKeyMashing(w)) ++mashed;
+      continue;
+    }
+    if (first_unknown.empty()) first_unknown = w;
+    if (LooksLikeKeyMashing(w)) {
+      ++mashed;
+    } else if (ClosestBySpelling(w, vocab, w.size() <= 4 ? 1 : 2) >= 0) {
+      ++misspelt;
     }
   }
   const int unknown = static_cast<int>(words.size()) - known;
-  if (2 * known < static_cast<int>(words.size())) {
+  if (2.0 * known + misspelt < 1.2 * static_cast<double>(words.size())) {
     if (2 * mashed >= unknown) {
       return {Status::kNoise, std::to_string(unknown) + " of " + std::to_string(words.size()) +
                                   " words look like random keys (e.g. \"" + first_unknown + "\")"};

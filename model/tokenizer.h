@@ -58,7 +58,7 @@ class Lexicon final {
     std::string wordnet_dir = "/usr/share/wordnet";  // Debian package wordnet-base
   };
   // An empty lexicon: nothing is known.
-  Lexicon() = default;
+  Lexicon();
   explicit Lexicon(const Paths& paths);
   Lexicon(const Lexicon&) = delete;
   Lexicon& operator=(const Lexicon&) = delete;
@@ -122,8 +122,9 @@ struct InputCheck {
 //   kNoise            no token contains a letter, or most words are neither in the vocabulary
 //                     nor English and look like key-mashing (no vowel, a run of 5 consonants
 //                     or a letter repeated 3 times);
-//   kForeignLanguage  more than 30% of the letters are non-ASCII, or fewer than half the words
-//                     are in the vocabulary or English (only with a dictionary loaded);
+//   kForeignLanguage  more than 30% of the letters are non-ASCII, or fewer than 60% of the words
+//                     are in the vocabulary or English (misspellings of vocabulary words
+//                     count half; only with a dictionary loaded);
 //   kOk               otherwise.
 InputCheck CheckInput(std::string_view text, const Vocabulary& vocab, const Lexicon* lexicon);
 
