@@ -69,6 +69,8 @@ struct Entity {
   std::string qualifier;  // what kind of bin: "reject", "good parts"; "" when none
   std::string colour, shape, size;  // normalised; "" when unknown
   Vec3 p;
+  Vec3 extents;
+  bool place = false;  // a place (plate, bin, seat, tray) rather than a movable object
 };
 
 std::string CanonicalNoun(std::string_view category) {
@@ -115,6 +117,7 @@ std::vector<Entity> BuildEntities(const sim::Layout& layout) {
     e.shape = Normalise(o.shape);
     e.size = Normalise(o.size);
     e.p = o.pose.position;
+    e.extents = o.extents;
     out.push_back(std::move(e));
   }
   for (const PlaceInfo& pl : layout.places) {
@@ -126,6 +129,8 @@ std::vector<Entity> BuildEntities(const sim::Layout& layout) {
     e.noun = CanonicalNoun(pl.kind.empty() ? pl.id : pl.kind);
     if (e.noun == "bin") e.qualifier = QualifierOf(pl.kind, pl.id, e.noun);
     e.p = pl.pose.position;
+    e.extents = pl.extents;
+    e.place = true;
     out.push_back(std::move(e));
   }
   return out;
@@ -147,7 +152,7 @@ struct NounWords {
 };
 const std::vector<NounWords>& Nouns() {
   static const std::vector<NounWords> k{
-      {"cup", {"cup", "cup", "cup", "mug", "glass"}, {"tumbler", "beaker"}},
+      {"cup", {"cup"}, {"beaker"}},
       {"gear", {"gear", "gear", "gear", "cog", "part"}, {"sprocket", "cogwheel"}},
       {"bin", {"bin", "bin", "box", "container"}, {"crate", "tub"}},
       {"plate", {"plate", "plate", "dish"}, {"saucer"}},
@@ -175,23 +180,26 @@ struct ShapeWords {
   std::vector<std::string_view> keys;
   std::vector<std::string_view> adjective;  // "the broken gear"
   std::vector<std::string_view> with;       // "the gear with missing teeth"
+  std::vector<std::string_view> nouns;      // the shape is itself a name: "the mug"
 };
 const std::vector<ShapeWords>& Shapes() {
   static const std::vector<ShapeWords> k{
-      {{"missing teeth", "missing tooth", "toothless"},
-       {"broken", "damaged"},
-       {"missing teeth", "teeth missing", "some teeth missing", "a few teeth missing"}},
-      {{"broken", "defective", "damaged"}, {"broken", "damaged"}, {"broken teeth"}},
-      {{"chipped"}, {"chipped"}, {"a chipped edge"}},
-      {{"cracked"}, {"cracked"}, {"a crack"}},
-      {{"worn"}, {"worn", "worn out"}, {"worn teeth"}},
+      {{"chipped gear", "missing teeth", "missing tooth", "toothless", "defective gear"},
+       {"chipped", "broken", "damaged"},
+       {"missing teeth", "teeth missing", "some teeth missing", "a few teeth missing"}, {}},
+      {{"broken", "defective", "damaged"}, {"broken", "damaged"}, {"broken teeth"}, {}},
+      {{"chipped"}, {"chipped"}, {"a chipped edge"}, {}},
+      {{"cracked"}, {"cracked"}, {"a crack"}, {}},
+      {{"worn"}, {"worn", "worn out"}, {"worn teeth"}, {}},
       {{"intact", "complete", "full", "normal", "standard", "regular"},
        {"intact", "complete"},
-       {"all its teeth"}},
-      {{"handle", "with handle", "handled", "mug"}, {"handled"}, {"a handle", "the handle"}},
-      {{"no handle", "plain", "without handle", "handleless"}, {"plain"}, {"no handle"}},
-      {{"cylinder", "cylindrical", "straight"}, {"straight", "cylindrical"}, {"straight sides"}},
-      {{"tapered", "cone", "conical"}, {"tapered"}, {"sloped sides"}},
+       {"all its teeth"}, {}},
+      {{"mug", "handle", "with handle", "handled"}, {"handled"}, {"a handle", "the handle"},
+       {"mug"}},
+      {{"tumbler"}, {"tall"}, {}, {"tumbler", "glass"}},
+      {{"no handle", "plain", "without handle", "handleless"}, {"plain"}, {"no handle"}, {}},
+      {{"cylinder", "cylindrical", "straight"}, {"straight", "cylindrical"}, {"straight sides"}, {}},
+      {{"tapered", "cone", "conical"}, {"tapered"}, {"sloped sides"}, {}},
   };
   return k;
 }
@@ -207,7 +215,21 @@ const ShapeWords* ShapeOf(std::string_view shape) {
 
 bool HasHandle(std::string_view shape) {
   const ShapeWords* s = ShapeOf(shape);
-  return s != nullptr && s->keys.front() == "handle";
+  return s != nullptr && s->keys.front() == "mug";
+}
+
+// A shape says something about an object when it is not just its category ("gear" gear).
+bool Describable(const Entity& e) { return !e.shape.empty() && e.shape != e.noun; }
+
+// The word for an object of `noun` whose shape is `shape`: its shape's own name ("mug",
+// "tumbler") or its category's, never another shape's name.
+std::string ObjectWord(std::string_view noun, std::string_view shape, bool rare,
+                       std::mt19937_64& rng) {
+  const ShapeWords* s = ShapeOf(shape);
+  if (!rare && s != nullptr && !s->nouns.empty() && Chance(0.6, rng)) {
+    return std::string(Pick(s->nouns, rng));
+  }
+  return NounWord(noun, rare, rng);
 }
 
 std::string ShapeAdjective(std::string_view shape, std::mt19937_64& rng) {
@@ -421,6 +443,8 @@ struct Description {
   // -1 / +1: the target is the smaller / larger of two sharing its other attributes; -2 / +2:
   // the smallest / largest of more. Only without a relation.
   int size_extreme = 0;
+  // The target's colour is the only "dark ..." one among its kind: "the darker gear".
+  bool colour_darkest = false;
   double weight = 1;
 };
 
@@ -507,7 +531,7 @@ std::vector<Description> Candidates(const Entity& target, const std::vector<cons
   };
   std::vector<Intr> intrinsic;
   if (!target.colour.empty()) intrinsic.push_back({&Description::colour, style.prefer_colour});
-  if (!target.shape.empty()) intrinsic.push_back({&Description::shape, style.prefer_shape});
+  if (Describable(target)) intrinsic.push_back({&Description::shape, style.prefer_shape});
   if (!target.size.empty()) intrinsic.push_back({&Description::size, style.prefer_size});
   if (!target.qualifier.empty()) intrinsic.push_back({&Description::kind, 1.5});
   // Relational options.
@@ -533,7 +557,12 @@ std::vector<Description> Candidates(const Entity& target, const std::vector<cons
     }
   }
   for (const Entity& e : all) {
-    if (e.noun == target.noun || e.noun.empty()) continue;
+    if (e.noun == target.noun || e.noun.empty() || e.noun == "seat") continue;
+    // Not what the target stands in or on (the tray the gears lie in).
+    if (std::abs(target.p.x - e.p.x) < e.extents.x / 2 &&
+        std::abs(target.p.y - e.p.y) < e.extents.y / 2) {
+      continue;
+    }
     const bool unique_noun = std::count_if(all.begin(), all.end(), [&](const Entity& o) {
                                return o.noun == e.noun;
                              }) == 1;
@@ -564,6 +593,11 @@ std::vector<Description> Candidates(const Entity& target, const std::vector<cons
       const std::vector<const Entity*> set = FilterIntrinsic(pool, target, d);
       if (!RelationHolds(set, target, d, v)) continue;
       d.weight = w * (total == 2 ? 0.5 : 1.0);
+      if (d.colour && target.colour.rfind("dark ", 0) == 0) {
+        d.colour_darkest = std::count_if(pool.begin(), pool.end(), [](const Entity* e) {
+                             return e->colour.rfind("dark ", 0) == 0;
+                           }) == 1;
+      }
       if (d.size && d.rel == Description::Rel::kNone && SizeRank(target.size) >= 0) {
         // "the smaller cup": among those that share the other attributes, the target is the
         // only one of the smallest (largest) known size.
@@ -834,6 +868,16 @@ std::string Writer::Render(const Description& d, const Entity& t, std::string_vi
     from_side = Side(robot_left);
   }
   if (d.colour) colour_said_ = ColourWord(t.colour, rng_);
+  // A shape that is a name ("mug", "tumbler") may become the head noun: "the blue mug".
+  std::string head(noun_word);
+  bool shape_done = false;
+  if (d.shape) {
+    const ShapeWords* sw = ShapeOf(t.shape);
+    if (sw != nullptr && !sw->nouns.empty() && Chance(0.6, rng_)) {
+      head = std::string(Pick(sw->nouns, rng_));
+      shape_done = true;
+    }
+  }
   std::string out;
   if (train) {
     // Pre-modifiers: "the small broken blue reject cup ..."
@@ -843,7 +887,7 @@ std::string Writer::Render(const Description& d, const Entity& t, std::string_vi
     };
     if (d.size) add(SizeWord(t.size, rng_));
     std::string with;
-    if (d.shape) {
+    if (d.shape && !shape_done) {
       with = ShapeWith(t.shape, rng_);
       if (with.empty() || ordinal || Chance(0.5, rng_)) {  // "the second broken gear from"
         add(ShapeAdjective(t.shape, rng_));
@@ -857,19 +901,18 @@ std::string Writer::Render(const Description& d, const Entity& t, std::string_vi
     if (!rel.empty()) post += (post.empty() ? "" : " ") + rel;
     if (ordinal) {
       out = "the " + std::string(kOrd[static_cast<size_t>(d.ordinal - 1)]) + " " +
-            (pre.empty() ? "" : pre + " ") + std::string(noun_word) + " from " + from_side;
+            (pre.empty() ? "" : pre + " ") + head + " from " + from_side;
     } else if (!pre.empty() && !rel.empty() && Chance(style_.reorder_rate, rng_)) {
       // Postposed attributes: "the cup on your left, the blue one".
-      out = "the " + std::string(noun_word) + " " + post + ", the " + pre + " one";
+      out = "the " + head + " " + post + ", the " + pre + " one";
     } else {
-      const bool one = !pre.empty() && Chance(0.25, rng_);
-      out = "the " + (pre.empty() ? "" : pre + " ") + (one ? "one" : std::string(noun_word)) +
+      const bool one = !pre.empty() && !shape_done && Chance(0.25, rng_);
+      out = "the " + (pre.empty() ? "" : pre + " ") + (one ? "one" : head) +
             (post.empty() ? "" : " " + post);
     }
   } else {
     // Relative clauses: "the cup that's blue and small, over on your left".
     std::vector<std::string> props;
-    std::string head = std::string(noun_word);
     std::string premod;
     if (d.size) {
       // A comparative when the target is the smallest or largest of its kind.
@@ -883,14 +926,18 @@ std::string Writer::Render(const Description& d, const Entity& t, std::string_vi
       }
     }
     if (d.colour) {
-      if (Chance(0.3, rng_)) {
+      const bool dark = t.colour.rfind("dark ", 0) == 0;
+      if (dark && d.colour_darkest && Chance(0.4, rng_)) {
+        premod += (premod.empty() ? "" : " ") + std::string("darker");  // "the darker gear"
+        colour_said_.clear();
+      } else if (Chance(0.3, rng_)) {
         premod += (premod.empty() ? "" : " ") + colour_said_ + " coloured";
       } else {
         props.push_back(colour_said_);
       }
     }
     std::string has;
-    if (d.shape) {
+    if (d.shape && !shape_done) {
       const std::string with = ShapeWith(t.shape, rng_);
       if (!with.empty() && Chance(0.6, rng_)) {
         has = with;
@@ -978,7 +1025,11 @@ bool Writer::Fill(std::string* error) {
              object_id + "' is not among layout.objects";
     return false;
   }
-  const std::string n = NounWord(object->noun, hard_noun_, rng_);
+  // The wrong-region reminder talks about two objects of one kind: the category's word for
+  // both, the shape's own name ("mug") only inside the description of the meant one.
+  const std::string n = ctx_.mistake == Mistake::kWrongRegion
+                            ? NounWord(object->noun, hard_noun_, rng_)
+                            : ObjectWord(object->noun, object->shape, hard_noun_, rng_);
   noun_said_ = n;
   Set("n", n);
   Set("it", "[it|it|the " + n + "]");
@@ -1085,7 +1136,8 @@ bool Writer::Fill(std::string* error) {
       switch (truth.relation) {
         case Relation::kRightOf:
         case Relation::kLeftOf: {
-          const bool robot_left = truth.relation == Relation::kLeftOf;
+          // Relations are the person's: right of the plate is +y, the robot's left.
+          const bool robot_left = truth.relation == Relation::kRightOf;
           const std::string vs = Side(robot_left);        // "your right"
           const std::string s = vs.substr(vs.find(' ') + 1);  // "right"
           rel = train ? "[on " + vs + " side of {lmn}|to the " + s + " of {lmn}, " + vs +

@@ -9,8 +9,9 @@
 // Conventions (the same ones the simulator's Relation and the oracle use):
 //  - World frame: z up, the robot base at the origin of the table top, the robot faces +x, the
 //    person stands across the table on +x facing -x.
-//  - A Relation is stated in the robot's frame: kLeftOf is +y of the reference place, kRightOf is
-//    -y, kInFrontOf is +x (towards the person), kBehind is -x (towards the robot).
+//  - A Relation is stated as the person sees it (sim::PlacementGoal does the same): kRightOf is
+//    +y of the reference place (the person's right, the robot's left), kLeftOf is -y,
+//    kInFrontOf is +x (towards the person), kBehind is -x (towards the robot).
 //  - "your left" (speaking to the robot) is +y; "my left" (the person's own) is -y. "close to
 //    you" is small x, "close to me" is large x.
 //

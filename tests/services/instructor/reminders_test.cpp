@@ -146,6 +146,95 @@ sim::Layout RandomFactory(uint64_t seed) {
   return f;
 }
 
+// Scenes in the simulator's vocabulary (sim/scenario.cpp): cups in distinct colours whose shape
+// is "mug", "tumbler" or "cup", a bottle or a pitcher, a plate and the person's seat; gears in a
+// 2 x 3 grid in a tray, "silver", the defective one "dark grey" or "chipped gear", two bins of
+// kind "bin" told apart by id.
+sim::Layout SimLikeKitchen(uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  sim::Layout l;
+  l.scenario = Scenario::kKitchen;
+  l.seed = seed;
+  const double plate_y = U(rng, -0.08, 0.08);
+  l.places = {Place("plate", "plate", U(rng, 0.60, 0.66), plate_y),
+              Place("person_place", "seat", 1.10, plate_y)};
+  l.places[1].extents = {0.5, 0.6, 0.0};
+  std::vector<std::string> colours{"red", "blue", "green", "yellow", "white", "orange", "purple"};
+  std::shuffle(colours.begin(), colours.end(), rng);
+  const std::vector<std::pair<std::string, std::string>> variants{
+      {"mug", "medium"}, {"tumbler", "medium"}, {"cup", "small"}, {"mug", "large"}};
+  const int cups = 3 + static_cast<int>(rng() % 2);
+  const int n = cups + 1;
+  const int extra = static_cast<int>(rng() % n);
+  int cup = 0;
+  for (int slot = 0; slot < n; ++slot) {
+    const double y = -0.37 + slot * (0.74 / (n - 1)) + U(rng, -0.015, 0.015);
+    const double x = U(rng, 0.38, 0.50);
+    if (slot == extra) {
+      const bool bottle = rng() % 2;
+      l.objects.push_back(Obj(bottle ? "bottle_1" : "pitcher_1", bottle ? "bottle" : "pitcher",
+                              bottle ? "clear" : "white", bottle ? "bottle" : "pitcher", "large",
+                              x, y));
+    } else {
+      const auto& v = variants[rng() % variants.size()];
+      ++cup;
+      l.objects.push_back(Obj("cup_" + std::to_string(cup), "cup", colours[cup - 1], v.first,
+                              v.second, x, y));
+    }
+  }
+  l.truth.target_object = "cup_" + std::to_string(1 + rng() % cups);
+  l.truth.target_place = "plate";
+  l.truth.relation = rng() % 2 ? Relation::kRightOf : Relation::kLeftOf;
+  l.truth.grasp = GraspPose::kSide;
+  return l;
+}
+
+sim::Layout SimLikeFactory(uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  sim::Layout l;
+  l.scenario = Scenario::kFactory;
+  l.seed = seed;
+  const double tx = U(rng, 0.43, 0.48), ty = U(rng, -0.05, 0.05);
+  l.places.push_back(Place("tray", "tray", tx, ty));
+  l.places.back().extents = {0.26, 0.34, 0.018};
+  const bool reject_left = rng() % 2;
+  const double bx = U(rng, 0.46, 0.54);
+  l.places.push_back(Place("reject_bin", "bin", bx, reject_left ? -0.37 : 0.37));
+  l.places.push_back(Place("good_bin", "bin", bx, reject_left ? 0.37 : -0.37));
+  const int gears = 5 + static_cast<int>(rng() % 2);
+  std::vector<int> cells{0, 1, 2, 3, 4, 5};
+  std::shuffle(cells.begin(), cells.end(), rng);
+  cells.resize(static_cast<size_t>(gears));
+  std::sort(cells.begin(), cells.end());
+  const int bad = static_cast<int>(rng() % static_cast<uint64_t>(gears));
+  const bool chipped = rng() % 2;
+  const std::vector<std::string> sizes{"small", "medium", "large"};
+  for (int i = 0; i < gears; ++i) {
+    const int cx = cells[static_cast<size_t>(i)] / 3, cy = cells[static_cast<size_t>(i)] % 3;
+    const double x = tx + (cx == 0 ? -0.058 : 0.058) + U(rng, -0.006, 0.006);
+    const double y = ty + (cy - 1) * 0.105 + U(rng, -0.006, 0.006);
+    const bool d = i == bad;
+    l.objects.push_back(Obj("gear_" + std::to_string(i + 1), "gear",
+                            d && !chipped ? "dark grey" : "silver",
+                            d && chipped ? "chipped gear" : "gear", sizes[rng() % 3], x, y));
+  }
+  l.truth.target_object = "gear_" + std::to_string(bad + 1);
+  l.truth.target_place = "reject_bin";
+  l.truth.relation = Relation::kInside;
+  l.truth.grasp = GraspPose::kTop;
+  return l;
+}
+
+// Any of the four scene generators, by seed.
+sim::Layout AnyLayout(uint64_t seed) {
+  switch (seed % 4) {
+    case 0: return RandomFactory(seed);
+    case 1: return RandomKitchen(seed);
+    case 2: return SimLikeFactory(seed);
+    default: return SimLikeKitchen(seed);
+  }
+}
+
 // What the robot does wrong for `mistake` in `layout`.
 RobotPlan MistakenPlan(const sim::Layout& l, Mistake m) {
   RobotPlan p;
@@ -231,7 +320,7 @@ std::string CategoryOfWord(const std::string& w) {
       {"sprocket", "gear"},   {"cogwheel", "gear"}, {"bin", "bin"},     {"box", "bin"},
       {"container", "bin"},   {"crate", "bin"},     {"tub", "bin"},     {"plate", "plate"},
       {"dish", "plate"},      {"saucer", "plate"},  {"pitcher", "pitcher"}, {"jug", "pitcher"},
-      {"carafe", "pitcher"}};
+      {"carafe", "pitcher"}, {"bottle", "bottle"}};
   const auto it = k.find(w);
   return it == k.end() ? "" : it->second;
 }
@@ -249,7 +338,9 @@ std::vector<Thing> Things(const sim::Layout& l) {
   for (const PlaceInfo& p : l.places) {
     if (std::none_of(out.begin(), out.end(), [&](const Thing& t) { return t.id == p.id; })) {
       const bool bin = p.kind.find("bin") != std::string::npos;
-      out.push_back({p.id, bin ? "bin" : p.kind, "", "", "", p.kind, p.pose.position});
+      // The simulator tells its bins apart by id ("reject_bin", kind "bin").
+      out.push_back({p.id, bin ? "bin" : p.kind, "", "", "", p.kind + " " + p.id,
+                     p.pose.position});
     }
   }
   return out;
@@ -304,19 +395,20 @@ std::vector<std::string> Resolve(const std::string& text, const sim::Layout& lay
   }
   if (!mentioned.empty()) keep([&](const Thing& x) { return mentioned.count(x.colour) > 0; });
   // Shape.
-  const std::vector<std::pair<std::string, std::string>> shape_cues{
-      {"missing teeth", "missing_teeth"}, {"teeth missing", "missing_teeth"},
-      {"broken", "missing_teeth"},        {"damaged", "missing_teeth"},
-      {"all its teeth", "intact"},        {"intact", "intact"},
-      {"complete", "intact"},             {"handle", "handle"},
-      {"handled", "handle"},              {"straight", "cylinder"},
-      {"cylindrical", "cylinder"},        {"tapered", "tapered"},
-      {"sloped sides", "tapered"}};
-  std::set<std::string> shapes;
-  for (const auto& [cue, shape] : shape_cues) {
-    if (Has(t, cue)) shapes.insert(shape);
+  // Shape: each cue names the shapes it fits; several cues narrow down together.
+  const std::set<std::string> defective{"missing_teeth", "chipped gear"};
+  const std::set<std::string> handled{"handle", "mug"};
+  const std::vector<std::pair<std::string, std::set<std::string>>> shape_cues{
+      {"missing teeth", defective}, {"teeth missing", defective}, {"broken", defective},
+      {"damaged", defective},       {"chipped", defective},       {"all its teeth", {"intact"}},
+      {"intact", {"intact"}},       {"complete", {"intact"}},     {"handle", handled},
+      {"handled", handled},         {"mug", handled},             {"tumbler", {"tumbler"}},
+      {"glass", {"tumbler"}},       {"tall", {"tumbler"}},        {"straight", {"cylinder"}},
+      {"cylindrical", {"cylinder"}}, {"tapered", {"tapered"}},    {"sloped sides", {"tapered"}}};
+  for (const auto& [cue, fits] : shape_cues) {
+    if (Has(t, cue)) keep([&](const Thing& x) { return fits.count(x.shape) > 0; });
   }
-  if (!shapes.empty()) keep([&](const Thing& x) { return shapes.count(x.shape) > 0; });
+  if (Has(t, "darker")) keep([](const Thing& x) { return x.colour.rfind("dark ", 0) == 0; });
   // Size, named or compared.
   std::set<std::string> sizes;
   for (const auto& [w, s] : std::vector<std::pair<std::string, std::string>>{
@@ -544,7 +636,7 @@ TEST(Reminders, BothSplitsCoverEveryScenarioMistakeAndAttribute) {
     std::set<AttributeKind> kinds;
     std::mt19937_64 rng(split == Split::kTrain ? 11 : 12);
     for (uint64_t seed = 0; seed < 400; ++seed) {
-      const sim::Layout l = seed % 2 ? RandomKitchen(seed) : RandomFactory(seed);
+      const sim::Layout l = AnyLayout(seed);
       for (Mistake m : kMistakes) {
         const GeneratedReminder r =
             GenerateReminder(Ctx(l, m), WritingStyle::FromSeed(seed), split, rng);
@@ -570,7 +662,7 @@ TEST(Reminders, RegionReferenceSinglesOutTheTarget) {
   std::mt19937_64 rng(5);
   int checked = 0;
   for (uint64_t seed = 0; seed < 600; ++seed) {
-    const sim::Layout l = seed % 2 ? RandomKitchen(seed) : RandomFactory(seed);
+    const sim::Layout l = AnyLayout(seed);
     const std::string category = l.scenario == Scenario::kKitchen ? "cup" : "gear";
     for (Split split : {Split::kTrain, Split::kTest}) {
       const GeneratedReminder r = GenerateReminder(Ctx(l, Mistake::kWrongRegion),
@@ -614,13 +706,14 @@ TEST(Reminders, SpatialWordsAreTrue) {
   std::mt19937_64 rng(13);
   int sides = 0;
   for (uint64_t seed = 0; seed < 400; ++seed) {
-    const sim::Layout k = RandomKitchen(seed);
-    const double truth_left = k.truth.relation == Relation::kLeftOf ? 1 : -1;  // robot frame
+    const sim::Layout k = seed % 2 ? RandomKitchen(seed) : SimLikeKitchen(seed);
+    // The person's right of the plate is the robot's left (+y).
+    const double truth_left = k.truth.relation == Relation::kRightOf ? 1 : -1;
     for (Split split : {Split::kTrain, Split::kTest}) {
       const GeneratedReminder r = GenerateReminder(Ctx(k, Mistake::kWrongSpatialRelation),
                                                    WritingStyle::FromSeed(seed), split, rng);
       ASSERT_TRUE(r.error.empty()) << r.error;
-      EXPECT_EQ(r.focus, "plate_0");
+      EXPECT_EQ(r.focus, k.truth.target_place);
       const std::vector<std::string> t = Tokens(r.clean_text);
       int said = 0;
       for (size_t i = 0; i + 1 < t.size(); ++i) {
@@ -633,7 +726,7 @@ TEST(Reminders, SpatialWordsAreTrue) {
       EXPECT_TRUE(Has(t, "plate") || Has(t, "dish") || Has(t, "saucer")) << r.clean_text;
       sides += said;
     }
-    const sim::Layout f = RandomFactory(seed);
+    const sim::Layout f = seed % 2 ? RandomFactory(seed) : SimLikeFactory(seed);
     for (Split split : {Split::kTrain, Split::kTest}) {
       const GeneratedReminder r = GenerateReminder(Ctx(f, Mistake::kWrongSpatialRelation),
                                                    WritingStyle::FromSeed(seed), split, rng);
@@ -673,8 +766,9 @@ TEST(Reminders, ViewpointIsConsistent) {
 TEST(Reminders, PoseAndActionCarryTheFix) {
   std::mt19937_64 rng(17);
   for (uint64_t seed = 0; seed < 300; ++seed) {
-    const bool kitchen = seed % 2;
-    const sim::Layout l = kitchen ? RandomKitchen(seed) : RandomFactory(seed);
+    const bool kitchen = seed % 2;  // AnyLayout: odd seeds are kitchens
+    const sim::Layout l = AnyLayout(seed);
+    ASSERT_EQ(l.scenario == Scenario::kKitchen, kitchen);
     const Split split = seed % 3 ? Split::kTrain : Split::kTest;
     const WritingStyle s = WritingStyle::FromSeed(seed);
     const GeneratedReminder pose = GenerateReminder(Ctx(l, Mistake::kWrongPose), s, split, rng);
