@@ -975,6 +975,11 @@ std::string Writer::Render(const Description& d, const Entity& t, std::string_vi
 
 std::string Writer::Describe(const Entity& target, const std::vector<const Entity*>& pool,
                              std::string_view noun_word, std::string* error) {
+  if (pool.size() == 1) {  // the only one of its kind: its name is enough
+    attributes_.clear();
+    ref_family_.clear();
+    return "the " + std::string(noun_word);
+  }
   const std::vector<Description> cands = Candidates(target, pool, all_, style_, view_);
   if (cands.empty()) {
     *error = "layout: object '" + target.id + "' cannot be told apart from the other " +
@@ -1112,15 +1117,8 @@ bool Writer::Fill(std::string* error) {
       Set("bn", bn);
       const bool same_place = ctx_.plan.target_place == truth.target_place;
       // The place itself: "the plate" when it is the only one, else described.
-      std::string place_ref;
-      if (pool.size() == 1) {
-        place_ref = "the " + bn;
-        attributes_.clear();
-        ref_family_.clear();
-      } else {
-        place_ref = Describe(*place, pool, bn, error);
-        if (place_ref.empty()) return false;
-      }
+      const std::string place_ref = Describe(*place, pool, bn, error);
+      if (place_ref.empty()) return false;
       Set("ref", place_ref);
       Set("lmn", place_ref);
       if (truth.relation == Relation::kInside || !kitchen) {
@@ -1255,6 +1253,10 @@ GeneratedReminder Writer::Write() {
       }
     }
     text += clause;
+  }
+  if (text.empty()) {
+    out.error = "template: family " + std::string(family.name) + " expanded to nothing";
+    return out;
   }
   if (!polite_used_ && Chance(style_.politeness * 0.3, rng_)) {
     if (text.back() == '?' || text.back() == '!' || text.back() == '.') text.pop_back();

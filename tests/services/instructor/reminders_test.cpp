@@ -649,6 +649,12 @@ TEST(Reminders, BothSplitsCoverEveryScenarioMistakeAndAttribute) {
           used.insert(r.ref_family);
         }
         kinds.insert(r.attributes.begin(), r.attributes.end());
+        // No template residue, no doubled or dangling spaces.
+        EXPECT_EQ(r.clean_text.find_first_of("{}[]()~"), std::string::npos) << r.clean_text;
+        EXPECT_EQ(r.clean_text.find("  "), std::string::npos) << r.clean_text;
+        EXPECT_NE(r.clean_text.front(), ' ');
+        EXPECT_NE(r.clean_text.back(), ' ');
+        EXPECT_EQ(r.clean_text.find(" ,"), std::string::npos) << r.clean_text;
       }
     }
     for (const std::string& f : Families(split)) EXPECT_EQ(used.count(f), 1u) << "unused: " << f;
@@ -737,6 +743,31 @@ TEST(Reminders, SpatialWordsAreTrue) {
     }
   }
   EXPECT_GE(sides, 800);
+}
+
+// Behind the plate (towards the robot) and in front of it (towards the person).
+TEST(Reminders, DepthRelationsNameTheRightSide) {
+  std::mt19937_64 rng(19);
+  for (Relation rel : {Relation::kBehind, Relation::kInFrontOf}) {
+    sim::Layout k = Kitchen();
+    k.truth.relation = rel;
+    const bool behind = rel == Relation::kBehind;
+    for (int i = 0; i < 200; ++i) {
+      ReminderContext ctx = Ctx(k, Mistake::kWrongSpatialRelation);
+      ctx.plan.relation = behind ? Relation::kInFrontOf : Relation::kBehind;
+      const GeneratedReminder r = GenerateReminder(ctx, WritingStyle::FromSeed(i),
+                                                   i % 2 ? Split::kTest : Split::kTrain, rng);
+      ASSERT_TRUE(r.error.empty());
+      const std::vector<std::string> t = Tokens(r.clean_text);
+      const bool robot_side = Has(t, "your side") || Has(t, "closer to you") ||
+                              Has(t, "between you and") || Has(t, "nearer to you");
+      const bool person_side = Has(t, "my side") || Has(t, "closer to me") ||
+                               Has(t, "and me") || Has(t, "nearer to me");
+      EXPECT_EQ(robot_side, behind) << r.clean_text;
+      EXPECT_EQ(person_side, !behind) << r.clean_text;
+      EXPECT_FALSE(Has(t, "left") || Has(t, "right")) << r.clean_text;
+    }
+  }
 }
 
 // "my left" and "your left" follow the participant's viewpoint.
