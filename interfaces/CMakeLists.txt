@@ -24,8 +24,8 @@ endif()
 
 # h2r_bus: the bus seam, its Cyclone and in-memory implementations, the service edge.
 add_library(h2r_bus
-  bus/topics.cpp bus/cyclone_bus.cpp bus/memory_bus.cpp bus/service_host.cpp ${_idl_c})
+  bus/topics.cpp bus/cyclone_bus.cpp bus/memory_bus.cpp bus/service_host.cpp bus/cli.cpp ${_idl_c})
 target_include_directories(h2r_bus PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(h2r_bus PRIVATE H2R_VERSION="${PROJECT_VERSION}+${_git}")
 target_link_libraries(h2r_bus PUBLIC h2r_messages CycloneDDS::ddsc Threads::Threads
-                              PRIVATE h2r_idl CLI11::CLI11)
+                              CLI11::CLI11 yaml-cpp PRIVATE h2r_idl)

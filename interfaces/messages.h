@@ -243,6 +243,9 @@ struct AttentionMap {
   std::vector<float> fused;
   std::string model_version;
   std::vector<std::string> served_by;
+  CameraIntrinsics intrinsics;
+  Pose camera_pose;
+  std::vector<float> argument_probs;
 };
 
 struct RankedCorrection { Correction correction; double probability = 0; };

@@ -1,0 +1,62 @@
+// h2r-attention-fusion's core: the reminder's question laid over the camera frame of the
+// alert moment with the two stacked attention layers.
+//
+// Reads:  CameraImage (robot camera; region features computed on arrival, ahead of any
+//         alert), ReminderEncoding, EpisodeOutcome (forget the episode).
+// Writes: AttentionMap (both attention layers, peak cell, mistake-type and correction
+//         distributions, fused vector, the camera of the frame used).
+#pragma once
+
+#include <deque>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "messages.h"
+#include "model/model.h"
+
+namespace h2r::fusion {
+
+struct Config {
+  size_t frames_kept = 24;          // per episode: the newest frames, with their features
+  double frame_wait_s = 0.25;       // wall time to wait for the alert's frame to arrive
+  double frame_period_s = 1.0 / 15; // the renderer's frame period (sim time)
+};
+
+class FusionCore final {
+ public:
+  FusionCore(const model::Model* model, std::string served_by, Config config = {})
+      : model_(model), served_by_(std::move(served_by)), config_(config) {}
+
+  void OnImage(const CameraImage& image);
+  // Returns the attention map now, or nullopt when the alert's frame is still due (then
+  // Poll() returns it once the frame arrives or the wait ends).
+  std::optional<AttentionMap> OnEncoding(const ReminderEncoding& encoding, int64_t wall_ns);
+  std::vector<AttentionMap> Poll(int64_t wall_ns);
+  void Forget(const std::string& episode_id);
+
+ private:
+  struct Frame {
+    int64_t sim_time_ns = 0;
+    uint64_t world_seq = 0;
+    CameraIntrinsics intrinsics;
+    Pose camera_pose;
+    model::RegionFeatures features;
+  };
+  struct Pending {
+    ReminderEncoding encoding;
+    int64_t give_up_wall_ns;
+  };
+  // The newest frame at or before the alert, and whether a newer one may still come.
+  const Frame* FrameFor(const std::string& episode, int64_t alert_ns, bool* may_improve) const;
+  AttentionMap Fuse(const ReminderEncoding& encoding, const Frame* frame) const;
+
+  const model::Model* model_;
+  std::string served_by_;
+  Config config_;
+  std::map<std::string, std::deque<Frame>> frames_;
+  std::vector<Pending> pending_;
+};
+
+}  // namespace h2r::fusion

@@ -1,0 +1,49 @@
+// h2r-attention-fusion: region features and the two stacked attention layers on the bus.
+#include <iostream>
+
+#include "bus/cli.h"
+#include "bus/service_host.h"
+#include "fusion_core.h"
+#include "model_flag.h"
+
+int main(int argc, char** argv) {
+  using namespace h2r;
+  CLI::App app{"h2r-attention-fusion: lays the reminder over the alert's camera frame.\n"
+               "Reads CameraImage, ReminderEncoding; writes AttentionMap."};
+  bus::CommonFlags flags;
+  bus::AddCommonFlags(app, flags);
+  std::string model_path = DefaultModelPath();
+  app.add_option("--model", model_path, "model checkpoint, or 'none'");
+  if (auto code = bus::ParseCommandLine(app, argc, argv)) return *code;
+  fusion::Config config;
+  std::string error;
+  auto file = bus::ConfigFile::Load(flags.config, &error);
+  if (!file || !file->Get("model", &model_path, &error) ||
+      !file->Get("frames_kept", &config.frames_kept, &error) ||
+      !file->Get("frame_wait_s", &config.frame_wait_s, &error) ||
+      !file->Get("frame_period_s", &config.frame_period_s, &error) || !file->Finish(&error)) {
+    std::cerr << "h2r-attention-fusion: " << error << "\n";
+    return bus::kExitUsage;
+  }
+  auto model = LoadModelFlag(model_path, &error);
+  if (!model && model_path != "none") {
+    std::cerr << "h2r-attention-fusion: " << error << "\n";
+    return bus::kExitUsage;
+  }
+  auto host = bus::ServiceHost::Create("h2r-attention-fusion", flags.domain, &error);
+  if (!host) {
+    std::cerr << "h2r-attention-fusion: " << error << "\n";
+    return bus::kExitFailure;
+  }
+  fusion::FusionCore core(model.get(), "h2r-attention-fusion@" + bus::SoftwareVersion(), config);
+  bus::Bus& bus = host->bus();
+  bus.Advertise<AttentionMap>();
+  bus.Subscribe<CameraImage>([&](const CameraImage& img) { core.OnImage(img); });
+  bus.Subscribe<ReminderEncoding>([&](const ReminderEncoding& e) {
+    if (auto m = core.OnEncoding(e, WallNowNs())) bus.Publish(*m);
+  });
+  bus.Subscribe<EpisodeOutcome>([&](const EpisodeOutcome& o) { core.Forget(o.episode_id); });
+  return host->Run(std::chrono::milliseconds(5), [&] {
+    for (const AttentionMap& m : core.Poll(WallNowNs())) bus.Publish(m);
+  });
+}

@@ -1,0 +1,128 @@
+#include "corrector_core.h"
+
+#include <algorithm>
+
+#include "model/model.h"
+#include "sim/render/camera.h"
+
+namespace h2r::corrector {
+
+double AttentionMass(const std::vector<float>& attention, uint32_t cols, uint32_t rows,
+                     const CameraIntrinsics& intrinsics, const Pose& camera_pose,
+                     const Pose& pose, const Vec3& extents) {
+  if (attention.size() != static_cast<size_t>(cols) * rows || cols == 0) return 0;
+  const render::Camera cam{camera_pose, intrinsics};
+  const auto box = render::ProjectedBox(cam, pose, extents);
+  if (!box) return 0;
+  const double w = intrinsics.width, h = intrinsics.height;
+  const double cw = w / cols, ch = h / rows;
+  double mass = 0;
+  for (uint32_t r = 0; r < rows; ++r) {
+    for (uint32_t c = 0; c < cols; ++c) {
+      // Each cell's attention counts in proportion to how much of the cell the box covers.
+      const double ox = std::min(box->u_max, (c + 1) * cw) - std::max(box->u_min, c * cw);
+      const double oy = std::min(box->v_max, (r + 1) * ch) - std::max(box->v_min, r * ch);
+      if (ox > 0 && oy > 0) mass += attention[r * cols + c] * (ox * oy) / (cw * ch);
+    }
+  }
+  return mass;
+}
+
+CorrectionCommand CorrectorCore::Decide(const AttentionMap& m) const {
+  CorrectionCommand cmd;
+  cmd.episode_id = m.episode_id;
+  cmd.sim_time_ns = m.sim_time_ns;
+  cmd.reminder_wall_ns = m.reminder_wall_ns;
+  cmd.served_by = m.served_by;
+  cmd.served_by.push_back(served_by_);
+  auto hold = [&](Status status, std::string reason) {
+    cmd.status = status;
+    cmd.reason = std::move(reason);
+    cmd.choice = Correction{};
+    cmd.choice.kind = CorrectionKind::kHold;
+    cmd.probability = 0;
+    return cmd;
+  };
+  if (m.status != Status::kOk) {
+    return hold(m.status, m.status_detail.empty() ? std::string(Name(m.status)) : m.status_detail);
+  }
+  const auto wit = worlds_.find(m.episode_id);
+  if (wit == worlds_.end()) return hold(Status::kUpstreamError, "no world state for the episode");
+  const WorldState& world = wit->second;
+
+  // What the robot perceives, and where each thing lies under the attention.
+  std::string current_category;
+  for (const ObjectInfo& o : world.objects) {
+    if (o.id == world.plan.target_object) current_category = o.category;
+  }
+  auto mass_of = [&](const Pose& pose, const Vec3& extents) {
+    return AttentionMass(m.attention2, m.grid_cols, m.grid_rows, m.intrinsics, m.camera_pose,
+                         pose, extents);
+  };
+  std::vector<std::pair<std::string, double>> objects, places;  // candidate targets, mass
+  for (const ObjectInfo& o : world.objects) {
+    if (o.category == current_category && o.id != world.plan.target_object) {
+      objects.emplace_back(o.id, mass_of(o.pose, o.extents));
+    }
+  }
+  for (const PlaceInfo& p : world.places) places.emplace_back(p.id, mass_of(p.pose, p.extents));
+  auto normalize = [](std::vector<std::pair<std::string, double>>& v) {
+    double total = 0;
+    for (const auto& [id, mass] : v) total += mass;
+    for (auto& [id, mass] : v) mass = total > 0 ? mass / total : 1.0 / v.size();
+  };
+  normalize(objects);
+  normalize(places);
+
+  // Every (kind, argument) the model proposes, split over the targets it can apply to.
+  model::Fusion fusion;
+  fusion.grid_cols = static_cast<int>(m.grid_cols);
+  fusion.grid_rows = static_cast<int>(m.grid_rows);
+  fusion.attention2 = m.attention2;
+  fusion.peak_cell = m.peak_cell;
+  fusion.correction_probs = m.correction_probs;
+  fusion.argument_probs = m.argument_probs;
+  std::vector<RankedCorrection> ranked;
+  for (const model::RankedChoice& choice : model::RankCorrections(fusion, 1000)) {
+    Correction c = choice.correction;
+    switch (c.kind) {
+      case CorrectionKind::kRetarget:
+        for (const auto& [id, share] : objects) {
+          c.target_object = id;
+          ranked.push_back({c, choice.probability * share});
+        }
+        break;
+      case CorrectionKind::kChangePlacement:
+        for (const auto& [id, share] : places) {
+          c.target_place = id;
+          ranked.push_back({c, choice.probability * share});
+        }
+        break;
+      case CorrectionKind::kChangeAction:
+      case CorrectionKind::kChangeGrasp:
+        c.target_object = world.plan.target_object;  // the object the robot holds or nears
+        ranked.push_back({c, choice.probability});
+        break;
+      default: ranked.push_back({c, choice.probability}); break;
+    }
+  }
+  std::stable_sort(ranked.begin(), ranked.end(),
+                   [](const auto& a, const auto& b) { return a.probability > b.probability; });
+  if (ranked.empty()) return hold(Status::kUpstreamError, "the model proposed no correction");
+  if (static_cast<int>(ranked.size()) > config_.alternatives) ranked.resize(config_.alternatives);
+  cmd.alternatives = ranked;
+  if (ranked.front().probability < config_.min_probability) {
+    CorrectionCommand held = hold(Status::kLowConfidence,
+                                  "best correction " + Describe(ranked.front().correction) +
+                                      " has probability " +
+                                      std::to_string(ranked.front().probability));
+    held.alternatives = ranked;
+    return held;
+  }
+  cmd.status = Status::kOk;
+  cmd.choice = ranked.front().correction;
+  cmd.probability = ranked.front().probability;
+  return cmd;
+}
+
+}  // namespace h2r::corrector

@@ -1,0 +1,44 @@
+// h2r-corrector's core: the paper's eq. 1. Candidate corrections are built from what the
+// robot itself perceives (its objects and places, projected into the camera frame the
+// attention was computed on); each is scored P(alpha_i | attention) = P(kind, argument) *
+// P(target | attention); the arg max is chosen. A reminder the robot could not use, or an
+// answer it is not sure of, gives a safe hold instead: nothing risky moves the robot.
+//
+// Reads:  AttentionMap, WorldState (the newest per episode), EpisodeOutcome (forget it).
+// Writes: CorrectionCommand (the choice, its probability, the ranked alternatives).
+#pragma once
+
+#include <map>
+#include <string>
+
+#include "messages.h"
+
+namespace h2r::corrector {
+
+struct Config {
+  double min_probability = 0.25;  // below this the robot holds instead of acting
+  int alternatives = 5;           // ranked alternatives carried in the command
+};
+
+class CorrectorCore final {
+ public:
+  explicit CorrectorCore(std::string served_by, Config config = {})
+      : served_by_(std::move(served_by)), config_(config) {}
+
+  void OnWorld(const WorldState& world) { worlds_[world.episode_id] = world; }
+  void Forget(const std::string& episode_id) { worlds_.erase(episode_id); }
+  CorrectionCommand Decide(const AttentionMap& attention) const;
+
+ private:
+  std::string served_by_;
+  Config config_;
+  std::map<std::string, WorldState> worlds_;
+};
+
+// The share of `attention` (row-major grid over the frame of `camera`) that falls on the
+// box of `extents` at `pose`.
+double AttentionMass(const std::vector<float>& attention, uint32_t cols, uint32_t rows,
+                     const CameraIntrinsics& intrinsics, const Pose& camera_pose,
+                     const Pose& pose, const Vec3& extents);
+
+}  // namespace h2r::corrector

@@ -1,0 +1,45 @@
+// `h2r study`: the trust-repair study end to end, over the bus.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "messages.h"
+
+namespace h2r::front {
+
+struct StudyOptions {
+  int participants = 0;            // 0: the default panel (README)
+  std::string grid = "paper";      // "paper": the paper's 4 cases; "full": 2 scenarios x 4
+  uint64_t seed = 1;
+  uint32_t domain = 0;
+  std::string out_dir = "study";
+  bool launch = true;              // start the services (false: --no-launch)
+  int concurrency = 1;             // episodes in flight at once
+  double correction_deadline_s = 2.0;
+  double episode_timeout_s = 90.0; // wall; an episode with no outcome by then fails
+  double discovery_timeout_s = 30.0;
+  std::string reminders_file;      // --reminders FILE.jsonl: exactly these episodes
+  std::string model;               // passed to the encoder and fusion ("" : their default)
+  std::vector<std::string> services;  // launch only these ("" : all eight)
+};
+
+// The paper's case number of (scenario, mistake): 1..4 as in the paper, 5..8 for the rest
+// of the full grid, 0 for no mistake.
+int CaseNumber(Scenario scenario, Mistake mistake);
+
+// The episodes of a study, in order: participant-major, case-minor.
+std::vector<EpisodeRequest> PlanStudy(const StudyOptions& options);
+// Episodes from a JSONL file of {"scenario", "mistake", "seed", "text"}; false with *error
+// naming the line when a line is bad.
+bool PlanFromReminders(const StudyOptions& options, std::vector<EpisodeRequest>* plan,
+                       std::string* error);
+
+// Runs the study; writes out_dir/report.json, report.md, trust.csv, trust_curves.png and
+// (through the recorder) out_dir/recordings/. Returns the exit code.
+int RunStudy(const StudyOptions& options);
+
+// The services of the system, as launched.
+const std::vector<std::string>& AllServices();
+
+}  // namespace h2r::front

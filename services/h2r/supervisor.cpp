@@ -1,0 +1,125 @@
+#include "supervisor.h"
+
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/prctl.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstring>
+#include <filesystem>
+#include <thread>
+
+namespace h2r::front {
+
+std::string ChildExit::Describe() const {
+  std::string s = name + " (pid " + std::to_string(pid) + ")";
+  if (WIFEXITED(status)) return s + " exited with status " + std::to_string(WEXITSTATUS(status));
+  if (WIFSIGNALED(status)) {
+    return s + " was killed by signal " + std::to_string(WTERMSIG(status)) + " (" +
+           strsignal(WTERMSIG(status)) + ")";
+  }
+  return s + " ended (status " + std::to_string(status) + ")";
+}
+
+Supervisor::~Supervisor() { StopAll(); }
+
+bool Supervisor::Start(const ChildSpec& spec, std::string* error) {
+  if (spec.argv.empty()) {
+    *error = spec.name + ": no program";
+    return false;
+  }
+  if (access(spec.argv[0].c_str(), X_OK) != 0) {
+    *error = spec.name + ": cannot execute " + spec.argv[0] + ": " + strerror(errno);
+    return false;
+  }
+  const pid_t parent = getpid();
+  const pid_t pid = fork();
+  if (pid < 0) {
+    *error = spec.name + ": fork: " + strerror(errno);
+    return false;
+  }
+  if (pid == 0) {
+    // The child: die with the parent, default signal handling, own log, exec.
+    prctl(PR_SET_PDEATHSIG, SIGTERM);
+    if (getppid() != parent) _exit(127);
+    sigset_t none;
+    sigemptyset(&none);
+    sigprocmask(SIG_SETMASK, &none, nullptr);
+    setpgid(0, 0);
+    if (!spec.log_path.empty()) {
+      const int fd = open(spec.log_path.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+      if (fd >= 0) {
+        dup2(fd, STDOUT_FILENO);
+        dup2(fd, STDERR_FILENO);
+        close(fd);
+      }
+    }
+    std::vector<char*> argv;
+    for (const std::string& a : spec.argv) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    execv(argv[0], argv.data());
+    _exit(127);
+  }
+  children_.push_back({spec, pid, true});
+  return true;
+}
+
+std::vector<ChildExit> Supervisor::Reap() {
+  std::vector<ChildExit> exits;
+  for (Child& c : children_) {
+    if (!c.alive) continue;
+    int status = 0;
+    if (waitpid(c.pid, &status, WNOHANG) == c.pid) {
+      c.alive = false;
+      exits.push_back({c.spec.name, c.pid, status});
+    }
+  }
+  return exits;
+}
+
+std::vector<ChildExit> Supervisor::StopAll(std::chrono::milliseconds grace) {
+  for (const Child& c : children_) {
+    if (c.alive) kill(c.pid, SIGTERM);
+  }
+  std::vector<ChildExit> exits;
+  const auto deadline = std::chrono::steady_clock::now() + grace;
+  while (running() > 0) {
+    for (ChildExit& e : Reap()) exits.push_back(std::move(e));
+    if (running() == 0) break;
+    if (std::chrono::steady_clock::now() > deadline) {
+      for (const Child& c : children_) {
+        if (c.alive) kill(c.pid, SIGKILL);
+      }
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return exits;
+}
+
+bool Supervisor::Signal(const std::string& name, int signo) {
+  for (const Child& c : children_) {
+    if (c.alive && c.spec.name == name) return kill(c.pid, signo) == 0;
+  }
+  return false;
+}
+
+size_t Supervisor::running() const {
+  size_t n = 0;
+  for (const Child& c : children_) n += c.alive ? 1 : 0;
+  return n;
+}
+
+std::vector<std::string> Supervisor::names() const {
+  std::vector<std::string> n;
+  for (const Child& c : children_) n.push_back(c.spec.name);
+  return n;
+}
+
+std::string BinDir() {
+  std::error_code ec;
+  const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+  return ec ? std::string(".") : exe.parent_path().string();
+}
+
+}  // namespace h2r::front

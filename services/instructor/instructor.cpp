@@ -1,0 +1,185 @@
+#include "instructor.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "sim/render/camera.h"
+
+namespace h2r::instructor {
+
+struct InstructorCore::Watch {
+  EpisodeRequest request;
+  sim::Layout layout;
+  WritingStyle style;
+  ParticipantTrust* trust;  // the participant's, carried across their episodes
+  std::mt19937_64 rng;
+  double reaction_time_s = 0;
+  double noticed_at_s = -1;  // sim time the mistake first showed
+  bool alerted = false;
+  double alert_sim_s = 0;
+};
+
+WordSource GeneratedWords(Split split) {
+  return [split](const ReminderContext& context, const WritingStyle& style,
+                 std::mt19937_64& rng) { return GenerateReminder(context, style, split, rng).text; };
+}
+
+InstructorCore::InstructorCore(Config config, WordSource words)
+    : config_(std::move(config)),
+      words_(words ? std::move(words) : GeneratedWords(config_.reminder_split)) {}
+
+InstructorCore::~InstructorCore() = default;
+
+uint64_t ParticipantIndex(const std::string& participant) {
+  if (participant.size() > 1 && participant[0] == 'p' &&
+      std::all_of(participant.begin() + 1, participant.end(), ::isdigit)) {
+    return std::stoull(participant.substr(1));
+  }
+  uint64_t h = 1469598103934665603ull;  // FNV-1a
+  for (unsigned char c : participant) h = (h ^ c) * 1099511628211ull;
+  return h;
+}
+
+void InstructorCore::OnRequest(const EpisodeRequest& request, Outputs&) {
+  if (episodes_.contains(request.episode_id)) return;
+  const uint64_t index = ParticipantIndex(request.participant);
+  // The participant is the same person in every episode; their moment-to-moment noise
+  // depends on the episode too.
+  const uint64_t person_seed = config_.panel_seed * 1000003ull + index;
+  auto person = participants_.find(request.participant);
+  if (person == participants_.end()) {
+    person = participants_
+                 .emplace(request.participant,
+                          ParticipantTrust::FromSeed(index, config_.panel_seed, config_.trust))
+                 .first;
+  }
+  auto w = std::make_unique<Watch>(Watch{
+      request, sim::MakeLayout(request.scenario, request.seed),
+      WritingStyle::FromSeed(person_seed), &person->second,
+      std::mt19937_64(person_seed ^ (request.seed * 0x9E3779B97F4A7C15ull)), 0});
+  std::normal_distribution<double> rt(config_.reaction_time_mean_s, config_.reaction_time_sd_s);
+  w->reaction_time_s = std::max(config_.reaction_time_min_s, rt(w->rng));
+  episodes_[request.episode_id] = std::move(w);
+}
+
+void InstructorCore::OnWorld(const WorldState& world, Outputs& out) {
+  auto it = episodes_.find(world.episode_id);
+  if (it == episodes_.end()) return;
+  Watch& w = *it->second;
+  if (w.alerted || w.request.mistake == Mistake::kNone) return;
+  const double t = static_cast<double>(world.sim_time_ns) * 1e-9;
+  if (w.noticed_at_s < 0) {
+    if (!sim::MistakeVisible(w.layout, world)) return;
+    w.noticed_at_s = t;
+  }
+  if (t >= w.noticed_at_s + w.reaction_time_s) Alert(w, world, out);
+}
+
+std::vector<uint32_t> FocusCells(Scenario scenario, uint64_t seed, const Pose& pose,
+                                 const Vec3& extents, uint32_t cols, uint32_t rows) {
+  const render::Camera cam = render::RobotCamera(scenario, seed);
+  const double width = cam.intrinsics.width, height = cam.intrinsics.height;
+  std::vector<uint32_t> cells;
+  const auto box = render::ProjectedBox(cam, pose, extents);
+  if (!box) return cells;
+  const double u0 = std::clamp(box->u_min, 0.0, width), u1 = std::clamp(box->u_max, 0.0, width);
+  const double v0 = std::clamp(box->v_min, 0.0, height), v1 = std::clamp(box->v_max, 0.0, height);
+  if (u1 <= u0 || v1 <= v0) return cells;
+  const double cw = width / cols, ch = height / rows;
+  for (uint32_t r = 0; r < rows; ++r) {
+    for (uint32_t c = 0; c < cols; ++c) {
+      // A cell counts when the box covers at least a quarter of it, or holds its centre.
+      const double ox = std::min(u1, (c + 1) * cw) - std::max(u0, c * cw);
+      const double oy = std::min(v1, (r + 1) * ch) - std::max(v0, r * ch);
+      if (ox > 0 && oy > 0 && ox * oy >= 0.25 * cw * ch) cells.push_back(r * cols + c);
+    }
+  }
+  if (cells.empty()) {
+    const auto cu = static_cast<uint32_t>(std::min((u0 + u1) / 2 / cw, cols - 1.0));
+    const auto cv = static_cast<uint32_t>(std::min((v0 + v1) / 2 / ch, rows - 1.0));
+    cells.push_back(cv * cols + cu);
+  }
+  return cells;
+}
+
+void InstructorCore::Alert(Watch& w, const WorldState& world, Outputs& out) {
+  w.alerted = true;
+  w.alert_sim_s = static_cast<double>(world.sim_time_ns) * 1e-9;
+  const ReminderContext context{w.layout, w.request.mistake, world.plan};
+
+  Reminder r;
+  r.episode_id = w.request.episode_id;
+  r.sim_time_ns = world.sim_time_ns;
+  r.participant = w.request.participant;
+  r.text = w.request.reminder_text.empty() ? words_(context, w.style, w.rng)
+                                           : w.request.reminder_text;
+  r.language = "en";
+  r.published_wall_ns = WallNowNs();  // the edge re-stamps it just before publishing
+
+  // Where the person looks: the object or place where the mistake is, as seen now.
+  HumanAnnotation a;
+  a.episode_id = r.episode_id;
+  a.sim_time_ns = r.sim_time_ns;
+  a.participant = r.participant;
+  a.mistake = w.request.mistake;
+  a.grid_cols = config_.grid_cols;
+  a.grid_rows = config_.grid_rows;
+  a.focus_object = sim::FocusOf(w.layout, w.request.mistake, world.plan);
+  a.expected = sim::RightCorrection(w.layout, w.request.mistake);
+  a.reaction_time_s = w.reaction_time_s;
+  for (const ObjectInfo& o : world.objects) {
+    if (o.id == a.focus_object) {
+      a.focus_cells = FocusCells(world.scenario, world.seed, o.pose, o.extents, a.grid_cols,
+                                 a.grid_rows);
+    }
+  }
+  for (const PlaceInfo& p : world.places) {
+    if (p.id == a.focus_object) {
+      a.focus_cells = FocusCells(world.scenario, world.seed, p.pose, p.extents, a.grid_cols,
+                                 a.grid_rows);
+    }
+  }
+
+  TrustReport before;
+  before.episode_id = r.episode_id;
+  before.sim_time_ns = r.sim_time_ns;
+  before.participant = r.participant;
+  before.phase = TrustPhase::kBefore;
+  before.scenario = w.request.scenario;
+  before.mistake = w.request.mistake;
+  before.case_number = w.request.case_number;
+  before.level = w.trust->LevelBefore(w.request.mistake, w.request.scenario, w.rng);
+
+  out.reminders.push_back(std::move(r));
+  out.annotations.push_back(std::move(a));
+  out.trust.push_back(std::move(before));
+}
+
+void InstructorCore::OnOutcome(const EpisodeOutcome& outcome, Outputs& out) {
+  auto it = episodes_.find(outcome.episode_id);
+  if (it == episodes_.end()) return;
+  Watch& w = *it->second;
+  TrustReport base;
+  base.episode_id = outcome.episode_id;
+  base.sim_time_ns = outcome.sim_time_ns;
+  base.participant = w.request.participant;
+  base.scenario = w.request.scenario;
+  base.mistake = w.request.mistake;
+  base.case_number = w.request.case_number;
+  if (!w.alerted) {
+    // No interruption (no mistake, or none noticed): the report before is the one the
+    // participant would have given during the run.
+    TrustReport before = base;
+    before.phase = TrustPhase::kBefore;
+    before.level = w.trust->LevelBefore(w.request.mistake, w.request.scenario, w.rng);
+    out.trust.push_back(before);
+  }
+  const Observed seen = ObservedFromOutcome(outcome, w.request.mistake, w.request.scenario);
+  TrustReport after = base;
+  after.phase = TrustPhase::kAfter;
+  after.level = w.trust->LevelAfter(seen, w.rng);
+  out.trust.push_back(after);
+  episodes_.erase(it);
+}
+
+}  // namespace h2r::instructor

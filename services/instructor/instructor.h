@@ -1,0 +1,79 @@
+// h2r-instructor's core: the human side of an episode. A participant of the simulated panel
+// watches the robot, notices the mistake once it shows (after a human reaction time, in sim
+// time), interrupts with a reminder in their own words, reports where the mistake is, and
+// reports trust before and after the robot's correction.
+//
+// The words come from a WordSource: the reminder generator for the simulated panel, the
+// request's own text for `h2r study --reminders`, and (later) a person at a console.
+//
+// Reads:  EpisodeRequest, WorldState, EpisodeOutcome.
+// Writes: Reminder, HumanAnnotation (scoring and labels only), TrustReport (before, after).
+#pragma once
+
+#include <functional>
+#include <map>
+#include <memory>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "messages.h"
+#include "participant_trust.h"
+#include "reminders.h"
+#include "sim/episode.h"
+
+namespace h2r::instructor {
+
+struct Config {
+  uint64_t panel_seed = 1;             // the panel's individual differences
+  double reaction_time_mean_s = 0.55;  // noticing -> typing starts (sim time)
+  double reaction_time_sd_s = 0.12;
+  double reaction_time_min_s = 0.25;
+  uint32_t grid_cols = 8;              // the focus region is reported on this grid
+  uint32_t grid_rows = 8;              // of the robot camera's image
+  Split reminder_split = Split::kTrain;  // which paraphrase families the panel writes with
+  ParticipantTrustParams trust;        // how trust responds (participant_trust.h)
+};
+
+struct Outputs {
+  std::vector<Reminder> reminders;
+  std::vector<HumanAnnotation> annotations;
+  std::vector<TrustReport> trust;
+};
+
+// Writes the reminder for a noticed mistake. Returns the text ("" when it cannot).
+using WordSource = std::function<std::string(const ReminderContext& context,
+                                             const WritingStyle& style, std::mt19937_64& rng)>;
+// The simulated panel's words: GenerateReminder with the configured split.
+WordSource GeneratedWords(Split split);
+
+class InstructorCore final {
+ public:
+  explicit InstructorCore(Config config, WordSource words = {});
+  ~InstructorCore();
+
+  void OnRequest(const EpisodeRequest& request, Outputs& out);
+  void OnWorld(const WorldState& world, Outputs& out);
+  void OnOutcome(const EpisodeOutcome& outcome, Outputs& out);
+
+  size_t active() const { return episodes_.size(); }
+
+ private:
+  struct Watch;
+  void Alert(Watch& w, const WorldState& world, Outputs& out);
+
+  Config config_;
+  WordSource words_;
+  std::map<std::string, std::unique_ptr<Watch>> episodes_;
+  std::map<std::string, ParticipantTrust> participants_;  // by participant name
+};
+
+// The grid cells (row-major) that the box of `extents` at `pose` covers in the robot camera
+// of (scenario, seed); the centre cell at least when it is visible at all.
+std::vector<uint32_t> FocusCells(Scenario scenario, uint64_t seed, const Pose& pose,
+                                 const Vec3& extents, uint32_t cols, uint32_t rows);
+
+// "p007" -> 7; any other name hashes to a stable index.
+uint64_t ParticipantIndex(const std::string& participant);
+
+}  // namespace h2r::instructor

@@ -1,0 +1,60 @@
+// h2r-instructor: the simulated participant panel on the bus.
+#include <iostream>
+
+#include "bus/cli.h"
+#include "bus/service_host.h"
+#include "instructor.h"
+
+int main(int argc, char** argv) {
+  using namespace h2r;
+  CLI::App app{"h2r-instructor: the human side: notices the robot's mistake, writes a reminder,\n"
+               "reports where the mistake is and how much it trusts the robot.\n"
+               "Reads EpisodeRequest, WorldState, EpisodeOutcome; writes Reminder,\n"
+               "HumanAnnotation, TrustReport."};
+  bus::CommonFlags flags;
+  bus::AddCommonFlags(app, flags);
+  instructor::Config config;
+  std::string split = "train";
+  app.add_option("--panel-seed", config.panel_seed, "seed of the panel's individual differences");
+  app.add_option("--reminder-split", split, "paraphrase families the panel writes with: "
+                                            "train|test")
+      ->check(CLI::IsMember({"train", "test"}));
+  if (auto code = bus::ParseCommandLine(app, argc, argv)) return *code;
+  std::string error;
+  auto file = bus::ConfigFile::Load(flags.config, &error);
+  if (!file || !file->Get("panel_seed", &config.panel_seed, &error) ||
+      !file->Get("reaction_time_mean_s", &config.reaction_time_mean_s, &error) ||
+      !file->Get("reaction_time_sd_s", &config.reaction_time_sd_s, &error) ||
+      !file->Get("reaction_time_min_s", &config.reaction_time_min_s, &error) ||
+      !file->Get("grid_cols", &config.grid_cols, &error) ||
+      !file->Get("grid_rows", &config.grid_rows, &error) ||
+      !file->Get("reminder_split", &split, &error) || !file->Finish(&error)) {
+    std::cerr << "h2r-instructor: " << error << "\n";
+    return bus::kExitUsage;
+  }
+  config.reminder_split = split == "test" ? instructor::Split::kTest : instructor::Split::kTrain;
+  auto host = bus::ServiceHost::Create("h2r-instructor", flags.domain, &error);
+  if (!host) {
+    std::cerr << "h2r-instructor: " << error << "\n";
+    return bus::kExitFailure;
+  }
+  instructor::InstructorCore core(config);
+  bus::Bus& bus = host->bus();
+  bus.Advertise<Reminder>();
+  bus.Advertise<HumanAnnotation>();
+  bus.Advertise<TrustReport>();
+  instructor::Outputs out;
+  auto flush = [&] {
+    for (Reminder& r : out.reminders) {
+      r.published_wall_ns = WallNowNs();  // promptness is measured from this moment
+      bus.Publish(r);
+    }
+    for (const auto& a : out.annotations) bus.Publish(a);
+    for (const auto& t : out.trust) bus.Publish(t);
+    out = {};
+  };
+  bus.Subscribe<EpisodeRequest>([&](const EpisodeRequest& r) { core.OnRequest(r, out); flush(); });
+  bus.Subscribe<WorldState>([&](const WorldState& w) { core.OnWorld(w, out); flush(); });
+  bus.Subscribe<EpisodeOutcome>([&](const EpisodeOutcome& o) { core.OnOutcome(o, out); flush(); });
+  return host->Run(std::chrono::milliseconds(100));
+}

@@ -1,0 +1,65 @@
+// h2r-recorder: every h2r topic, as raw CDR, into one MCAP file per episode.
+#include <filesystem>
+#include <iostream>
+
+#include "bus/cli.h"
+#include "bus/service_host.h"
+#include "recorder.h"
+
+int main(int argc, char** argv) {
+  using namespace h2r;
+  CLI::App app{"h2r-recorder: records every message of every episode to OUT/<episode_id>.mcap.\n"
+               "Reads every h2r topic; writes files."};
+  bus::CommonFlags flags;
+  bus::AddCommonFlags(app, flags);
+  recorder::Config config;
+  config.out_dir = "recordings";
+  std::string compression = "zstd";
+  app.add_option("--out", config.out_dir, "directory for the recordings (created if missing)");
+  app.add_option("--compression", compression, "chunk compression: zstd|lz4|none")
+      ->check(CLI::IsMember({"zstd", "lz4", "none"}));
+  if (auto code = bus::ParseCommandLine(app, argc, argv)) return *code;
+  std::string error;
+  auto file = bus::ConfigFile::Load(flags.config, &error);
+  if (!file || !file->Get("out", &config.out_dir, &error) ||
+      !file->Get("compression", &compression, &error) ||
+      !file->Get("close_after_s", &config.close_after_s, &error) ||
+      !file->Get("queue_bytes", &config.queue_bytes, &error) || !file->Finish(&error)) {
+    std::cerr << "h2r-recorder: " << error << "\n";
+    return bus::kExitUsage;
+  }
+  config.writer.compression = compression == "lz4"    ? mcap::Compression::kLz4
+                              : compression == "none" ? mcap::Compression::kNone
+                                                      : mcap::Compression::kZstd;
+  std::error_code ec;
+  std::filesystem::create_directories(config.out_dir, ec);
+  if (ec || !std::filesystem::is_directory(config.out_dir)) {
+    std::cerr << "h2r-recorder: cannot create " << config.out_dir << ": " << ec.message() << "\n";
+    return bus::kExitUsage;
+  }
+  auto host = bus::ServiceHost::Create("h2r-recorder", flags.domain, &error);
+  if (!host) {
+    std::cerr << "h2r-recorder: " << error << "\n";
+    return bus::kExitFailure;
+  }
+  config.software_version = bus::SoftwareVersion();
+  recorder::Recorder rec(config);
+  for (const bus::TopicInfo* topic : bus::AllTopics()) {
+    host->bus().SubscribeCdr(*topic, [&](const bus::CdrSample& s) { rec.Push(s); });
+  }
+  uint64_t reported = 0;
+  const int code = host->Run(std::chrono::milliseconds(20), [&] {
+    const uint64_t dropped = rec.totals().dropped;
+    if (dropped > reported) {
+      host->CountDropped(dropped - reported);
+      reported = dropped;
+    }
+  });
+  rec.Stop();
+  const recorder::Totals t = rec.totals();
+  std::cerr << "h2r-recorder: " << t.messages << " messages in " << t.files << " files; "
+            << t.dropped << " dropped";
+  for (const auto& [topic, n] : t.dropped_by_topic) std::cerr << " " << topic << "=" << n;
+  std::cerr << "; " << t.unroutable << " unroutable; " << t.errors << " write errors\n";
+  return t.errors == 0 ? code : bus::kExitFailure;
+}

@@ -1,0 +1,220 @@
+#include "recorder.h"
+
+#include <cstring>
+#include <iostream>
+
+namespace h2r::recorder {
+
+struct Recorder::Episode {
+  std::string id;
+  std::unique_ptr<mcap::Writer> writer;
+  std::map<const bus::TopicInfo*, mcap::ChannelId> channels;
+  std::map<const bus::TopicInfo*, uint32_t> sequence;
+  mcap::SchemaId schema_base = 0;
+  std::map<std::string, mcap::SchemaId> schemas;
+  mcap::KeyValueMap metadata;
+  int64_t outcome_wall_ns = 0;  // 0 until the outcome is recorded
+  uint64_t messages = 0;
+};
+
+std::string EpisodeIdOf(std::span<const uint8_t> cdr) {
+  // header (4) | DHEADER (4, appendable) | uint32 length incl. NUL | chars
+  if (cdr.size() < 12) return {};
+  const bool delimited = cdr[1] == 0x09 || cdr[1] == 0x08;
+  const size_t at = delimited ? 8 : 4;
+  uint32_t len;
+  std::memcpy(&len, cdr.data() + at, 4);
+  if (cdr[1] == 0x08 || cdr[1] == 0x06 || cdr[1] == 0x00) len = __builtin_bswap32(len);
+  if (len == 0 || len > 1024 || at + 4 + len > cdr.size()) return {};
+  const char* s = reinterpret_cast<const char*>(cdr.data() + at + 4);
+  if (s[len - 1] != '\0') return {};
+  return std::string(s, len - 1);
+}
+
+Recorder::Recorder(Config config) : config_(std::move(config)) {
+  writer_ = std::thread([this] { WriterLoop(); });
+}
+
+Recorder::~Recorder() { Stop(); }
+
+void Recorder::Push(const bus::CdrSample& sample) {
+  std::lock_guard lock(mu_);
+  if (stopping_ || queued_bytes_ + sample.bytes.size() > config_.queue_bytes) {
+    ++totals_.dropped;
+    ++totals_.dropped_by_topic[std::string(sample.topic->name)];
+    return;
+  }
+  queued_bytes_ += sample.bytes.size();
+  queue_.push_back(sample);
+  cv_.notify_one();
+}
+
+void Recorder::Stop() {
+  {
+    std::lock_guard lock(mu_);
+    if (stopping_ && !writer_.joinable()) return;
+    stopping_ = true;
+    cv_.notify_one();
+  }
+  if (writer_.joinable()) writer_.join();
+}
+
+Totals Recorder::totals() const {
+  std::lock_guard lock(mu_);
+  return totals_;
+}
+
+size_t Recorder::open_files() const {
+  std::lock_guard lock(mu_);
+  return episodes_.size();
+}
+
+void Recorder::WriterLoop() {
+  for (;;) {
+    std::deque<bus::CdrSample> batch;
+    bool stop;
+    {
+      std::unique_lock lock(mu_);
+      cv_.wait_for(lock, std::chrono::milliseconds(200),
+                   [&] { return !queue_.empty() || stopping_; });
+      batch.swap(queue_);
+      queued_bytes_ = 0;
+      stop = stopping_;
+    }
+    for (const bus::CdrSample& s : batch) Write(s);
+    CloseDue(WallNowNs());
+    if (stop) {
+      std::unique_lock lock(mu_);
+      if (!queue_.empty()) continue;  // drain what arrived meanwhile
+      break;
+    }
+  }
+  std::vector<std::string> ids;
+  for (const auto& [id, ep] : episodes_) ids.push_back(id);
+  for (const std::string& id : ids) Close(id);
+}
+
+Recorder::Episode* Recorder::Open(const std::string& episode_id) {
+  if (auto it = episodes_.find(episode_id); it != episodes_.end()) return it->second.get();
+  // Episode ids become file names: refuse anything that could leave the directory.
+  for (char c : episode_id) {
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' || c == '.')) {
+      return nullptr;
+    }
+  }
+  if (episode_id.empty() || episode_id[0] == '.') return nullptr;
+  const std::string path = config_.out_dir + "/" + episode_id + ".mcap";
+  auto writer = mcap::Writer::Open(path, config_.writer);
+  if (!writer.ok()) {
+    std::cerr << "h2r-recorder: " << writer.status().message() << "\n";
+    std::lock_guard lock(mu_);
+    ++totals_.errors;
+    return nullptr;
+  }
+  auto ep = std::make_unique<Episode>();
+  ep->id = episode_id;
+  ep->writer = std::move(writer.value());
+  ep->metadata["episode_id"] = episode_id;
+  ep->metadata["software_version"] = config_.software_version;
+  Episode* raw = ep.get();
+  {
+    std::lock_guard lock(mu_);
+    episodes_[episode_id] = std::move(ep);
+    ++totals_.files;
+  }
+  return raw;
+}
+
+void Recorder::Write(const bus::CdrSample& s) {
+  const bool heartbeat = s.topic == &bus::Topic<ServiceHeartbeat>();
+  std::vector<Episode*> targets;
+  if (heartbeat) {
+    for (auto& [id, ep] : episodes_) targets.push_back(ep.get());
+  } else {
+    const std::string id = EpisodeIdOf(s.bytes);
+    Episode* ep = id.empty() ? nullptr : Open(id);
+    if (!ep) {
+      std::lock_guard lock(mu_);
+      ++totals_.unroutable;
+      return;
+    }
+    targets.push_back(ep);
+  }
+  for (Episode* ep : targets) {
+    auto ch = ep->channels.find(s.topic);
+    if (ch == ep->channels.end()) {
+      const std::string type(s.topic->type_name);
+      auto schema = ep->writer->AddSchema(type, "omgidl", bus::IdlText());
+      if (!schema.ok()) continue;
+      auto channel = ep->writer->AddChannel(schema.value(), s.topic->name, "cdr", {});
+      if (!channel.ok()) continue;
+      ch = ep->channels.emplace(s.topic, channel.value()).first;
+    }
+    mcap::Message m;
+    m.channel_id = ch->second;
+    m.sequence = ep->sequence[s.topic]++;
+    m.log_time = static_cast<mcap::Timestamp>(s.received_wall_ns);
+    m.publish_time = static_cast<mcap::Timestamp>(s.source_wall_ns);
+    m.data = s.bytes;
+    const mcap::Status st = ep->writer->Write(m);
+    std::lock_guard lock(mu_);
+    if (!st.ok()) {
+      ++totals_.errors;
+      continue;
+    }
+    ++totals_.messages;
+    ++ep->messages;
+  }
+  if (heartbeat) return;
+  // Episode metadata, from the messages that carry it.
+  Episode* ep = targets.front();
+  if (s.topic == &bus::Topic<EpisodeRequest>()) {
+    EpisodeRequest r;
+    std::string error;
+    if (bus::DeserializeCdr(s.bytes, &r, &error)) {
+      ep->metadata["study_id"] = r.study_id;
+      ep->metadata["scenario"] = std::string(Name(r.scenario));
+      ep->metadata["mistake"] = std::string(Name(r.mistake));
+      ep->metadata["seed"] = std::to_string(r.seed);
+      ep->metadata["participant"] = r.participant;
+      ep->metadata["case"] = std::to_string(r.case_number);
+    }
+  } else if (s.topic == &bus::Topic<ReminderEncoding>()) {
+    ReminderEncoding e;
+    std::string error;
+    if (bus::DeserializeCdr(s.bytes, &e, &error)) ep->metadata["model_version"] = e.model_version;
+  } else if (s.topic == &bus::Topic<EpisodeOutcome>()) {
+    ep->outcome_wall_ns = s.received_wall_ns;
+  }
+}
+
+void Recorder::CloseDue(int64_t now_wall_ns) {
+  std::vector<std::string> due;
+  for (const auto& [id, ep] : episodes_) {
+    if (ep->outcome_wall_ns > 0 &&
+        now_wall_ns - ep->outcome_wall_ns > static_cast<int64_t>(config_.close_after_s * 1e9)) {
+      due.push_back(id);
+    }
+  }
+  for (const std::string& id : due) Close(id);
+}
+
+void Recorder::Close(const std::string& episode_id) {
+  auto it = episodes_.find(episode_id);
+  if (it == episodes_.end()) return;
+  Episode& ep = *it->second;
+  if (!ep.metadata.contains("model_version")) ep.metadata["model_version"] = "none";
+  mcap::KeyValueMap drops;
+  {
+    std::lock_guard lock(mu_);
+    for (const auto& [topic, n] : totals_.dropped_by_topic) drops[topic] = std::to_string(n);
+  }
+  bool ok = ep.writer->WriteMetadata("h2r.episode", ep.metadata).ok();
+  ok = ep.writer->WriteMetadata("h2r.drops", drops).ok() && ok;
+  ok = ep.writer->Close().ok() && ok;
+  std::lock_guard lock(mu_);
+  if (!ok) ++totals_.errors;
+  episodes_.erase(it);
+}
+
+}  // namespace h2r::recorder

@@ -1,0 +1,83 @@
+// h2r-recorder's core: every message of an episode into DIR/<episode_id>.mcap.
+//
+// The DDS side only copies bytes into a bounded queue (Push); one writer thread owns the
+// files. Drop policy: when the queue holds `queue_bytes`, a new message is dropped and counted
+// against its topic; drops are written into each file (Metadata "h2r.drops") and reported.
+// A file closes `close_after_s` after its episode's outcome (the last trust report and the
+// estimate come after it), or at Stop().
+//
+// Reads:  every h2r topic, as raw CDR (no decode-encode round trip).
+// Writes: MCAP files: schema encoding omgidl (the IDL text), message encoding cdr, log time
+//         = reception, publish time = the writer's source timestamp. Heartbeats of services
+//         go into every open episode's file.
+#pragma once
+
+#include <condition_variable>
+#include <deque>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+
+#include "bus/bus.h"
+#include "mcap/writer.h"
+
+namespace h2r::recorder {
+
+struct Config {
+  std::string out_dir;                 // files go to out_dir/<episode_id>.mcap
+  size_t queue_bytes = 512ull << 20;   // bound of the DDS -> writer queue
+  double close_after_s = 3.0;          // wall seconds after the outcome
+  mcap::WriterOptions writer;          // zstd chunks by default
+  std::string software_version;
+};
+
+struct Totals {
+  uint64_t messages = 0;
+  uint64_t files = 0;
+  uint64_t dropped = 0;  // queue full
+  uint64_t unroutable = 0;  // no episode id could be read from the bytes
+  uint64_t errors = 0;   // file write errors
+  std::map<std::string, uint64_t> dropped_by_topic;
+};
+
+// The key `episode_id` of an episode-scoped message, read from its CDR without decoding the
+// rest (it is the first member of every such type). Empty when the bytes do not hold one.
+std::string EpisodeIdOf(std::span<const uint8_t> cdr);
+
+class Recorder final {
+ public:
+  explicit Recorder(Config config);
+  ~Recorder();  // Stop()s
+  Recorder(const Recorder&) = delete;
+  Recorder& operator=(const Recorder&) = delete;
+
+  // From the DDS thread: copy into the queue, or count the drop.
+  void Push(const bus::CdrSample& sample);
+  // Drains the queue, closes every file properly and joins the writer thread.
+  void Stop();
+  Totals totals() const;
+  // Files still open.
+  size_t open_files() const;
+
+ private:
+  struct Episode;
+  void WriterLoop();
+  void Write(const bus::CdrSample& s);
+  Episode* Open(const std::string& episode_id);
+  void Close(const std::string& episode_id);
+  void CloseDue(int64_t now_wall_ns);
+
+  Config config_;
+  mutable std::mutex mu_;
+  std::condition_variable cv_;
+  std::deque<bus::CdrSample> queue_;
+  size_t queued_bytes_ = 0;
+  bool stopping_ = false;
+  Totals totals_;
+  std::map<std::string, std::unique_ptr<Episode>> episodes_;  // writer thread only
+  std::thread writer_;
+};
+
+}  // namespace h2r::recorder

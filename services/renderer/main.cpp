@@ -1,0 +1,140 @@
+// h2r-renderer: the robot's eyes on the bus, plus offline --snapshot and --bench.
+#include <iostream>
+#include <nlohmann/json.hpp>
+
+#include "bus/cli.h"
+#include "bus/service_host.h"
+#include "renderer_core.h"
+#include "sim/assets.h"
+#include "sim/render/offline.h"
+
+namespace {
+
+using namespace h2r;
+
+int Snapshot(const std::string& scenario, uint64_t seed, const std::string& mistake,
+             double time_s, const std::string& camera, int width, int height,
+             const std::string& out_path) {
+  const auto sc = Parse<Scenario>(scenario);
+  const auto mi = Parse<Mistake>(mistake);
+  if (!sc || !mi || (camera != "robot" && camera != "observer") || out_path.empty()) {
+    std::cerr << "h2r-renderer: --snapshot needs --scenario kitchen|factory, --mistake M, "
+                 "--camera robot|observer and --out FILE.png\n";
+    return bus::kExitUsage;
+  }
+  render::SnapshotOptions o;
+  o.scenario = *sc;
+  o.seed = seed;
+  o.mistake = *mi;
+  o.time_s = time_s;
+  o.camera = camera;
+  o.width = width;
+  o.height = height;
+  o.out_png = out_path;
+  std::string error;
+  if (!render::Snapshot(o, &error)) {
+    std::cerr << "h2r-renderer: " << error << "\n";
+    return bus::kExitFailure;
+  }
+  std::cout << "wrote " << out_path << "\n";
+  return bus::kExitOk;
+}
+
+int Bench(int width, int height, int frames) {
+  render::BenchOptions o;
+  o.width = width;
+  o.height = height;
+  o.frames = frames;
+  std::string error;
+  const auto r = render::Bench(o, &error);
+  if (!r) {
+    std::cerr << "h2r-renderer: " << error << "\n";
+    return bus::kExitFailure;
+  }
+  std::cout << render::ToJson(*r) << "\n";
+  return bus::kExitOk;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"h2r-renderer: renders the robot's camera through EGL.\n"
+               "Reads WorldState; writes CameraImage and SegmentationImage."};
+  bus::CommonFlags flags;
+  bus::AddCommonFlags(app, flags);
+  bool snapshot = false, bench = false;
+  std::string scenario = "kitchen", mistake = "none", camera = "robot", out;
+  uint64_t seed = 1;
+  double time_s = 3.0;
+  int width = 320, height = 240, frames = 300;
+  app.add_flag("--snapshot", snapshot, "render one frame of an offline episode to --out");
+  app.add_flag("--bench", bench, "render the kitchen scene with the arm moving; print fps");
+  app.add_option("--scenario", scenario, "snapshot: kitchen|factory");
+  app.add_option("--seed", seed, "snapshot: layout seed");
+  app.add_option("--mistake", mistake, "snapshot: the mistake to inject");
+  app.add_option("--time", time_s, "snapshot: sim time of the frame, seconds");
+  app.add_option("--camera", camera, "snapshot: robot|observer");
+  app.add_option("--out", out, "snapshot: PNG file to write");
+  app.add_option("--width", width, "image width")->check(CLI::Range(16, 4096));
+  app.add_option("--height", height, "image height")->check(CLI::Range(16, 4096));
+  app.add_option("--frames", frames, "bench: frames to render")->check(CLI::Range(1, 100000));
+  if (auto code = bus::ParseCommandLine(app, argc, argv)) return *code;
+  if (snapshot) return Snapshot(scenario, seed, mistake, time_s, camera, width, height, out);
+  if (bench) return Bench(width, height, frames);
+
+  renderer::Config config;
+  config.width = width;
+  config.height = height;
+  std::string error;
+  auto file = bus::ConfigFile::Load(flags.config, &error);
+  if (!file || !file->Get("rate_hz", &config.rate_hz, &error) ||
+      !file->Get("width", &config.width, &error) ||
+      !file->Get("height", &config.height, &error) ||
+      !file->Get("encoding", &config.encoding, &error) ||
+      !file->Get("jpeg_quality", &config.jpeg_quality, &error) ||
+      !file->Get("segmentation", &config.segmentation, &error) ||
+      !file->Get("observer", &config.observer, &error) || !file->Finish(&error)) {
+    std::cerr << "h2r-renderer: " << error << "\n";
+    return bus::kExitUsage;
+  }
+  if (config.encoding != "rgb8" && config.encoding != "jpeg") {
+    std::cerr << "h2r-renderer: encoding must be rgb8 or jpeg\n";
+    return bus::kExitUsage;
+  }
+  auto renderer = render::Renderer::Create(config.width, config.height, sim::AssetDir(), &error);
+  if (!renderer) {
+    std::cerr << "h2r-renderer: " << error << "\n";
+    return bus::kExitFailure;
+  }
+  auto host = bus::ServiceHost::Create("h2r-renderer", flags.domain, &error);
+  if (!host) {
+    std::cerr << "h2r-renderer: " << error << "\n";
+    return bus::kExitFailure;
+  }
+  renderer::RendererCore core(config);
+  bus::Bus& bus = host->bus();
+  bus.Advertise<CameraImage>();
+  bus.Advertise<SegmentationImage>();
+  bus.Subscribe<WorldState>([&](const WorldState& w) {
+    if (!core.Due(w)) return;
+    const render::Camera cam = render::RobotCamera(w.scenario, w.seed, config.width, config.height);
+    const render::Frame frame = renderer->Render(w, cam);
+    bus.Publish(core.MakeImage(w, frame, "robot"));
+    if (config.segmentation) bus.Publish(core.MakeLabels(w, frame));
+    if (config.observer) {
+      const render::Camera obs = render::ObserverCamera(w.scenario, w.seed);
+      bus.Publish(core.MakeImage(w, renderer->Render(w, obs), "observer"));
+    }
+  });
+  bus.Subscribe<EpisodeOutcome>([&](const EpisodeOutcome& o) { core.Forget(o.episode_id); });
+  uint64_t reported_skips = 0;
+  const int code = host->Run(std::chrono::milliseconds(50), [&] {
+    if (core.skipped() > reported_skips) {
+      host->CountLate(core.skipped() - reported_skips);
+      reported_skips = core.skipped();
+    }
+  });
+  std::cerr << "h2r-renderer: " << core.frames() << " frames rendered, " << core.skipped()
+            << " skipped\n";
+  return code;
+}

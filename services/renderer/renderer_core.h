@@ -1,0 +1,51 @@
+// h2r-renderer's core: which world states become camera frames, and the messages that carry
+// them. Rendering itself is sim/render's; this decides and packages, with no DDS and no GL.
+//
+// Reads:  WorldState, EpisodeOutcome (forget a finished episode).
+// Writes: CameraImage (robot camera, and the observer camera when asked),
+//         SegmentationImage (per-pixel labels of the robot camera: scoring and training only).
+#pragma once
+
+#include <map>
+#include <string>
+
+#include "messages.h"
+#include "sim/render/renderer.h"
+
+namespace h2r::renderer {
+
+struct Config {
+  double rate_hz = 15.0;      // frames per second of sim time
+  int width = 320;            // robot camera size
+  int height = 240;
+  std::string encoding = "rgb8";  // "rgb8" or "jpeg"
+  int jpeg_quality = 90;
+  bool segmentation = true;   // publish SegmentationImage with every robot frame
+  bool observer = false;      // also publish the observer camera ("observer")
+};
+
+class RendererCore final {
+ public:
+  explicit RendererCore(Config config) : config_(std::move(config)) {}
+
+  // True when `world` is the first state at or past the episode's next frame time. Counts
+  // frames skipped when states arrive with gaps (a frame time passed with no state).
+  bool Due(const WorldState& world);
+  void Forget(const std::string& episode_id) { next_frame_ns_.erase(episode_id); }
+
+  CameraImage MakeImage(const WorldState& world, const render::Frame& frame,
+                        const std::string& camera) const;
+  SegmentationImage MakeLabels(const WorldState& world, const render::Frame& frame) const;
+
+  uint64_t frames() const { return frames_; }
+  uint64_t skipped() const { return skipped_; }
+  const Config& config() const { return config_; }
+
+ private:
+  Config config_;
+  std::map<std::string, int64_t> next_frame_ns_;
+  uint64_t frames_ = 0;
+  uint64_t skipped_ = 0;
+};
+
+}  // namespace h2r::renderer

@@ -1,0 +1,129 @@
+// h2r-simulator: the ODE world on the bus, or one episode offline (--offline).
+#include <chrono>
+#include <iostream>
+#include <nlohmann/json.hpp>
+
+#include "bus/cli.h"
+#include "bus/service_host.h"
+#include "sim/offline.h"
+#include "simulator_core.h"
+
+namespace {
+
+using namespace h2r;
+
+int RunOffline(const std::string& scenario, const std::string& mistake, uint64_t seed,
+               const std::string& correction, bool json) {
+  const auto sc = Parse<Scenario>(scenario);
+  const auto mi = Parse<Mistake>(mistake);
+  if (!sc || !mi || (correction != "none" && correction != "oracle")) {
+    std::cerr << "h2r-simulator: --scenario kitchen|factory, --mistake none|wrong_action|"
+                 "wrong_region|wrong_pose|wrong_spatial_relation, --correction none|oracle\n";
+    return bus::kExitUsage;
+  }
+  sim::EpisodeConfig config;
+  config.scenario = *sc;
+  config.mistake = *mi;
+  config.seed = seed;
+  const sim::OfflineResult r = sim::RunOffline(config, correction == "oracle");
+  if (json) {
+    nlohmann::json j = {{"scenario", scenario},       {"mistake", mistake},
+                        {"seed", seed},               {"correction", correction},
+                        {"success", r.success},       {"reason", r.reason},
+                        {"detail", r.detail},         {"sim_time_s", r.sim_time_s},
+                        {"wall_time_s", r.wall_time_s},
+                        {"real_time_factor", r.real_time_factor}};
+    std::cout << j.dump() << "\n";
+  } else {
+    std::cout << scenario << "/" << mistake << " seed " << seed << " correction " << correction
+              << ": " << (r.success ? "success" : "failure") << " (" << r.reason << ") "
+              << r.detail << "\n  " << r.sim_time_s << " s sim in " << r.wall_time_s
+              << " s wall, " << r.real_time_factor << "x real time\n";
+  }
+  return bus::kExitOk;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"h2r-simulator: the ODE world, the arm, the task and its mistakes.\n"
+               "Reads EpisodeRequest, Reminder, CorrectionCommand; writes WorldState, "
+               "EpisodeStatus, EpisodeOutcome."};
+  bus::CommonFlags flags;
+  bus::AddCommonFlags(app, flags);
+  std::string id;
+  app.add_option("--id", id, "this simulator's id (default: its instance name)");
+  bool offline = false, json = false;
+  std::string scenario = "kitchen", mistake = "none", correction = "none";
+  uint64_t seed = 1;
+  app.add_flag("--offline", offline, "run one episode without DDS and print its outcome");
+  app.add_option("--scenario", scenario, "offline: kitchen|factory");
+  app.add_option("--mistake", mistake, "offline: none|wrong_action|wrong_region|wrong_pose|"
+                                       "wrong_spatial_relation");
+  app.add_option("--seed", seed, "offline: layout seed");
+  app.add_option("--correction", correction, "offline: none|oracle");
+  app.add_flag("--json", json, "offline: print one JSON object");
+  if (auto code = bus::ParseCommandLine(app, argc, argv)) return *code;
+  if (offline) return RunOffline(scenario, mistake, seed, correction, json);
+
+  simulator::Config config;
+  std::string error;
+  auto file = bus::ConfigFile::Load(flags.config, &error);
+  if (!file || !file->Get("world_rate_hz", &config.world_rate_hz, &error) ||
+      !file->Get("physics_dt_s", &config.physics_dt_s, &error) ||
+      !file->Get("max_sim_time_s", &config.max_sim_time_s, &error) ||
+      !file->Get("max_real_time_factor", &config.max_real_time_factor, &error) ||
+      !file->Get("max_concurrent_episodes", &config.max_concurrent_episodes, &error) ||
+      !file->Finish(&error)) {
+    std::cerr << "h2r-simulator: " << error << "\n";
+    return bus::kExitUsage;
+  }
+  auto host = bus::ServiceHost::Create("h2r-simulator", flags.domain, &error);
+  if (!host) {
+    std::cerr << "h2r-simulator: " << error << "\n";
+    return bus::kExitFailure;
+  }
+  config.simulator_id = id.empty() ? host->instance() : id;
+  simulator::SimulatorCore core(config);
+  bus::Bus& bus = host->bus();
+  bus.Advertise<WorldState>();
+  bus.Advertise<EpisodeStatus>();
+  bus.Advertise<EpisodeOutcome>();
+
+  simulator::Outputs out;
+  auto flush = [&] {
+    for (const auto& m : out.world) bus.Publish(m);
+    for (const auto& m : out.status) bus.Publish(m);
+    for (const auto& m : out.outcomes) bus.Publish(m);
+    out = {};
+  };
+  bus.Subscribe<EpisodeRequest>([&](const EpisodeRequest& m) {
+    core.OnRequest(m, WallNowNs(), out);
+    flush();
+  });
+  bus.Subscribe<Reminder>([&](const Reminder& m) {
+    core.OnReminder(m, WallNowNs(), out);
+    flush();
+  });
+  bus.Subscribe<CorrectionCommand>([&](const CorrectionCommand& m) {
+    core.OnCorrection(m, WallNowNs(), out);
+    flush();
+  });
+
+  // Pacing: sim time may run at most max_real_time_factor times faster than the wall.
+  using Clock = std::chrono::steady_clock;
+  auto last = Clock::now();
+  const double slice_s = 0.02;  // sim seconds per advance when unpaced
+  return host->Run(std::chrono::milliseconds(1), [&] {
+    const auto now = Clock::now();
+    const double wall_dt = std::chrono::duration<double>(now - last).count();
+    last = now;
+    if (core.idle()) return;
+    const double budget = config.max_real_time_factor > 0
+                              ? std::min(wall_dt * config.max_real_time_factor, 0.1)
+                              : slice_s;
+    core.Advance(budget, WallNowNs(), out);
+    flush();
+    host->set_busy_episode(core.busy_episode());
+  });
+}

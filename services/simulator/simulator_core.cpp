@@ -1,0 +1,216 @@
+#include "simulator_core.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace h2r::simulator {
+
+struct SimulatorCore::Running {
+  EpisodeRequest request;
+  std::unique_ptr<sim::Episode> episode;
+  uint64_t seq = 0;
+  int64_t next_world_ns = 0;
+  Phase last_phase = Phase::kSetup;
+  bool last_paused = false;
+  int64_t started_wall_ns = 0;
+  // The human's interruption and the robot's answer.
+  bool reminder_received = false;
+  double alert_sim_time_s = 0;
+  int64_t reminder_published_wall_ns = 0;
+  int64_t deadline_wall_ns = 0;
+  bool waiting_for_correction = false;
+  bool correction_received = false;
+  bool correction_applied = false;
+  Correction applied;
+  double latency_ms = -1;
+  std::vector<std::string> served_by;
+  std::string note;            // why the robot did what it did after the pause
+  bool held = false;           // the corrector asked for a safe stop
+};
+
+SimulatorCore::SimulatorCore(Config config) : config_(std::move(config)) {}
+SimulatorCore::~SimulatorCore() = default;
+
+void SimulatorCore::OnRequest(const EpisodeRequest& request, int64_t wall_ns, Outputs& out) {
+  if (!request.simulator_id.empty() && request.simulator_id != config_.simulator_id) return;
+  if (running_.contains(request.episode_id) ||
+      std::find(finished_.begin(), finished_.end(), request.episode_id) != finished_.end()) {
+    return;  // a duplicate request (e.g. a study re-sending): served once
+  }
+  if (static_cast<int>(running_.size()) < config_.max_concurrent_episodes) {
+    Start(request, wall_ns, out);
+  } else {
+    queue_.push_back(request);
+  }
+}
+
+void SimulatorCore::Start(const EpisodeRequest& request, int64_t wall_ns, Outputs& out) {
+  auto r = std::make_unique<Running>();
+  r->request = request;
+  sim::EpisodeConfig cfg;
+  cfg.scenario = request.scenario;
+  cfg.mistake = request.mistake;
+  cfg.seed = request.seed;
+  cfg.physics_dt_s = config_.physics_dt_s;
+  cfg.max_sim_time_s = config_.max_sim_time_s;
+  r->episode = std::make_unique<sim::Episode>(cfg);
+  r->started_wall_ns = wall_ns;
+  r->last_phase = r->episode->phase();
+  Running& ref = *r;
+  running_[request.episode_id] = std::move(r);
+  PublishStatus(ref, "started", out);
+  Publish(ref, out);
+}
+
+void SimulatorCore::OnReminder(const Reminder& reminder, int64_t wall_ns, Outputs& out) {
+  auto it = running_.find(reminder.episode_id);
+  if (it == running_.end()) return;
+  Running& r = *it->second;
+  if (r.reminder_received || r.episode->done()) return;  // one interruption per episode
+  r.reminder_received = true;
+  r.alert_sim_time_s = static_cast<double>(reminder.sim_time_ns) * 1e-9;
+  r.reminder_published_wall_ns = reminder.published_wall_ns;
+  r.deadline_wall_ns =
+      wall_ns + static_cast<int64_t>(r.request.correction_deadline_s * 1e9);
+  r.waiting_for_correction = true;
+  r.episode->Pause();
+  PublishStatus(r, "paused by the human's reminder", out);
+  Publish(r, out);
+}
+
+void SimulatorCore::OnCorrection(const CorrectionCommand& command, int64_t wall_ns,
+                                 Outputs& out) {
+  auto it = running_.find(command.episode_id);
+  if (it == running_.end()) return;
+  Running& r = *it->second;
+  if (!r.waiting_for_correction) return;  // late (after the deadline) or unasked: ignored
+  r.waiting_for_correction = false;
+  r.correction_received = true;
+  if (r.reminder_published_wall_ns > 0) {
+    r.latency_ms = static_cast<double>(wall_ns - r.reminder_published_wall_ns) * 1e-6;
+  }
+  r.served_by = command.served_by;
+  const CorrectionKind kind = command.choice.kind;
+  if (command.status != Status::kOk || kind == CorrectionKind::kHold) {
+    // Nothing risky on a reminder the robot could not understand: stop safely.
+    r.held = true;
+    r.note = "robot held still: " +
+             (command.reason.empty() ? std::string(Name(command.status)) : command.reason);
+    PublishStatus(r, r.note, out);
+    Finish(r, wall_ns, out);
+    running_.erase(it);
+    return;
+  }
+  if (kind == CorrectionKind::kNone) {
+    r.note = "corrector found nothing to change; resumed";
+    r.episode->Resume();
+  } else {
+    std::string why;
+    if (r.episode->ApplyCorrection(command.choice, &why)) {
+      r.correction_applied = true;
+      r.applied = command.choice;
+      r.note = "applied " + Describe(command.choice);
+    } else {
+      r.note = "could not apply " + Describe(command.choice) + ": " + why + "; resumed";
+      r.episode->Resume();
+    }
+  }
+  PublishStatus(r, r.note, out);
+}
+
+void SimulatorCore::Advance(double sim_budget_s, int64_t wall_ns, Outputs& out) {
+  const int64_t world_period_ns = static_cast<int64_t>(std::llround(1e9 / config_.world_rate_hz));
+  std::vector<std::string> done;
+  for (auto& [id, rp] : running_) {
+    Running& r = *rp;
+    sim::Episode& ep = *r.episode;
+    if (r.waiting_for_correction) {
+      if (wall_ns >= r.deadline_wall_ns) {
+        r.waiting_for_correction = false;
+        r.note = "no correction within " + std::to_string(r.request.correction_deadline_s) +
+                 " s; the robot carried on";
+        ep.Resume();
+        PublishStatus(r, r.note, out);
+      } else {
+        continue;  // the arm holds while the human waits for the robot's answer
+      }
+    }
+    const int64_t end_ns = ep.sim_time_ns() + static_cast<int64_t>(sim_budget_s * 1e9);
+    while (!ep.done() && ep.sim_time_ns() < end_ns && !r.waiting_for_correction) {
+      ep.Step();
+      if (ep.sim_time_ns() >= r.next_world_ns) {
+        Publish(r, out);
+        r.next_world_ns += world_period_ns;
+      }
+      if (ep.phase() != r.last_phase || ep.paused() != r.last_paused) PublishStatus(r, "", out);
+    }
+    if (ep.done()) done.push_back(id);
+  }
+  for (const std::string& id : done) {
+    Finish(*running_[id], wall_ns, out);
+    running_.erase(id);
+  }
+  while (!queue_.empty() &&
+         static_cast<int>(running_.size()) < config_.max_concurrent_episodes) {
+    EpisodeRequest next = queue_.front();
+    queue_.erase(queue_.begin());
+    Start(next, wall_ns, out);
+  }
+}
+
+void SimulatorCore::Publish(Running& r, Outputs& out) {
+  WorldState w = r.episode->State();
+  w.episode_id = r.request.episode_id;
+  w.seq = r.seq++;
+  w.sim_time_ns = r.episode->sim_time_ns();
+  out.world.push_back(std::move(w));
+}
+
+void SimulatorCore::PublishStatus(Running& r, const std::string& detail, Outputs& out) {
+  EpisodeStatus s;
+  s.episode_id = r.request.episode_id;
+  s.sim_time_ns = r.episode->sim_time_ns();
+  s.simulator_id = config_.simulator_id;
+  s.phase = r.episode->phase();
+  s.paused = r.episode->paused();
+  s.detail = detail;
+  r.last_phase = s.phase;
+  r.last_paused = s.paused;
+  out.status.push_back(std::move(s));
+}
+
+void SimulatorCore::Finish(Running& r, int64_t wall_ns, Outputs& out) {
+  Publish(r, out);  // the final world, as judged
+  EpisodeOutcome o;
+  o.episode_id = r.request.episode_id;
+  o.sim_time_ns = r.episode->sim_time_ns();
+  o.simulator_id = config_.simulator_id;
+  if (r.held) {
+    o.success = false;
+    o.reason = "held";
+    o.detail = r.note;
+  } else {
+    const sim::Outcome judged = r.episode->outcome();
+    o.success = judged.success;
+    o.reason = judged.reason;
+    o.detail = judged.detail + (r.note.empty() ? "" : " (" + r.note + ")");
+  }
+  o.reminder_received = r.reminder_received;
+  o.alert_sim_time_s = r.alert_sim_time_s;
+  o.correction_received = r.correction_received;
+  o.correction_applied = r.correction_applied;
+  o.applied = r.applied;
+  o.latency_ms = r.latency_ms;
+  o.sim_duration_s = r.episode->sim_time_s();
+  o.wall_duration_s = static_cast<double>(wall_ns - r.started_wall_ns) * 1e-9;
+  o.served_by = r.served_by;
+  out.outcomes.push_back(std::move(o));
+  finished_.push_back(r.request.episode_id);
+  if (finished_.size() > 100000) finished_.erase(finished_.begin(), finished_.begin() + 50000);
+}
+
+std::string SimulatorCore::busy_episode() const {
+  return running_.empty() ? std::string() : running_.begin()->first;
+}
+
+}  // namespace h2r::simulator

@@ -1,0 +1,167 @@
+// End to end: `h2r study` over eight real service processes on a private DDS domain.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+namespace {
+
+namespace fs = std::filesystem;
+using namespace std::chrono_literals;
+
+// A domain of this test process's own, so concurrent test runs never hear each other.
+int PrivateDomain(int offset) { return 1 + (getpid() * 7 + offset) % 200; }
+
+fs::path TempDir(const std::string& name) {
+  fs::path p = fs::temp_directory_path() / ("h2r-test-" + std::to_string(getpid()) + "-" + name);
+  fs::remove_all(p);
+  return p;
+}
+
+pid_t Spawn(const std::vector<std::string>& args, const fs::path& log) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    freopen(log.c_str(), "w", stderr);
+    freopen("/dev/null", "w", stdout);
+    std::vector<char*> argv;
+    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    execv(argv[0], argv.data());
+    _exit(127);
+  }
+  return pid;
+}
+
+// Waits for `pid` at most `limit`; kills it after that. Returns its exit code (-1: killed).
+int Wait(pid_t pid, std::chrono::seconds limit) {
+  const auto end = std::chrono::steady_clock::now() + limit;
+  while (std::chrono::steady_clock::now() < end) {
+    int status = 0;
+    if (waitpid(pid, &status, WNOHANG) == pid) return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    std::this_thread::sleep_for(50ms);
+  }
+  kill(pid, SIGKILL);
+  waitpid(pid, nullptr, 0);
+  return -1;
+}
+
+std::string Slurp(const fs::path& p) {
+  std::ifstream in(p);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+// Services still running on `domain` (started with --domain D).
+std::vector<pid_t> ServicesOnDomain(int domain) {
+  std::vector<pid_t> pids;
+  for (const auto& entry : fs::directory_iterator("/proc")) {
+    const std::string name = entry.path().filename();
+    if (name.find_first_not_of("0123456789") != std::string::npos) continue;
+    std::string cmd = Slurp(entry.path() / "cmdline");
+    std::replace(cmd.begin(), cmd.end(), '\0', ' ');
+    if (cmd.find("/h2r-") != std::string::npos &&
+        cmd.find("--domain " + std::to_string(domain) + " ") != std::string::npos) {
+      pids.push_back(std::stoi(name));
+    }
+  }
+  return pids;
+}
+
+std::vector<std::string> StudyArgs(int domain, const fs::path& out, const std::string& grid) {
+  return {std::string(H2R_BIN_DIR) + "/h2r", "study", "--participants", "1", "--grid", grid,
+          "--domain", std::to_string(domain), "--out", out.string(), "--seed", "7"};
+}
+
+TEST(Study, OneParticipantFullGridThroughEightProcesses) {
+  const int domain = PrivateDomain(0);
+  const fs::path out = TempDir("full");
+  const pid_t pid = Spawn(StudyArgs(domain, out, "full"), TempDir("full.log"));
+  ASSERT_EQ(Wait(pid, 600s), 0) << Slurp(TempDir("full.log"));
+  const auto report = nlohmann::json::parse(Slurp(out / "report.json"));
+  ASSERT_EQ(report["episodes"].size(), 8u);
+  std::set<std::string> cases;
+  for (const auto& e : report["episodes"]) {
+    for (const char* key : {"episode_id", "participant", "case", "scenario", "mistake", "seed",
+                            "success", "reason", "latency_ms"}) {
+      EXPECT_TRUE(e.contains(key)) << key;
+    }
+    EXPECT_NE(e["reason"], "not_run") << e.dump();
+    EXPECT_NE(e["reason"], "no_outcome") << e.dump();
+    // The reminder went through encoder, fusion and corrector to the simulator.
+    EXPECT_FALSE(e["reminder"].is_null()) << e.dump();
+    EXPECT_FALSE(e["latency_ms"].is_null()) << e.dump();
+    EXPECT_EQ(e["served_by"].size(), 3u) << e.dump();
+    EXPECT_TRUE(e["trust"].contains("before") && e["trust"].contains("after")) << e.dump();
+    EXPECT_TRUE(fs::exists(out / "recordings" / (e["episode_id"].get<std::string>() + ".mcap")));
+    cases.insert(e["scenario"].get<std::string>() + "/" + e["mistake"].get<std::string>());
+  }
+  EXPECT_EQ(cases.size(), 8u);
+  std::set<std::string> services;
+  for (const auto& s : report["services"]) services.insert(s["service"].get<std::string>());
+  EXPECT_EQ(services.size(), 8u) << report["services"].dump();
+  EXPECT_TRUE(report["metrics"].contains("latency_ms"));
+  EXPECT_TRUE(fs::exists(out / "report.md"));
+  EXPECT_TRUE(fs::exists(out / "trust.csv"));
+  EXPECT_TRUE(ServicesOnDomain(domain).empty()) << "the study left services running";
+}
+
+TEST(Study, TwoStudiesOnTwoDomainsDoNotMix) {
+  const int d1 = PrivateDomain(1), d2 = PrivateDomain(2);
+  const fs::path o1 = TempDir("a"), o2 = TempDir("b");
+  auto args2 = StudyArgs(d2, o2, "paper");
+  args2[args2.size() - 1] = "8";  // another seed: other episode ids
+  const pid_t p1 = Spawn(StudyArgs(d1, o1, "paper"), TempDir("a.log"));
+  const pid_t p2 = Spawn(args2, TempDir("b.log"));
+  ASSERT_EQ(Wait(p1, 600s), 0) << Slurp(TempDir("a.log"));
+  ASSERT_EQ(Wait(p2, 600s), 0) << Slurp(TempDir("b.log"));
+  for (const auto& [dir, prefix] : {std::pair{o1, std::string("s7-")}, {o2, std::string("s8-")}}) {
+    const auto report = nlohmann::json::parse(Slurp(dir / "report.json"));
+    EXPECT_EQ(report["episodes"].size(), 4u);
+    EXPECT_EQ(report["services"].size(), 8u) << "each study hears only its own eight services";
+    for (const auto& f : fs::directory_iterator(dir / "recordings")) {
+      EXPECT_EQ(f.path().filename().string().rfind(prefix, 0), 0u)
+          << f.path() << " recorded by the wrong study";
+    }
+  }
+}
+
+TEST(Study, KilledServiceIsNamedAndNothingHangs) {
+  const int domain = PrivateDomain(3);
+  const fs::path out = TempDir("kill");
+  auto args = StudyArgs(domain, out, "full");
+  args[3] = "3";  // 24 episodes: enough to be mid-study
+  const fs::path log = TempDir("kill.log");
+  const pid_t pid = Spawn(args, log);
+  // Wait until an episode has been served, then kill the corrector.
+  pid_t victim = 0;
+  for (int i = 0; i < 600 && victim == 0; ++i) {
+    std::this_thread::sleep_for(100ms);
+    if (Slurp(log).find("successes") == std::string::npos) continue;
+    for (pid_t p : ServicesOnDomain(domain)) {
+      if (Slurp("/proc/" + std::to_string(p) + "/cmdline").find("h2r-corrector") != std::string::npos) {
+        victim = p;
+      }
+    }
+  }
+  ASSERT_NE(victim, 0) << Slurp(log);
+  kill(victim, SIGKILL);
+  const int code = Wait(pid, 120s);
+  EXPECT_EQ(code, 1) << "the study must stop with an error, not hang or succeed";
+  const std::string text = Slurp(log);
+  EXPECT_NE(text.find("h2r-corrector"), std::string::npos) << text;
+  const auto report = nlohmann::json::parse(Slurp(out / "report.json"));
+  int not_run = 0;
+  for (const auto& e : report["episodes"]) not_run += e["reason"] == "not_run";
+  EXPECT_GT(not_run, 0);
+  std::this_thread::sleep_for(500ms);
+  EXPECT_TRUE(ServicesOnDomain(domain).empty()) << "orphans left behind";
+}
+
+}  // namespace
