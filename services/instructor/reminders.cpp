@@ -13,6 +13,10 @@ namespace {
 
 // Two positions closer than this along an axis are not told apart by "left", "nearest", ...
 constexpr double kMargin = 0.04;
+// Objects within this lateral distance of each other stand in one column (a grid's column);
+// the next column must be at least kColumnGap away.
+constexpr double kColumn = 0.03;
+constexpr double kColumnGap = 0.06;
 // A landmark ("the cup next to the pitcher") is used only this close to the target.
 constexpr double kLandmarkRange = 0.25;
 constexpr int kMaxDepth = 12;  // template nesting guard
@@ -315,6 +319,7 @@ const std::vector<Family>& Frames() {
       {"f_action_pick", kTr, false, true, M::kWrongAction,
        {"{P}{do} ~ [don't|do not] [push|shove] the {n} [around|along|across the table]",
         "{P}{do} instead of pushing {it}"}},
+      {"x_action_plain", kTr, true, true, M::kWrongAction, {"{P}{do}", "{P}just {do}"}},
       {"x_action_question", kTe, true, true, M::kWrongAction,
        {"why are you [pushing|shoving] {it}? ~ {P}{do}",
         "what are you doing? ~ {P}{do}, don't push"}},
@@ -327,6 +332,8 @@ const std::vector<Family>& Frames() {
       {"f_action_lift", kTe, false, true, M::kWrongAction,
        {"{P}[lift|pick up] the {n} [rather than pushing|instead of sliding] it",
         "{P}{do} ~ no sliding"}},
+      {"x_action_how", kTe, true, true, M::kWrongAction,
+       {"that's not how you do it ~ {P}{do}", "[use the gripper|use your hand] ~ {P}{do}"}},
       // ---- wrong region
       {"x_region_contrast", kTr, true, true, M::kWrongRegion,
        {"[no no|no|nope] ~ [not that one|wrong {n}|not that {n}] ~ {ref}",
@@ -340,6 +347,7 @@ const std::vector<Family>& Frames() {
       {"f_region_defect", kTr, false, true, M::kWrongRegion,
        {"{H}that {n} is fine ~ the [bad|defective|faulty] one is {ref}",
         "not that one, it's [fine|good] ~ {P}{do}"}},
+      {"x_region_plain", kTr, true, true, M::kWrongRegion, {"{ref}", "{P}{do}"}},
       {"x_region_other", kTe, true, true, M::kWrongRegion,
        {"the other {n}! ~ {ref}", "{P}[go for|use|switch to] {ref} instead"}},
       {"x_region_question", kTe, true, true, M::kWrongRegion,
@@ -351,6 +359,8 @@ const std::vector<Family>& Frames() {
       {"f_region_reject", kTe, false, true, M::kWrongRegion,
        {"you're [picking|grabbing|going for] a good {n} ~ the one to reject is {ref}",
         "[leave that one|that one's ok] ~ {P}{do}, it's the defective one"}},
+      {"x_region_instead", kTe, true, true, M::kWrongRegion,
+       {"[I didn't mean that one|not the one I wanted] ~ {ref}", "{ref}, not that one"}},
       // ---- wrong pose
       {"x_pose_contrast", kTr, true, true, M::kWrongPose,
        {"[careful|watch out] ~ you're [holding|grabbing] {it} {badgrip} ~ {P}{hold}",
@@ -362,6 +372,7 @@ const std::vector<Family>& Frames() {
       {"f_pose_teeth", kTr, false, true, M::kWrongPose,
        {"don't [hold|grab] the {n} {badgrip} ~ {P}{hold}",
         "[that grip|holding it {badgrip}] will make it slip ~ {P}{hold}"}},
+      {"x_pose_plain", kTr, true, true, M::kWrongPose, {"{P}{hold}", "{hold}(, please)"}},
       {"x_pose_grip", kTe, true, true, M::kWrongPose,
        {"[wrong grip|bad grip|that grip is wrong] ~ {P}[hold|grab|grip] {it} {fix} instead",
         "{H}you need a different grip ~ {P}{hold}"}},
@@ -373,6 +384,8 @@ const std::vector<Family>& Frames() {
       {"f_pose_slip", kTe, false, true, M::kWrongPose,
        {"[that won't hold|it won't hold like that] ~ {P}[pick it up|take it] {fix}",
         "{H}the {n} is going to [slip|fall] ~ {P}{hold}"}},
+      {"x_pose_change", kTe, true, true, M::kWrongPose,
+       {"[change|adjust|fix] your grip ~ {P}{hold}", "{H}you should hold {it} {fix}"}},
       // ---- wrong spatial relation
       {"k_place_side", kTr, true, false, M::kWrongSpatialRelation,
        {"{wrongplace} ~ {P}{put}", "{P}{put} ~ {wrongplace}"}},
@@ -438,6 +451,10 @@ struct Description {
   bool colour = false, shape = false, size = false, kind = false;  // intrinsic attributes
   enum class Rel { kNone, kPosition, kOrdinal, kLandmark } rel = Rel::kNone;
   Direction direction = Direction::kLeft;  // kPosition; kLeft/kRight for kOrdinal
+  // kPosition in two steps: the column on `direction`'s side, then the one in it nearest or
+  // furthest ("the gear on your left closest to me").
+  bool has_depth = false;
+  Direction depth = Direction::kNearMe;
   int ordinal = 0;                         // kOrdinal: 1-based from `direction`'s side
   const Entity* landmark = nullptr;        // kLandmark
   // -1 / +1: the target is the smaller / larger of two sharing its other attributes; -2 / +2:
@@ -483,6 +500,27 @@ bool RelationHolds(const std::vector<const Entity*>& set, const Entity& target,
   switch (d.rel) {
     case Description::Rel::kNone: return set.size() == 1;
     case Description::Rel::kPosition: {
+      if (d.has_depth) {
+        double top = -1e9;
+        for (const Entity* e : set) top = std::max(top, Score(e->p, d.direction, v));
+        std::vector<const Entity*> column;
+        for (const Entity* e : set) {
+          const double s = Score(e->p, d.direction, v);
+          if (s >= top - kColumn) {
+            column.push_back(e);
+          } else if (s > top - kColumnGap) {
+            return false;  // no clear column
+          }
+        }
+        if (column.size() < 2 || std::find(column.begin(), column.end(), &target) == column.end()) {
+          return false;  // a lone column needs no depth; the target must stand in it
+        }
+        const double t = Score(target.p, d.depth, v);
+        for (const Entity* e : column) {
+          if (e != &target && Score(e->p, d.depth, v) > t - kMargin) return false;
+        }
+        return true;
+      }
       const double t = Score(target.p, d.direction, v);
       if (set.size() == 1) {
         // Only an absolute side reads true for a lone object ("the blue cup on your left").
@@ -545,6 +583,18 @@ std::vector<Description> Candidates(const Entity& target, const std::vector<cons
     const bool lateral = d == Direction::kLeft || d == Direction::kRight;
     r.weight = style.prefer_position * (lateral ? 1.0 : 0.5);
     relational.push_back(r);
+  }
+  for (Direction d : {Direction::kLeft, Direction::kRight}) {
+    for (Direction depth : {Direction::kNearMe, Direction::kFarFromMe, Direction::kNearYou,
+                            Direction::kFarFromYou}) {
+      Description r;
+      r.rel = Description::Rel::kPosition;
+      r.direction = d;
+      r.has_depth = true;
+      r.depth = depth;
+      r.weight = style.prefer_position * 0.4;
+      relational.push_back(r);
+    }
   }
   for (Direction d : {Direction::kLeft, Direction::kRight}) {
     for (int k = 1; k <= 4; ++k) {
@@ -856,7 +906,13 @@ std::string Writer::Render(const Description& d, const Entity& t, std::string_vi
   const bool ordinal = d.rel == Description::Rel::kOrdinal;
   // The relational phrase after the noun.
   std::string rel;
-  if (d.rel == Description::Rel::kPosition) rel = PositionPhrase(d.direction);
+  if (d.rel == Description::Rel::kPosition) {
+    rel = PositionPhrase(d.direction);
+    if (d.has_depth) {
+      const std::string depth = PositionPhrase(d.depth);
+      rel = train ? rel + " " + depth : depth + ", " + rel;  // "on your left closest to me"
+    }
+  }
   if (d.rel == Description::Rel::kLandmark) {
     rel = std::string(train ? Pick({"next to ", "next to ", "near "}, rng_)
                             : Pick({"by ", "beside ", "closest to "}, rng_)) +

@@ -471,23 +471,28 @@ std::vector<std::string> Resolve(const std::string& text, const sim::Layout& lay
     if (best) out.push_back(best->id);
     return out;
   };
-  for (size_t i = 0; i + 1 < t.size(); ++i) {
-    if ((t[i] == "your" || t[i] == "my") && (t[i + 1] == "left" || t[i + 1] == "right")) {
-      return extreme([&](const Thing& x) { return lateral(x, t[i], t[i + 1]); });
-    }
-  }
-  // Distance to the speaker (+x) or the robot (-x).
+  // Distance to the speaker (+x) or the robot (-x): the sign of x that is "more".
+  double depth = 0;
   for (const auto& [phrase, sign] : std::vector<std::pair<std::string, double>>{
            {"closest to me", 1},       {"nearest me", 1},          {"nearest to me", 1},
            {"in front of me", 1},      {"furthest from me", -1},   {"farthest from me", -1},
            {"farthest away from me", -1}, {"closest to you", -1},  {"nearest you", -1},
            {"nearest to you", -1},     {"furthest from you", 1},   {"farthest from you", 1},
            {"farthest away from you", 1}}) {
-    if (Has(t, phrase)) {
-      const double s = sign;
-      return extreme([&](const Thing& x) { return s * x.p.x; });
+    if (Has(t, phrase)) depth = sign;
+  }
+  for (size_t i = 0; i + 1 < t.size(); ++i) {
+    if ((t[i] == "your" || t[i] == "my") && (t[i + 1] == "left" || t[i + 1] == "right")) {
+      auto side = [&](const Thing& x) { return lateral(x, t[i], t[i + 1]); };
+      if (depth == 0) return extreme(side);
+      // "on your left closest to me": the column furthest to that side, then along x.
+      double top = -1e9;
+      for (const Thing& x : c) top = std::max(top, side(x));
+      keep([&](const Thing& x) { return side(x) >= top - 0.03; });
+      return extreme([&](const Thing& x) { return depth * x.p.x; });
     }
   }
+  if (depth != 0) return extreme([&](const Thing& x) { return depth * x.p.x; });
   // A landmark of another category.
   for (size_t i = 0; i < t.size(); ++i) {
     size_t j = i;
@@ -704,6 +709,44 @@ TEST(Reminders, SharedColourNeedsAnotherAttribute) {
     }
     EXPECT_EQ(Resolve(r.clean_text, k, "cup"), std::vector<std::string>{"cup_2"}) << r.text;
   }
+}
+
+// Six identical gears in a 2 x 3 grid: a corner gear can only be named by its column and row
+// ("the gear on your left closest to me"); a middle one cannot be named at all.
+TEST(Reminders, GridCornersNeedColumnAndRow) {
+  sim::Layout f = Factory();
+  f.objects.clear();
+  for (int i = 0; i < 6; ++i) {
+    const double x = 0.45 + (i / 3 == 0 ? -0.058 : 0.058) + 0.003 * (i % 2);
+    const double y = (i % 3 - 1) * 0.105 - 0.004 * (i % 2);
+    f.objects.push_back(Obj("gear_" + std::to_string(i), "gear", "silver", "gear", "medium", x, y));
+  }
+  std::mt19937_64 rng(29);
+  WritingStyle s;
+  s.typo_rate = 0;
+  int corners = 0;
+  for (int target : {0, 2, 3, 5}) {
+    f.truth.target_object = "gear_" + std::to_string(target);
+    for (int i = 0; i < 100; ++i) {
+      s.viewpoint = i % 2 ? Viewpoint::kRobot : Viewpoint::kPerson;
+      const GeneratedReminder r = GenerateReminder(Ctx(f, Mistake::kWrongRegion), s,
+                                                   i % 3 ? Split::kTrain : Split::kTest, rng);
+      ASSERT_TRUE(r.error.empty()) << r.error;
+      // Colour or size may be added (true but no help): position is what names it.
+      ASSERT_FALSE(r.attributes.empty());
+      EXPECT_EQ(r.attributes.front(), AttributeKind::kPosition);
+      EXPECT_EQ(Resolve(r.clean_text, f, "gear"), std::vector<std::string>{f.truth.target_object})
+          << r.clean_text;
+      const std::vector<std::string> t = Tokens(r.clean_text);
+      corners += (Has(t, "left") || Has(t, "right")) && (Has(t, "me") || Has(t, "you"));
+    }
+  }
+  EXPECT_EQ(corners, 400);
+  f.truth.target_object = "gear_1";  // the middle of the far row
+  const GeneratedReminder r =
+      GenerateReminder(Ctx(f, Mistake::kWrongRegion), s, Split::kTrain, rng);
+  EXPECT_TRUE(r.text.empty());
+  EXPECT_NE(r.error.find("gear_1"), std::string::npos);
 }
 
 // wrong_spatial_relation: every "your/my left/right" names the true side of the plate, and the
