@@ -150,9 +150,14 @@ Status Writer::Write(const Message& message) {
 
 Status Writer::FlushChunk() {
   if (chunk_.empty()) return Status::Ok();
-  // Compress, then write Chunk record and its Message Index records back to back.
-  Status s = compressor_.Compress(chunk_, &compressed_);
-  if (!s.ok()) return s;
+  // Compress (uncompressed chunks are written from the buffer as is), then write the Chunk
+  // record and its Message Index records back to back.
+  Status s;
+  std::span<const uint8_t> records = chunk_;
+  if (compressor_.compression() != Compression::kNone) {
+    if (s = compressor_.Compress(chunk_, &compressed_); !s.ok()) return s;
+    records = compressed_;
+  }
   Chunk chunk;
   chunk.message_start_time = chunk_start_;
   chunk.message_end_time = chunk_end_;
@@ -165,14 +170,14 @@ Status Writer::FlushChunk() {
   index.message_end_time = chunk_end_;
   index.chunk_start_offset = file_offset_;
   index.compression = chunk.compression;
-  index.compressed_size = compressed_.size();
+  index.compressed_size = records.size();
   index.uncompressed_size = chunk_.size();
 
   scratch_.clear();
-  AppendChunkPrefix(chunk, compressed_.size(), &scratch_);
-  index.chunk_length = scratch_.size() + compressed_.size();
+  AppendChunkPrefix(chunk, records.size(), &scratch_);
+  index.chunk_length = scratch_.size() + records.size();
   if (s = WriteBytes(scratch_); !s.ok()) return s;
-  if (s = WriteBytes(compressed_); !s.ok()) return s;
+  if (s = WriteBytes(records); !s.ok()) return s;
 
   scratch_.clear();
   for (auto& [channel, entries] : chunk_index_) {
