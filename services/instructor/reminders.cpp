@@ -202,7 +202,10 @@ const std::vector<ShapeWords>& Shapes() {
        {"mug"}},
       {{"tumbler"}, {"tall"}, {}, {"tumbler", "glass"}},
       {{"no handle", "plain", "without handle", "handleless"}, {"plain"}, {"no handle"}, {}},
-      {{"cylinder", "cylindrical", "straight"}, {"straight", "cylindrical"}, {"straight sides"}, {}},
+      {{"cylinder", "cylindrical", "straight"},
+       {"straight", "cylindrical"},
+       {"straight sides"},
+       {}},
       {{"tapered", "cone", "conical"}, {"tapered"}, {"sloped sides"}, {}},
   };
   return k;
@@ -775,6 +778,12 @@ class Writer {
   std::string LandmarkName(const Entity& e);
   std::string Side(bool robot_left);  // "your left" / "my right" for a world side
   bool Fill(std::string* error);
+  // The template's clauses expanded, filled, punctuated: one line of text.
+  std::string Compose(std::string_view tmpl, bool urgent);
+  // Words as typed: articles dropped by terse writers, casing.
+  std::vector<std::string> Surface(const std::string& text);
+  // One slip in the colour word the description used; false when there is none.
+  bool MisspellColour(std::vector<std::string>* words);
 
   const ReminderContext& ctx_;
   const WritingStyle& style_;
@@ -1238,6 +1247,132 @@ bool Writer::Fill(std::string* error) {
   return false;
 }
 
+// Lower-case letters of `w` only: "Blue!" -> "blue".
+std::string Letters(std::string_view w) {
+  std::string out;
+  for (char ch : w) {
+    if (std::isalpha(static_cast<unsigned char>(ch))) {
+      out.push_back(static_cast<char>(std::tolower(static_cast<unsigned char>(ch))));
+    }
+  }
+  return out;
+}
+
+bool EndsSentence(char c) { return c == '.' || c == '!' || c == '?'; }
+
+std::string Writer::Compose(std::string_view tmpl, bool urgent) {
+  // Split into clauses at '~'; some writers reorder them.
+  std::vector<std::string_view> clauses;
+  size_t start = 0;
+  for (size_t j = 0; j <= tmpl.size(); ++j) {
+    if (j == tmpl.size() || tmpl[j] == '~') {
+      clauses.push_back(tmpl.substr(start, j - start));
+      start = j + 1;
+    }
+  }
+  if (clauses.size() > 1 && Chance(style_.reorder_rate, rng_)) {
+    std::shuffle(clauses.begin(), clauses.end(), rng_);
+  }
+  // Expand each clause, a filler at its start now and then, joined with this writer's
+  // punctuation.
+  std::string text;
+  for (std::string_view clause_template : clauses) {
+    question_ = false;
+    std::string clause = Expand(clause_template, 0);
+    while (!clause.empty() && clause.front() == ' ') clause.erase(clause.begin());
+    while (!clause.empty() && clause.back() == ' ') clause.pop_back();
+    if (clause.empty()) continue;
+    if (Chance(style_.filler_rate, rng_)) {
+      clause = std::string(Pick({"um ", "uh ", "uhh ", "hmm ", "oh ", "er ", "no no ", "like "},
+                                rng_)) +
+               clause;
+    }
+    if (question_ && !EndsSentence(clause.back()) && clause.back() != ',') clause += "?";
+    if (!text.empty()) {
+      if (EndsSentence(text.back()) || text.back() == ',') {
+        text += " ";
+      } else {
+        text += urgent ? std::string(Pick({"! ", ", ", " - ", "!! "}, rng_))
+                       : std::string(Pick({", ", ". ", " - ", "... ", " ", ", "}, rng_));
+      }
+    }
+    text += clause;
+  }
+  if (text.empty()) return text;
+  if (!polite_used_ && Chance(style_.politeness * 0.3, rng_)) {
+    if (EndsSentence(text.back())) text.pop_back();
+    text += ", please";
+  }
+  // An urgent opening, sometimes one that fits the mistake.
+  if (urgent) {
+    std::string_view opener;
+    switch (ctx_.mistake) {
+      case Mistake::kWrongRegion:
+        opener = Pick({"stop! ", "wait! ", "STOP! ", "hey, ", "no no no, ", "wait, "}, rng_);
+        break;
+      case Mistake::kWrongPose:
+        opener = Pick({"stop! ", "wait! ", "careful! ", "whoa, ", "STOP ", "hold on, "}, rng_);
+        break;
+      default: opener = Pick({"stop! ", "wait! ", "STOP! ", "hey! ", "wait, ", "hold on! "}, rng_);
+    }
+    text = std::string(opener) + text;
+  }
+  if (!EndsSentence(text.back()) && text.back() != ',') {
+    text += urgent ? std::string(Pick({"!", "!", "!!", ""}, rng_))
+                   : std::string(Pick({".", "", ".", "!"}, rng_));
+  }
+  return text;
+}
+
+std::vector<std::string> Writer::Surface(const std::string& text) {
+  std::vector<std::string> words = SplitWords(text);
+  // Telegraphic writers drop articles.
+  if (Chance(style_.terse, rng_)) {
+    std::vector<std::string> kept;
+    for (const std::string& w : words) {
+      if (w == "the" && Chance(0.6, rng_)) continue;
+      kept.push_back(w);
+    }
+    if (!kept.empty()) words = std::move(kept);
+  }
+  // Casing: all lower case (a shout may stay), or sentence case with a capital I.
+  const bool lower = Chance(style_.lowercase, rng_);
+  bool sentence_start = true;
+  for (std::string& w : words) {
+    const bool shout = w.size() > 1 && w != "I'm" && std::all_of(w.begin(), w.end(), [](char ch) {
+                         return !std::isalpha(static_cast<unsigned char>(ch)) ||
+                                std::isupper(static_cast<unsigned char>(ch));
+                       });
+    if (lower) {
+      if (!shout || Chance(0.5, rng_)) {
+        for (char& ch : w) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+      }
+    } else {
+      if (w == "i") w = "I";
+      if (sentence_start) w[0] = static_cast<char>(std::toupper(static_cast<unsigned char>(w[0])));
+    }
+    sentence_start = EndsSentence(w.back());
+  }
+  return words;
+}
+
+bool Writer::MisspellColour(std::vector<std::string>* words) {
+  if (colour_said_.empty()) return false;
+  // "grey" of "dark grey"
+  const std::string key = colour_said_.substr(colour_said_.rfind(' ') + 1);
+  for (std::string& w : *words) {
+    std::string core = w;  // the word without trailing punctuation
+    while (!core.empty() && !std::isalpha(static_cast<unsigned char>(core.back()))) core.pop_back();
+    if (core.size() < 3 || Letters(core) != key) continue;
+    std::string slipped = core;
+    if (Slip(&slipped, rng_)) {
+      w = slipped + w.substr(core.size());
+      return true;
+    }
+  }
+  return false;
+}
+
 GeneratedReminder Writer::Write() {
   GeneratedReminder out;
   all_ = BuildEntities(ctx_.layout);
@@ -1252,7 +1387,7 @@ GeneratedReminder Writer::Write() {
   hard_noun_ = hard && obj != nullptr && HasRareNoun(obj->noun) && Chance(0.5, rng_);
   if (!Fill(&out.error)) return out;
 
-  // Choose the sentence frame among the split's families for this scenario and mistake.
+  // The sentence frame: one of the split's families for this scenario and mistake.
   const bool kitchen = ctx_.layout.scenario == Scenario::kKitchen;
   std::vector<const Family*> frames;
   for (const Family& f : Frames()) {
@@ -1265,109 +1400,13 @@ GeneratedReminder Writer::Write() {
     return out;
   }
   const Family& family = *Pick(frames, rng_);
-  const std::string_view tmpl = Pick(family.templates, rng_);
-
-  // Split into clauses at top-level '~'; some writers reorder them.
-  std::vector<std::string_view> clause_templates;
-  {
-    size_t start = 0;
-    for (size_t j = 0; j <= tmpl.size(); ++j) {
-      if (j == tmpl.size() || tmpl[j] == '~') {
-        clause_templates.push_back(tmpl.substr(start, j - start));
-        start = j + 1;
-      }
-    }
-  }
-  if (clause_templates.size() > 1 && Chance(style_.reorder_rate, rng_)) {
-    std::shuffle(clause_templates.begin(), clause_templates.end(), rng_);
-  }
-
-  // Expand each clause; fillers at clause starts; join with this writer's punctuation.
   const bool urgent = Chance(style_.urgency, rng_);
-  std::string text;
-  for (size_t c = 0; c < clause_templates.size(); ++c) {
-    question_ = false;
-    std::string clause = Expand(clause_templates[c], 0);
-    // Trim.
-    while (!clause.empty() && clause.front() == ' ') clause.erase(clause.begin());
-    while (!clause.empty() && clause.back() == ' ') clause.pop_back();
-    if (clause.empty()) continue;
-    if (Chance(style_.filler_rate, rng_)) {
-      clause = std::string(Pick({"um ", "uh ", "uhh ", "hmm ", "oh ", "er ", "no no ",
-                                 "like "}, rng_)) + clause;
-    }
-    const char last = clause.back();
-    const bool ends = last == '.' || last == '!' || last == '?' || last == ',';
-    if (question_ && !ends) clause += "?";
-    if (!text.empty()) {
-      const char prev = text.back();
-      if (prev == '.' || prev == '!' || prev == '?' || prev == ',') {
-        text += " ";
-      } else {
-        text += urgent ? std::string(Pick({"! ", ", ", " - ", "!! "}, rng_))
-                       : std::string(Pick({", ", ". ", " - ", "... ", " ", ", "}, rng_));
-      }
-    }
-    text += clause;
-  }
+  const std::string text = Compose(Pick(family.templates, rng_), urgent);
   if (text.empty()) {
     out.error = "template: family " + std::string(family.name) + " expanded to nothing";
     return out;
   }
-  if (!polite_used_ && Chance(style_.politeness * 0.3, rng_)) {
-    if (text.back() == '?' || text.back() == '!' || text.back() == '.') text.pop_back();
-    text += ", please";
-  }
-  // Opening: urgency first, sometimes mistake-specific.
-  if (urgent) {
-    std::string_view opener;
-    switch (ctx_.mistake) {
-      case Mistake::kWrongRegion:
-        opener = Pick({"stop! ", "wait! ", "STOP! ", "hey, ", "no no no, ", "wait, "}, rng_);
-        break;
-      case Mistake::kWrongPose:
-        opener = Pick({"stop! ", "wait! ", "careful! ", "whoa, ", "STOP ", "hold on, "}, rng_);
-        break;
-      default: opener = Pick({"stop! ", "wait! ", "STOP! ", "hey! ", "wait, ", "hold on! "}, rng_);
-    }
-    text = std::string(opener) + text;
-  }
-  const char last = text.back();
-  if (last != '?' && last != '!' && last != '.' && last != ',') {
-    text += urgent ? std::string(Pick({"!", "!", "!!", ""}, rng_))
-                   : std::string(Pick({".", "", ".", "!"}, rng_));
-  }
-  // Telegraphic writers drop articles.
-  std::vector<std::string> words = SplitWords(text);
-  if (Chance(style_.terse, rng_)) {
-    std::vector<std::string> kept;
-    for (const std::string& w : words) {
-      if (w == "the" && Chance(0.6, rng_)) continue;
-      kept.push_back(w);
-    }
-    if (!kept.empty()) words = std::move(kept);
-  }
-  // Casing: all lower case, or sentence case with a capital I.
-  const bool lower = Chance(style_.lowercase, rng_);
-  bool sentence_start = true;
-  for (std::string& w : words) {
-    const bool shout = w.size() > 1 && std::all_of(w.begin(), w.end(), [](char ch) {
-                         return !std::isalpha(static_cast<unsigned char>(ch)) ||
-                                std::isupper(static_cast<unsigned char>(ch));
-                       }) && w != "I" && w != "I'm";
-    if (lower) {
-      if (!shout || Chance(0.5, rng_)) {
-        for (char& ch : w) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
-      }
-    } else {
-      if (w == "i") w = "I";
-      if (sentence_start && !w.empty()) {
-        w[0] = static_cast<char>(std::toupper(static_cast<unsigned char>(w[0])));
-      }
-    }
-    const char e = w.empty() ? ' ' : w.back();
-    sentence_start = e == '.' || e == '!' || e == '?';
-  }
+  std::vector<std::string> words = Surface(text);
   out.clean_text = JoinWords(words);
   out.words = static_cast<int>(words.size());
 
@@ -1375,38 +1414,11 @@ GeneratedReminder Writer::Write() {
   for (std::string& w : words) {
     if (Chance(style_.typo_rate, rng_) && Slip(&w, rng_)) ++out.typos;
   }
-  // A misspelled colour, when the hard reminder did not get to use its rare noun.
-  bool hard_done = false;
-  if (hard_noun_) {
-    for (const std::string& w : words) {
-      std::string core;
-      for (char ch : w) {
-        if (std::isalpha(static_cast<unsigned char>(ch))) {
-          core.push_back(static_cast<char>(std::tolower(static_cast<unsigned char>(ch))));
-        }
-      }
-      hard_done = hard_done || core == noun_said_;
-    }
-  }
-  if (hard && !hard_done && !colour_said_.empty()) {
-    const std::string key = colour_said_.substr(colour_said_.rfind(' ') + 1);
-    for (size_t i = 0; i < words.size() && !hard_done; ++i) {
-      std::string core = words[i];
-      while (!core.empty() && !std::isalpha(static_cast<unsigned char>(core.back()))) {
-        core.pop_back();
-      }
-      std::string lower_core = core;
-      for (char& ch : lower_core) {
-        ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
-      }
-      if (lower_core != key || core.size() < 3) continue;
-      std::string slipped = core;
-      if (Slip(&slipped, rng_)) {
-        words[i] = slipped + words[i].substr(core.size());
-        hard_done = true;
-      }
-    }
-  }
+  // Hard: the rare noun if it made it into the words, else a misspelled colour.
+  bool hard_done = hard_noun_ && std::any_of(words.begin(), words.end(), [&](const std::string& w) {
+                     return Letters(w) == noun_said_;
+                   });
+  if (hard && !hard_done) hard_done = MisspellColour(&words);
   out.hard = hard_done;
   out.text = JoinWords(words);
   out.family = std::string(family.name);

@@ -66,7 +66,8 @@ sim::Layout Factory() {
   f.objects = {Obj("gear_0", "gear", "grey", "intact", "medium", 0.40, 0.20),
                Obj("gear_1", "gear", "grey", "intact", "medium", 0.50, 0.00),
                Obj("gear_2", "gear", "dark grey", "missing_teeth", "medium", 0.55, -0.15)};
-  f.places = {Place("reject_bin", "reject_bin", 0.35, -0.35), Place("good_bin", "good_bin", 0.35, 0.35)};
+  f.places = {Place("reject_bin", "reject_bin", 0.35, -0.35),
+              Place("good_bin", "good_bin", 0.35, 0.35)};
   f.truth.target_object = "gear_2";
   f.truth.target_place = "reject_bin";
   f.truth.relation = Relation::kInside;
@@ -294,7 +295,8 @@ std::vector<std::string> Tokens(const std::string& text) {
 }
 
 // Positions where the word sequence `phrase` starts in `t`.
-std::vector<size_t> Find(const std::vector<std::string>& t, const std::vector<std::string>& phrase) {
+std::vector<size_t> Find(const std::vector<std::string>& t,
+                         const std::vector<std::string>& phrase) {
   std::vector<size_t> out;
   for (size_t i = 0; i + phrase.size() <= t.size(); ++i) {
     if (std::equal(phrase.begin(), phrase.end(), t.begin() + static_cast<long>(i))) {
@@ -420,7 +422,9 @@ std::vector<std::string> Resolve(const std::string& text, const sim::Layout& lay
   if (!sizes.empty()) keep([&](const Thing& x) { return sizes.count(x.size) > 0; });
   int compare = 0;
   for (const char* w : {"smaller", "smallest"}) compare = Has(t, w) ? -1 : compare;
-  for (const char* w : {"bigger", "biggest", "larger", "largest"}) compare = Has(t, w) ? 1 : compare;
+  for (const char* w : {"bigger", "biggest", "larger", "largest"}) {
+    compare = Has(t, w) ? 1 : compare;
+  }
   if (compare != 0 && !c.empty()) {
     int best = compare < 0 ? 100 : -100;
     for (const Thing& x : c) {
@@ -447,7 +451,8 @@ std::vector<std::string> Resolve(const std::string& text, const sim::Layout& lay
   for (size_t i = 0; i < t.size(); ++i) {
     int k = 0;
     if (ordinals.count(t[i])) k = ordinals.at(t[i]);
-    if (t[i] == "number" && i + 1 < t.size() && std::isdigit(static_cast<unsigned char>(t[i + 1][0]))) {
+    if (t[i] == "number" && i + 1 < t.size() &&
+        std::isdigit(static_cast<unsigned char>(t[i + 1][0]))) {
       k = std::stoi(t[i + 1]);
     }
     if (k == 0) continue;
@@ -960,7 +965,9 @@ TEST(Reminders, Variety) {
       // One participant, 500 times: still varied.
       std::set<std::string> one;
       const WritingStyle s = WritingStyle::FromSeed(77);
-      for (int i = 0; i < 500; ++i) one.insert(GenerateReminder(Ctx(*l, m), s, Split::kTest, rng).text);
+      for (int i = 0; i < 500; ++i) {
+        one.insert(GenerateReminder(Ctx(*l, m), s, Split::kTest, rng).text);
+      }
       EXPECT_GE(one.size(), 60u) << Name(l->scenario) << " " << Name(m);
     }
   }
