@@ -971,7 +971,9 @@ std::string Writer::Render(const Description& d, const Entity& t, std::string_vi
       // Postposed attributes: "the cup on your left, the blue one".
       out = "the " + head + " " + post + ", the " + pre + " one";
     } else {
-      const bool one = !pre.empty() && !shape_done && Chance(0.25, rng_);
+      // "the blue one", "the one next to the pitcher": the kind is clear from the scene.
+      const bool one = !shape_done && (pre.empty() ? !rel.empty() && Chance(0.15, rng_)
+                                                   : Chance(0.25, rng_));
       out = "the " + (pre.empty() ? "" : pre + " ") + (one ? "one" : head) +
             (post.empty() ? "" : " " + post);
     }

@@ -15,10 +15,18 @@
 //  - "your left" (speaking to the robot) is +y; "my left" (the person's own) is -y. "close to
 //    you" is small x, "close to me" is large x.
 //
-// Paraphrase families: every sentence frame and every referring-expression phrasing belongs to a
-// named family, and each family belongs to exactly one Split. Split::kTest draws only from
-// families that Split::kTrain never uses; both splits cover every scenario x mistake and every
-// attribute kind (colour, shape, size, position, ordinal, landmark, kind).
+// Paraphrase families: every sentence frame ("k_region_mine": "that's not my cup, mine is ...")
+// and every referring-expression phrasing ("ref_colour_pre": "the blue cup"; its held-out twin
+// "ref_colour_rel": "the cup that's blue") belongs to a named family, and each family belongs to
+// exactly one Split. Split::kTest draws only from families that Split::kTrain never uses; both
+// splits cover every scenario x mistake and every attribute kind (colour, shape, size, position,
+// ordinal, landmark, kind). Words inside the phrases (cue words, synonyms, fillers, typos) are
+// shared, so a model trained on kTrain has seen the vocabulary of kTest but not its sentences.
+// Frame names start with k_ (kitchen), f_ (factory) or x_ (both).
+//
+// Scene words come from the layout: ObjectInfo.category ("cup", "gear", ...), color, shape
+// ("mug", "tumbler", "chipped gear", ...), size; PlaceInfo.kind ("plate", "bin", ...), and for
+// bins the id ("reject_bin", "good_bin") when the kind alone does not tell them apart.
 #pragma once
 
 #include <cstdint>
@@ -82,7 +90,10 @@ struct GeneratedReminder {
   std::string ref_family;  // the referring-expression family, "" when nothing is described
   std::vector<AttributeKind> attributes;  // attribute kinds the description uses
   std::string clean_text;  // the same reminder before typos and deliberate misspellings
-  std::string focus;       // id of the object or place the reminder is about
+  // Id of the object or place the reminder is about: the object handled (wrong action, pose),
+  // the meant object (wrong region), the place it should go (wrong spatial relation; note that
+  // sim::FocusOf names the wrong bin there, where the mistake shows).
+  std::string focus;
   int words = 0;           // words in clean_text
   int typos = 0;           // words altered by random typos
   bool hard = false;       // contains a deliberately hard wording
