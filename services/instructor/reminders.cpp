@@ -1097,6 +1097,10 @@ bool Writer::Fill(std::string* error) {
              object_id + "' is not among layout.objects";
     return false;
   }
+  if (object->noun.empty()) {
+    *error = "layout.objects['" + object->id + "'].category is empty";
+    return false;
+  }
   // The wrong-region reminder talks about two objects of one kind: the category's word for
   // both, the shape's own name ("mug") only inside the description of the meant one.
   const std::string n = ctx_.mistake == Mistake::kWrongRegion
@@ -1173,6 +1177,10 @@ bool Writer::Fill(std::string* error) {
       if (place == nullptr) {
         *error = "layout.truth.target_place '" + truth.target_place +
                  "' is not among layout.places or layout.objects";
+        return false;
+      }
+      if (place->noun.empty()) {
+        *error = "layout.places['" + place->id + "'].kind is empty";
         return false;
       }
       focus_ = place->id;

@@ -1001,6 +1001,41 @@ TEST(Reminders, BadInputIsReportedNotCrashed) {
   EXPECT_NE(r.error.find("cup_0"), std::string::npos) << r.error;
 }
 
+// Odd scenes (empty names, duplicate ids, piles at one spot, unknown categories, no places)
+// give a reminder or an error, never a crash or an empty text without an error.
+TEST(Reminders, OddScenesNeverCrash) {
+  std::mt19937_64 rng(37);
+  const std::vector<std::string> cats{"cup", "", "gear", "Bowl_Large", "bin", "plate", "??"};
+  const std::vector<std::string> words{"", "blue", "dark_grey", "chipped gear", "mug", "x y"};
+  int texts = 0, errors = 0;
+  for (int i = 0; i < 500; ++i) {
+    sim::Layout l;
+    l.scenario = i % 2 ? Scenario::kKitchen : Scenario::kFactory;
+    const int n = static_cast<int>(rng() % 5);
+    for (int j = 0; j < n; ++j) {
+      const double x = rng() % 3 ? U(rng, 0.3, 0.75) : 0.5;
+      l.objects.push_back(Obj(rng() % 4 ? "o" + std::to_string(j) : "o0", cats[rng() % cats.size()],
+                              words[rng() % words.size()], words[rng() % words.size()],
+                              words[rng() % words.size()], x, rng() % 3 ? U(rng, -0.4, 0.4) : 0));
+    }
+    if (rng() % 2) l.places.push_back(Place("p0", rng() % 2 ? "plate" : "bin", 0.6, 0.0));
+    l.truth.target_object = rng() % 4 ? "o0" : "missing";
+    l.truth.target_place = rng() % 3 ? "p0" : "";
+    l.truth.relation = static_cast<Relation>(rng() % 6);
+    for (Mistake m : kMistakes) {
+      ReminderContext ctx{l, m, MistakenPlan(l, m)};
+      const GeneratedReminder r =
+          GenerateReminder(ctx, WritingStyle::FromSeed(rng()), Split::kTrain, rng);
+      EXPECT_NE(r.text.empty(), r.error.empty()) << r.text << " / " << r.error;
+      EXPECT_EQ(r.clean_text.find("  "), std::string::npos) << r.clean_text;
+      texts += !r.text.empty();
+      errors += !r.error.empty();
+    }
+  }
+  EXPECT_GT(texts, 100);
+  EXPECT_GT(errors, 100);
+}
+
 // A few reminders, printed for a person to read (the figures the other tests check).
 TEST(Reminders, Samples) {
   const sim::Layout k = Kitchen();
