@@ -1,9 +1,16 @@
 #include "model/model.h"
 
+#include <malloc.h>
+
 #include <algorithm>
 #include <cstdio>
 
 namespace h2r::model {
+
+void TuneAllocator() {
+  mallopt(M_MMAP_THRESHOLD, 256 << 20);
+  mallopt(M_TRIM_THRESHOLD, 512 << 20);
+}
 
 std::unique_ptr<Model> Model::Load(const std::string& path, std::string* error,
                                    const Lexicon::Paths& lexicon) {

@@ -64,6 +64,11 @@ struct RankedChoice {
 // All (kind, argument) pairs, most probable first (at most top_k), all at the peak cell.
 std::vector<RankedChoice> RankCorrections(const Fusion& fusion, int top_k = 5);
 
+// Keeps glibc from returning the network's large temporaries (>128 KiB) to the kernel after
+// each use (mmap/munmap and page faults took ~20% of training time). Process-wide; Train()
+// calls it, a service running Features() on every frame should call it once at start-up.
+void TuneAllocator();
+
 class Model final {
  public:
   // Loads a checkpoint and the system dictionaries; null with *error naming file/field.

@@ -546,7 +546,6 @@ MappedText MapToVocabulary(std::string_view text, const Vocabulary& vocab,
         }
       }
     }
-    if (id < 0 && english && ascii_word) id = ClosestBySpelling(tok, vocab, 1);
     if (id < 0 && lexicon != nullptr) id = FirstInVocabulary(lexicon->Hypernyms(tok), vocab);
     if (id < 0) id = Vocabulary::kUnk;
     out.ids.push_back(id);

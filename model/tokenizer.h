@@ -99,9 +99,11 @@ struct MappedText {
 };
 
 // Maps every token to a vocabulary index. An unknown token is replaced, in this order, by a
-// base form, a WordNet synonym, or the closest vocabulary word by edit distance (<= 1 for
-// words up to 4 letters, <= 2 beyond; a word hunspell knows only gets distance 1), then by a
-// hypernym; else by "<unk>". Ties go to the more frequent (lower index) vocabulary word.
+// base form ("holding" -> "hold"); if it is not an English word, by the closest vocabulary
+// word by edit distance (<= 1 for words up to 4 letters, <= 2 beyond: "bleu" -> "blue"); by a
+// WordNet synonym ("clutch" -> "grasp"); by a hypernym; else by "<unk>". Real English words
+// are never spelling-corrected ("stop" does not become "top"). Ties go to the more frequent
+// (lower index) vocabulary word.
 // `lexicon` may be null (edit distance only).
 MappedText MapToVocabulary(std::string_view text, const Vocabulary& vocab, const Lexicon* lexicon);
 

@@ -155,6 +155,7 @@ Metrics Evaluate(const Model& model, const std::vector<LabelledFrame>& frames, i
 
 Checkpoint Train(const std::vector<LabelledFrame>& train, const std::vector<LabelledFrame>& val,
                  const TrainOptions& o, std::ostream* progress) {
+  TuneAllocator();
   // Vocabulary from the training text, then the architecture and initial weights.
   std::vector<std::string> texts;
   for (const auto& f : train) texts.push_back(f.sample->text);
@@ -213,14 +214,25 @@ Checkpoint Train(const std::vector<LabelledFrame>& train, const std::vector<Labe
         ImageCache<float> ic;
         FuseCache<float> fc;
         Mat<float> image;
+        std::vector<int> ids;
         for (int k = s0; k < s1; ++k) {
           const Example& ex = examples[static_cast<size_t>(order[static_cast<size_t>(k)])];
           PrepareImage(ex.frame->rgb, ex.frame->width, ex.frame->height, a.input_height,
                        a.input_width, &image);
-          TextForward(a, ck.params, ex.ids, &tc);
+          // Word dropout with a seeded per-sample draw (deterministic).
+          const uint64_t sample_key = Mix(o.seed, uint64_t(step) * 4096 + uint64_t(k - begin));
+          ids = ex.ids;
+          if (o.word_dropout > 0) {
+            std::mt19937_64 wrng(sample_key ^ 0x3D0D);
+            for (int& id : ids) {
+              if (double(wrng() >> 11) * (1.0 / 9007199254740992.0) < o.word_dropout) {
+                id = Vocabulary::kUnk;
+              }
+            }
+          }
+          TextForward(a, ck.params, ids, &tc);
           ImageForward(a, ck.params, image, &ic);
-          FuseForward(ck.params, tc.question, ic.regions, o.dropout,
-                      Mix(o.seed, uint64_t(step) * 4096 + uint64_t(k - begin)), &fc);
+          FuseForward(ck.params, tc.question, ic.regions, o.dropout, sample_key, &fc);
           loss += Backward(a, ck.params, tc, ic, fc, ex.labels, o.loss, &g);
         }
         shard_loss[static_cast<size_t>(shard)] = loss;

@@ -29,6 +29,8 @@ struct TrainOptions {
   double beta1 = 0.9, beta2 = 0.999, adam_epsilon = 1e-8;
   double clip_norm = 5.0;     // global L2 norm of the minibatch gradient
   double dropout = 0.1;       // on the fused vector u_2
+  double word_dropout = 0.1;  // each training token becomes <unk> with this probability, so
+                              // that unseen paraphrase words do not derail the question vector
   uint64_t seed = 1;
   int threads = 2;            // worker threads over the shards of a minibatch
   int min_word_count = 1;     // vocabulary threshold

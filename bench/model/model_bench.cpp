@@ -5,6 +5,8 @@
 // resize to the network input.
 #include <CLI/CLI.hpp>
 #include <algorithm>
+#include <time.h>
+
 #include <chrono>
 #include <cstdio>
 #include <iostream>
@@ -15,6 +17,12 @@
 namespace {
 using Clock = std::chrono::steady_clock;
 double Ms(Clock::duration d) { return std::chrono::duration<double, std::milli>(d).count(); }
+// CPU time of the calling thread: unaffected by other processes on a shared machine.
+double ThreadCpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
 struct Stats {
   double median = 0, p95 = 0, max = 0;
 };
@@ -34,6 +42,7 @@ int main(int argc, char** argv) {
   app.add_option("--width", width, "frame width");
   app.add_option("--height", height, "frame height");
   CLI11_PARSE(app, argc, argv);
+  TuneAllocator();
   std::unique_ptr<Model> model;
   std::string error;
   if (!model_path.empty()) {
@@ -55,10 +64,11 @@ int main(int argc, char** argv) {
   for (auto& b : frame) b = static_cast<uint8_t>(rng());
   const std::string texts[] = {"no, the blue cup on the left", "you're holding it wrong, grab it "
                                "from the top", "put it behind the grene cone"};
-  std::vector<double> enc, feat, fuse, alert;
+  std::vector<double> enc, feat, fuse, alert, alert_cpu, feat_cpu;
   const RegionFeatures f = model->Features(frame.data(), width, height);
   for (int i = 0; i < iterations; ++i) {
     const std::string& t = texts[i % 3];
+    const double c0 = ThreadCpuMs();
     auto t0 = Clock::now();
     const Encoding e = model->Encode(t);
     auto t1 = Clock::now();
@@ -66,27 +76,32 @@ int main(int argc, char** argv) {
     auto t2 = Clock::now();
     const auto ranked = RankCorrections(fu, 3);
     auto t3 = Clock::now();
+    alert_cpu.push_back(ThreadCpuMs() - c0);
     if (ranked.empty()) return 1;
     enc.push_back(Ms(t1 - t0));
     fuse.push_back(Ms(t2 - t1));
     alert.push_back(Ms(t3 - t0));
   }
   for (int i = 0; i < std::max(20, iterations / 4); ++i) {
+    const double c0 = ThreadCpuMs();
     auto t0 = Clock::now();
     const RegionFeatures g = model->Features(frame.data(), width, height);
     feat.push_back(Ms(Clock::now() - t0));
+    feat_cpu.push_back(ThreadCpuMs() - c0);
     if (g.values.empty()) return 1;
   }
   const Stats se = Summarise(enc), sf = Summarise(fuse), sa = Summarise(alert),
-              sx = Summarise(feat);
+              sx = Summarise(feat), sac = Summarise(alert_cpu), sxc = Summarise(feat_cpu);
   std::printf(
       "{\"model\":\"%s\",\"frame\":[%d,%d],\"grid\":[%d,%d],\"iterations\":%d,"
       "\"encode_ms\":{\"median\":%.4f,\"p95\":%.4f,\"max\":%.4f},"
       "\"fuse_ms\":{\"median\":%.4f,\"p95\":%.4f,\"max\":%.4f},"
       "\"alert_ms\":{\"median\":%.4f,\"p95\":%.4f,\"max\":%.4f},"
-      "\"features_ms\":{\"median\":%.4f,\"p95\":%.4f,\"max\":%.4f}}\n",
+      "\"features_ms\":{\"median\":%.4f,\"p95\":%.4f,\"max\":%.4f},"
+      "\"alert_cpu_ms\":{\"median\":%.4f,\"p95\":%.4f,\"max\":%.4f},"
+      "\"features_cpu_ms\":{\"median\":%.4f,\"p95\":%.4f,\"max\":%.4f}}\n",
       model->Version().c_str(), width, height, model->arch().GridCols(), model->arch().GridRows(),
       iterations, se.median, se.p95, se.max, sf.median, sf.p95, sf.max, sa.median, sa.p95, sa.max,
-      sx.median, sx.p95, sx.max);
+      sx.median, sx.p95, sx.max, sac.median, sac.p95, sac.max, sxc.median, sxc.p95, sxc.max);
   return 0;
 }
