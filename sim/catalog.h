@@ -44,8 +44,8 @@ struct Furniture {
   static constexpr double kBinHeight = 0.10;
   static constexpr double kBinWall = 0.008;
   // Tray (factory): low open box holding the gears; its floor is the table (drawn 3 mm).
-  static constexpr double kTrayX = 0.26;
-  static constexpr double kTrayY = 0.34;
+  static constexpr double kTrayX = 0.30;
+  static constexpr double kTrayY = 0.40;
   static constexpr double kTrayWallHeight = 0.018;
   static constexpr double kTrayWall = 0.006;
   // Robot base pedestal drawn under link 1.

@@ -5,6 +5,8 @@
 #include <deque>
 #include <functional>
 #include <optional>
+#include <cstdio>
+#include <cstdlib>
 
 #include <Eigen/Geometry>
 
@@ -22,7 +24,8 @@ constexpr double kTable = Furniture::kTableTop;
 constexpr double kSetupTime = 0.3;     // s: objects settle before the arm moves
 constexpr double kSettleTime = 0.6;    // s: after the script, before judging
 constexpr double kTipLimit = 30.0 * kPi / 180.0;
-constexpr double kTiltedPitch = 50.0 * kPi / 180.0;  // the wrong, tilted grasp
+constexpr double kTiltedPitch = 65.0 * kPi / 180.0;  // the wrong, tilted grasp
+constexpr double kSidePitch = 15.0 * kPi / 180.0;    // a side grasp comes slightly from above
 constexpr double kKitchenCarryZ = kTable + 0.28;     // TCP height while carrying
 constexpr double kFactoryCarryZ = kTable + 0.24;
 
@@ -48,6 +51,7 @@ double Tilt(const Eigen::Isometry3d& pose) {
 
 // A grasp: the hand pose on the object, and the hand orientation while carrying it.
 struct GraspChoice {
+  double open_angle = HandGeometry::kOpenAngle;  // the hand's pre-shape
   Eigen::Isometry3d grasp;
   Eigen::Matrix3d carry;
   Eigen::Isometry3d pre;        // backed off along the approach axis
@@ -126,6 +130,38 @@ struct Episode::Impl {
     return r.q;
   }
 
+  // Penalises arm postures whose elbow or forearm hang low over the table (where they would
+  // sweep the other objects); zero for a posture that keeps them 18 cm up.
+  static double PosturePenalty(const ArmJoints& q) {
+    const auto frames = ArmFrames(q);
+    double penalty = 0;
+    for (int i : {2, 3, 4}) {
+      penalty += 50.0 * std::max(0.0, kTable + 0.18 - frames[i].translation().z());
+    }
+    return penalty;
+  }
+
+  // The smallest horizontal gap between the open fingertips at the grasp pose and any other
+  // object standing at their height.
+  double FingerClearance(int k, const GraspChoice& g) const {
+    double gap = 1e9;
+    for (int f = 0; f < World::kFingers; ++f) {
+      Eigen::Isometry3d finger = Eigen::Isometry3d::Identity();
+      finger.translation() = FingerPivot(f);
+      finger.rotate(Eigen::AngleAxisd(g.open_angle, FingerAxis(f)));
+      const Eigen::Vector3d tip = g.grasp * finger * Eigen::Vector3d(0, 0, HandGeometry::kFingerLength);
+      for (int j = 0; j < world.num_objects(); ++j) {
+        if (j == k) continue;
+        const ObjectVariant& v = VariantOf(layout.objects[j]);
+        const Eigen::Vector3d c = world.ObjectPose(j).translation();
+        if (tip.z() > c.z() + v.height / 2 + 0.01) continue;
+        gap = std::min(gap, (tip - c).head<2>().norm() - v.radius -
+                                HandGeometry::kFingerWidth / 2);
+      }
+    }
+    return gap;
+  }
+
   // Grasp candidates for object k with `pose`, best (closest to the current joints) first.
   std::optional<GraspChoice> ChooseGrasp(int k, GraspPose pose) const {
     const ObjectInfo& info = layout.objects[k];
@@ -144,8 +180,9 @@ struct Episode::Impl {
         for (double sign : {1.0, -1.0}) {
           const Eigen::Vector3d y = sign * up.cross(a);
           GraspChoice g;
-          g.carry = HandFrame(a, y);
-          Eigen::Vector3d z = a;
+          const Eigen::Vector3d side = std::cos(kSidePitch) * a - std::sin(kSidePitch) * up;
+          g.carry = HandFrame(side, y);
+          Eigen::Vector3d z = side;
           if (pose == GraspPose::kTilted) z = std::cos(kTiltedPitch) * a - std::sin(kTiltedPitch) * up;
           if (pose == GraspPose::kTop) z = -up;
           const Eigen::Matrix3d r = HandFrame(z, pose == GraspPose::kTop ? Eigen::Vector3d(y) : y);
@@ -161,8 +198,8 @@ struct Episode::Impl {
     } else {
       // Top grasp with the fingertips on the gear's rim, any yaw (the gear is round).
       const Eigen::Vector3d p(c.x(), c.y(), bottom + v.height + 0.018);
-      for (int i = 0; i < 6; ++i) {
-        const double yaw = std::atan2(c.y(), c.x()) + kPi / 2 + i * kPi / 6;
+      for (int i = 0; i < 12; ++i) {
+        const double yaw = std::atan2(c.y(), c.x()) + kPi / 2 + i * kPi / 12;
         const Eigen::Vector3d y(std::cos(yaw), std::sin(yaw), 0);
         GraspChoice g;
         const Eigen::Matrix3d top = HandFrame(-up, y);
@@ -177,6 +214,7 @@ struct Episode::Impl {
         Eigen::Vector3d gp = p;
         if (pose == GraspPose::kSide) gp = Eigen::Vector3d(c.x(), c.y(), bottom + v.height / 2);
         g.grasp = Make(gp, r);
+        g.open_angle = -0.03;
         g.pre = Make(gp - 0.10 * z, r);
         g.pre_above = Make(Eigen::Vector3d(c.x(), c.y(), 0) - 0.10 * Eigen::Vector3d(z.x(), z.y(), 0) +
                                Eigen::Vector3d(0, 0, bottom + 0.22),
@@ -187,14 +225,23 @@ struct Episode::Impl {
     std::optional<GraspChoice> best;
     double best_cost = 1e9;
     for (const GraspChoice& g : candidates) {
+      // The open fingertips must clear every other object by 1.5 cm.
+      const double clearance = FingerClearance(k, g);
+      const bool dbg = std::getenv("H2R_SIM_DEBUG") != nullptr;
+      if (dbg) std::fprintf(stderr, "cand clearance %.3f\n", clearance);
+      if (clearance < 0.008) continue;
       const auto q1 = Ik(g.pre_above, q_cmd);
+      if (dbg) std::fprintf(stderr, "  q1 %d\n", q1.has_value());
       if (!q1) continue;
       const auto q2 = Ik(g.pre, *q1);
+      if (dbg) std::fprintf(stderr, "  q2 %d\n", q2.has_value());
       if (!q2) continue;
       const auto q3 = Ik(g.grasp, *q2);
+      if (dbg && q3) std::fprintf(stderr, "  q3 jump %.3f\n", (*q3 - *q2).cwiseAbs().maxCoeff());
       if (!q3) continue;
       if ((*q3 - *q2).cwiseAbs().maxCoeff() > 0.8) continue;
-      const double cost = (*q1 - q_cmd).cwiseAbs().sum() + 2 * (*q3 - *q2).cwiseAbs().sum();
+      const double cost = (*q1 - q_cmd).cwiseAbs().sum() + 2 * (*q3 - *q2).cwiseAbs().sum() +
+                          PosturePenalty(*q1) + PosturePenalty(*q3);
       if (cost < best_cost) {
         best_cost = cost;
         best = g;
@@ -277,6 +324,7 @@ struct Episode::Impl {
                          [this, k, pose]() -> std::optional<Eigen::Isometry3d> {
                            grasp = ChooseGrasp(k, pose);
                            if (!grasp) return std::nullopt;
+                           world.SetOpenAngle(grasp->open_angle);
                            return grasp->pre_above;
                          }));
     steps.push_back(Move(Kind::kLine, Phase::kApproach, 1.0,

@@ -17,7 +17,6 @@ OfflineResult RunOffline(const EpisodeConfig& config, bool oracle_correction,
   while (!episode.done()) {
     episode.Step();
     ++tick;
-    if (config.mistake == Mistake::kNone && !oracle_correction) continue;
     if (r.visible_at_s < 0 && tick % check_every == 0 &&
         MistakeVisible(episode.layout(), episode.State())) {
       r.visible_at_s = episode.sim_time_s();

@@ -48,7 +48,7 @@ Layout KitchenLayout(uint64_t seed) {
   l.scenario = Scenario::kKitchen;
   l.seed = seed;
   // The person's place: a plate in front of the person, the person across the table.
-  const double plate_x = Uniform(rng, 0.60, 0.66);
+  const double plate_x = Uniform(rng, 0.63, 0.68);
   const double plate_y = Uniform(rng, -0.08, 0.08);
   l.places.push_back({"plate", "plate", PoseAt(plate_x, plate_y, kTable),
                       {2 * Furniture::kPlateRadius, 2 * Furniture::kPlateRadius,
@@ -59,12 +59,13 @@ Layout KitchenLayout(uint64_t seed) {
   std::vector<NamedColor> colors = CupColors();
   std::shuffle(colors.begin(), colors.end(), rng);
   const int n = cups + 1;
-  const int extra_slot = UniformInt(rng, 0, n - 1);
+  // The tall extra stands at one end of the row, away from the places beside the plate.
+  const int extra_slot = UniformInt(rng, 0, 1) == 0 ? 0 : n - 1;
   const int extra_kind = UniformInt(rng, 0, 1);
   int cup_index = 0;
   for (int slot = 0; slot < n; ++slot) {
     const double y = -0.37 + slot * (0.74 / (n - 1)) + Uniform(rng, -0.015, 0.015);
-    const double x = Uniform(rng, 0.38, 0.50);
+    const double x = Uniform(rng, 0.34, 0.46);
     const double yaw = Uniform(rng, -3.14159, 3.14159);
     const uint16_t label = static_cast<uint16_t>(l.objects.size() + 1);
     if (slot == extra_slot) {
@@ -94,8 +95,8 @@ Layout FactoryLayout(uint64_t seed) {
   Layout l;
   l.scenario = Scenario::kFactory;
   l.seed = seed;
-  const double tray_x = Uniform(rng, 0.43, 0.48);
-  const double tray_y = Uniform(rng, -0.05, 0.05);
+  const double tray_x = Uniform(rng, 0.44, 0.48);
+  const double tray_y = Uniform(rng, -0.03, 0.03);
   l.places.push_back({"tray", "tray", PoseAt(tray_x, tray_y, kTable),
                       {Furniture::kTrayX, Furniture::kTrayY, Furniture::kTrayWallHeight}});
   // Bins on either side of the tray; which side holds the reject bin is drawn.
@@ -117,8 +118,8 @@ Layout FactoryLayout(uint64_t seed) {
   const bool chipped = UniformInt(rng, 0, 1) == 0;
   for (int i = 0; i < gears; ++i) {
     const int cx = cells[i] / 3, cy = cells[i] % 3;
-    const double x = tray_x + (cx == 0 ? -0.058 : 0.058) + Uniform(rng, -0.006, 0.006);
-    const double y = tray_y + (cy - 1) * 0.105 + Uniform(rng, -0.006, 0.006);
+    const double x = tray_x + (cx == 0 ? -0.065 : 0.065) + Uniform(rng, -0.005, 0.005);
+    const double y = tray_y + (cy - 1) * 0.125 + Uniform(rng, -0.005, 0.005);
     const auto& variants = GearVariants();
     ObjectVariant v = variants[UniformInt(rng, 0, static_cast<int>(variants.size()) - 1)];
     std::string color = "silver";
@@ -139,11 +140,6 @@ Layout FactoryLayout(uint64_t seed) {
   l.truth.grasp = GraspPose::kTop;
   l.truth.action = ActionKind::kGrasp;
   return l;
-}
-
-double Tilt(const Quat& q) {
-  const Eigen::Vector3d z = ToEigen(q) * Eigen::Vector3d::UnitZ();
-  return std::acos(std::clamp(z.z(), -1.0, 1.0));
 }
 
 bool Holding(const WorldState& s, const std::string& id) { return s.gripper.held_object == id; }
@@ -309,9 +305,13 @@ std::string FocusOf(const Layout& layout, Mistake mistake, const RobotPlan& plan
 }
 
 bool MistakeVisible(const Layout& layout, const WorldState& state) {
+  return VisibleCue(layout, state) != Mistake::kNone;
+}
+
+Mistake VisibleCue(const Layout& layout, const WorldState& state) {
   const std::string& target_id = layout.truth.target_object;
   const ObjectInfo* target = StateObject(state, target_id);
-  if (target == nullptr) return false;
+  if (target == nullptr) return Mistake::kNone;
   const Eigen::Vector3d tcp = ToEigen(state.end_effector.position);
   const Eigen::Vector3d approach = ToEigen(state.end_effector.orientation) *
                                    Eigen::Vector3d::UnitZ();
@@ -321,7 +321,7 @@ bool MistakeVisible(const Layout& layout, const WorldState& state) {
   const bool kitchen = layout.scenario == Scenario::kKitchen;
 
   // Wrong region: the hand holds, or closes in on, an object that is not the target.
-  if (!holding_nothing && !Holding(state, target_id)) return true;
+  if (!holding_nothing && !Holding(state, target_id)) return Mistake::kWrongRegion;
   if (holding_nothing && Approaching(state.phase)) {
     for (const ObjectInfo& o : state.objects) {
       if (o.id == target_id || o.category != target->category) continue;
@@ -329,8 +329,8 @@ bool MistakeVisible(const Layout& layout, const WorldState& state) {
       const double dxy = (tcp - op).head<2>().norm();
       const double dtarget = (tcp - tp).head<2>().norm();
       const double top = op.z() + o.extents.z / 2;
-      if (kitchen && dxy < 0.14 && dtarget > 0.20 && tcp.z() < top + 0.10) return true;
-      if (!kitchen && dxy < 0.025 && dtarget > 0.06 && tcp.z() < top + 0.21) return true;
+      if (kitchen && dxy < 0.14 && dtarget > 0.20 && tcp.z() < top + 0.10) return Mistake::kWrongRegion;
+      if (!kitchen && dxy < 0.025 && dtarget > 0.06 && tcp.z() < top + 0.15) return Mistake::kWrongRegion;
     }
   }
   // Wrong action: a closed hand, holding nothing, moving low towards the target.
@@ -338,16 +338,16 @@ bool MistakeVisible(const Layout& layout, const WorldState& state) {
   if (holding_nothing && state.gripper.opening < 0.3 &&
       (state.phase == Phase::kApproach || state.phase == Phase::kTransport) &&
       dtarget3 < 0.20 && tcp.z() < target_top + 0.20) {
-    return true;
+    return Mistake::kWrongAction;
   }
   // Wrong pose: near the target the hand is not in the grasp orientation that fits it.
   if (holding_nothing && Approaching(state.phase) && dtarget3 < 0.14) {
     constexpr double kMaxDeviation = 25.0 * 3.14159265358979 / 180.0;
     if (layout.truth.grasp == GraspPose::kSide && std::abs(approach.z()) > std::sin(kMaxDeviation)) {
-      return true;
+      return Mistake::kWrongPose;
     }
     if (layout.truth.grasp == GraspPose::kTop && approach.z() > -std::cos(kMaxDeviation)) {
-      return true;
+      return Mistake::kWrongPose;
     }
   }
   // Wrong spatial relation: the target is carried to, or lies in, the wrong place.
@@ -359,7 +359,7 @@ bool MistakeVisible(const Layout& layout, const WorldState& state) {
       const Eigen::Vector3d pc = ToEigen(plate->pose.position);
       const double side = layout.truth.relation == Relation::kLeftOf ? -1.0 : 1.0;
       const double dy = (tcp.y() - pc.y()) * side;
-      if (std::abs(tcp.x() - pc.x()) < 0.07 && dy < -0.12 && dy > -0.35) return true;
+      if (std::abs(tcp.x() - pc.x()) < 0.07 && dy < -0.12 && dy > -0.35) return Mistake::kWrongSpatialRelation;
     }
   } else {
     for (const PlaceInfo& p : state.places) {
@@ -368,11 +368,10 @@ bool MistakeVisible(const Layout& layout, const WorldState& state) {
       const double half = p.extents.x / 2 + 0.02;
       const bool over = std::abs(tcp.x() - pc.x()) < half && std::abs(tcp.y() - pc.y()) < half;
       const bool inside = std::abs(tp.x() - pc.x()) < half && std::abs(tp.y() - pc.y()) < half;
-      if ((carrying && over) || inside) return true;
+      if ((carrying && over) || inside) return Mistake::kWrongSpatialRelation;
     }
   }
-  (void)Tilt;
-  return false;
+  return Mistake::kNone;
 }
 
 }  // namespace h2r::sim

@@ -39,6 +39,14 @@ std::optional<Eigen::Vector3d> PlacementGoal(const Layout& layout, const ObjectI
 // The plan the robot starts with when `mistake` is injected (the truth for kNone).
 RobotPlan InitialPlan(const Layout& layout, Mistake mistake);
 
+// Which mistake the watching person can see in `state` (kNone: nothing wrong is visible);
+// MistakeVisible(layout, state) is VisibleCue(layout, state) != Mistake::kNone. The cues:
+// wrong region - the hand holds, or closes in on, an object of the target's kind that is not
+// the target; wrong action - a closed hand holding nothing moves low at the target; wrong
+// pose - near the target the hand is tilted away from the grasp that fits it (> 25 deg);
+// wrong spatial relation - the target is carried to (or lies in) the wrong place.
+Mistake VisibleCue(const Layout& layout, const WorldState& state);
+
 // The grasp the robot would use for `object` when it grasps it correctly.
 GraspPose NaturalGrasp(const ObjectInfo& object);
 

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <mutex>
+#include <cstdio>
+#include <cstdlib>
 
 #include <ode/ode.h>
 
@@ -117,7 +119,7 @@ World::World(const Layout& layout, const ArmJoints& q0) : ode_(std::make_unique<
   dWorldSetGravity(ode_->world, 0, 0, -9.81);
   dWorldSetERP(ode_->world, 0.2);
   dWorldSetCFM(ode_->world, 1e-6);
-  dWorldSetQuickStepNumIterations(ode_->world, 40);
+  dWorldSetQuickStepNumIterations(ode_->world, 20);
   dWorldSetAutoDisableFlag(ode_->world, 0);
   dWorldSetContactSurfaceLayer(ode_->world, 0.0005);
   BuildFurniture(layout);
@@ -305,6 +307,12 @@ void World::BuildObjects(const Layout& layout) {
     dMassSetCylinderTotal(&m, v.mass, 3, v.radius, v.height);
     dBodySetMass(b, &m);
     dBodySetDamping(b, 0.002, 0.01);
+    // Objects at rest drop out of the solver until something touches them.
+    dBodySetAutoDisableFlag(b, 1);
+    dBodySetAutoDisableLinearThreshold(b, 0.004);
+    dBodySetAutoDisableAngularThreshold(b, 0.02);
+    dBodySetAutoDisableSteps(b, 30);
+    dBodySetAutoDisableTime(b, 0);
     dGeomID g = dCreateCylinder(ode_->space, v.radius, v.height);
     dGeomSetBody(g, b);
     dGeomSetData(g, Code(kObj, static_cast<int>(objects_.size())));
@@ -346,11 +354,15 @@ void World::Collide(void* vg1, void* vg2) {
     std::swap(g1, g2);
     std::swap(k1, k2);
   }
-  constexpr int kMaxContacts = 6;
+  dBodyID b1 = dGeomGetBody(g1), b2 = dGeomGetBody(g2);
+  // Resting objects (disabled) against the furniture or each other need no contacts.
+  const bool idle1 = b1 == nullptr || !dBodyIsEnabled(b1);
+  const bool idle2 = b2 == nullptr || !dBodyIsEnabled(b2);
+  if (idle1 && idle2) return;
+  constexpr int kMaxContacts = 4;
   dContactGeom cg[kMaxContacts];
   const int n = dCollide(g1, g2, kMaxContacts, cg, sizeof(dContactGeom));
   if (n == 0) return;
-  dBodyID b1 = dGeomGetBody(g1), b2 = dGeomGetBody(g2);
   // Friction: rubber pads on cups, on metal gears; objects on the table and furniture.
   double mu = 0.6;
   if (k1 == kFinger && k2 == kObj) mu = objects_[IndexOf(g2)].gear ? 0.5 : 0.9;
@@ -432,6 +444,12 @@ void World::UpdateGrasp() {
   }
   for (int k = 0; k < num_objects(); ++k) {
     Object& o = objects_[k];
+    if (std::getenv("H2R_SIM_DEBUG") && (contacts_[k][0].count || contacts_[k][1].count || contacts_[k][2].count)) {
+      const auto& c = contacts_[k];
+      std::fprintf(stderr, "obj %d counts %d %d %d", k, c[0].count, c[1].count, c[2].count);
+      for (int f = 0; f < 3; ++f) if (c[f].count) { Eigen::Vector3d n = c[f].normal.normalized(); Eigen::Vector3d p = c[f].position / c[f].count; std::fprintf(stderr, " | f%d p=(%.3f %.3f %.3f) n=(%.2f %.2f %.2f)", f, p.x(), p.y(), p.z(), n.x(), n.y(), n.z()); }
+      std::fprintf(stderr, " anti=%d\n", Antipodal(k));
+    }
     o.stable_steps = Antipodal(k) ? o.stable_steps + 1 : 0;
     if (o.stable_steps >= kGraspSettleSteps) {
       dJointID fix = dJointCreateFixed(ode_->world, nullptr);
@@ -468,7 +486,7 @@ void World::Step(double dt) {
   const auto phi = finger_angles();
   for (int f = 0; f < kFingers; ++f) {
     const double v = gripper_closed_ ? kFingerCloseSpeed
-                                     : std::clamp(8.0 * (HandGeometry::kOpenAngle - phi[f]), -2.0, 2.0);
+                                     : std::clamp(8.0 * (open_angle_ - phi[f]), -2.0, 2.0);
     dJointSetHingeParam(static_cast<dJointID>(finger_hinges_[f]), dParamVel, v);
   }
   // Contacts, grasp, integration.

@@ -34,6 +34,9 @@ class World final {
   // Servo targets: each joint's motor velocity is qd_des + gain * (q_des - q).
   void SetArmTarget(const ArmJoints& q_des, const ArmJoints& qd_des);
   void SetGripperClosed(bool closed);
+  // The finger angle the hand opens to (rad, HandGeometry::kOpenAngle = widest): a narrower
+  // pre-shape for objects that stand close to others.
+  void SetOpenAngle(double angle) { open_angle_ = angle; }
   bool gripper_closed() const { return gripper_closed_; }
   // Collides, updates the grasp, and integrates dt seconds.
   void Step(double dt);
@@ -111,6 +114,7 @@ class World final {
   std::array<double, kArmDof> last_angle_{};
   ArmJoints q_des_ = ArmJoints::Zero(), qd_des_ = ArmJoints::Zero();
   bool gripper_closed_ = false;
+  double open_angle_ = -0.35;
   int held_ = -1;
   void* fix_ = nullptr;  // dJointID
   int lost_steps_ = 0, overload_steps_ = 0;
