@@ -184,7 +184,8 @@ bool Recovery::CopyChunk(const mcap::Chunk& chunk, ByteOffset at, Status* fatal)
     result_->notes.push_back("dropped chunk: " + why.message());
     ++result_->chunks_bad;
     bad_chunk_pending_ = true;
-    bad_chunk_uncompressed_ = std::min(chunk.uncompressed_size, kMaxChunk);
+    bad_chunk_uncompressed_ = std::min(
+        {chunk.uncompressed_size, kMaxChunk, mcap::MaxDecodedSize(chunk.compression, chunk.records)});
     bad_chunk_indexed_ = 0;
     bad_chunk_has_index_ = false;
     return false;
@@ -193,6 +194,11 @@ bool Recovery::CopyChunk(const mcap::Chunk& chunk, ByteOffset at, Status* fatal)
     return bad(Status(StatusCode::kTooLarge, AtOffset(at) + "uncompressed_size " +
                                                  std::to_string(chunk.uncompressed_size) +
                                                  " is implausible"));
+  }
+  if (Status s = mcap::CheckUncompressedSize(chunk.compression, chunk.records,
+                                             chunk.uncompressed_size, at);
+      !s.ok()) {
+    return bad(s);
   }
   std::vector<uint8_t> records(chunk.uncompressed_size);
   if (Status s = mcap::Decompress(chunk.compression, chunk.records, records, at); !s.ok()) {
@@ -357,7 +363,8 @@ void Recovery::Run(const std::string& in_path, const std::string& out_path) {
         mcap::FieldReader f(buf, at, "Chunk");
         f.U64("message_start_time");
         f.U64("message_end_time");
-        const uint64_t uncompressed = f.U64("uncompressed_size");
+        // A corrupt size cannot be checked against cut-off records: cap what it can claim.
+        const uint64_t uncompressed = std::min(f.U64("uncompressed_size"), kMaxChunk);
         f.U32("uncompressed_crc");
         const std::string compression = f.String("compression");
         f.U64("records");
@@ -367,7 +374,8 @@ void Recovery::Run(const std::string& in_path, const std::string& out_path) {
                                           : 1;
         } else {
           const auto records = f.Rest();
-          std::vector<uint8_t> decoded(std::min({uncompressed, kMaxEstimateDecode, kMaxChunk}));
+          std::vector<uint8_t> decoded(std::min(
+              {uncompressed, kMaxEstimateDecode, mcap::MaxDecodedSize(compression, records)}));
           const size_t produced = mcap::DecompressPrefix(compression, records, decoded);
           uint64_t complete_bytes = 0;
           const uint64_t complete = CountCompleteMessages(

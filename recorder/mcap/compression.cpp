@@ -4,6 +4,7 @@
 #include <zstd.h>
 
 #include <cstring>
+#include <optional>
 #include <string>
 
 #include "codec.h"
@@ -148,6 +149,82 @@ size_t ZstdDecode(std::span<const uint8_t> in, std::span<uint8_t> out, std::stri
 }
 
 }  // namespace
+
+namespace {
+
+// Sum of the content sizes the zstd frames in `in` declare; nullopt when a frame does not
+// declare one; sets *corrupt when the frames cannot be walked.
+std::optional<uint64_t> ZstdDeclaredSize(std::span<const uint8_t> in, bool* corrupt) {
+  *corrupt = false;
+  uint64_t total = 0;
+  size_t pos = 0;
+  while (pos < in.size()) {
+    const unsigned long long size = ZSTD_getFrameContentSize(in.data() + pos, in.size() - pos);
+    if (size == ZSTD_CONTENTSIZE_ERROR) {
+      *corrupt = true;
+      return std::nullopt;
+    }
+    if (size == ZSTD_CONTENTSIZE_UNKNOWN) return std::nullopt;
+    const size_t frame = ZSTD_findFrameCompressedSize(in.data() + pos, in.size() - pos);
+    if (ZSTD_isError(frame) || frame == 0) {
+      *corrupt = true;
+      return std::nullopt;
+    }
+    total += size;
+    pos += frame;
+  }
+  return total;
+}
+
+}  // namespace
+
+uint64_t MaxDecodedSize(std::string_view compression, std::span<const uint8_t> in) {
+  Compression c;
+  if (!ParseCompression(compression, &c)) return 0;
+  switch (c) {
+    case Compression::kNone: return in.size();
+    case Compression::kLz4: return 255ull * in.size() + 65536;
+    case Compression::kZstd: {
+      bool corrupt = false;
+      if (auto declared = ZstdDeclaredSize(in, &corrupt)) return *declared;
+      return 65536ull * in.size() + 65536;
+    }
+  }
+  return 0;
+}
+
+Status CheckUncompressedSize(std::string_view compression, std::span<const uint8_t> in,
+                             uint64_t claimed, ByteOffset at) {
+  Compression c;
+  if (!ParseCompression(compression, &c)) {
+    return Status(StatusCode::kUnsupportedCompression,
+                  AtOffset(at) + "chunk compression '" + std::string(compression) +
+                      "' is not supported (known: '', 'lz4', 'zstd')");
+  }
+  if (c == Compression::kZstd) {
+    bool corrupt = false;
+    const std::optional<uint64_t> declared = ZstdDeclaredSize(in, &corrupt);
+    if (corrupt) {
+      return Status(StatusCode::kDecompressionFailed,
+                    AtOffset(at) + "zstd chunk: the records are not valid zstd frames");
+    }
+    if (declared && *declared != claimed) {
+      return Status(StatusCode::kMalformed,
+                    AtOffset(at) + "chunk uncompressed_size " + std::to_string(claimed) +
+                        " differs from the " + std::to_string(*declared) +
+                        " bytes its zstd frames declare");
+    }
+  }
+  const uint64_t bound = MaxDecodedSize(compression, in);
+  if (claimed > bound) {
+    return Status(StatusCode::kMalformed,
+                  AtOffset(at) + "chunk uncompressed_size " + std::to_string(claimed) +
+                      " is impossible for " + std::to_string(in.size()) + " bytes of " +
+                      (compression.empty() ? std::string("uncompressed") : std::string(compression)) +
+                      " records (at most " + std::to_string(bound) + ")");
+  }
+  return Status::Ok();
+}
 
 Status Decompress(std::string_view compression, std::span<const uint8_t> in,
                   std::span<uint8_t> out, ByteOffset at) {

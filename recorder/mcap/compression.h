@@ -35,6 +35,16 @@ class Compressor final {
 /// Parses "", "lz4", "zstd"; false for anything else.
 bool ParseCompression(std::string_view name, Compression* out);
 
+/// Checks, before anything is allocated, that `claimed` (a chunk's uncompressed_size) is possible
+/// for `in`: it must equal the size the zstd frames declare when they declare one, and it must not
+/// exceed what the format can expand `in` to (LZ4: 255:1; zstd without declared sizes: 2^16:1).
+/// Guards against corrupt lengths that would otherwise cost a huge allocation.
+Status CheckUncompressedSize(std::string_view compression, std::span<const uint8_t> in,
+                             uint64_t claimed, ByteOffset at);
+
+/// The most bytes `in` can decode to under `compression` (an upper bound).
+uint64_t MaxDecodedSize(std::string_view compression, std::span<const uint8_t> in);
+
 /// Decompresses a whole chunk's records into `out`, which must be exactly `out.size()` bytes
 /// (the chunk's uncompressed_size) when decoded. `at` names the chunk's file offset in errors.
 Status Decompress(std::string_view compression, std::span<const uint8_t> in,

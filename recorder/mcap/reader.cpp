@@ -368,6 +368,11 @@ Status Reader::DecodeChunk(const Chunk& chunk, ByteOffset at, std::vector<uint8_
                       std::to_string(chunk.records.size()) + " bytes but uncompressed_size says " +
                       std::to_string(chunk.uncompressed_size));
   }
+  if (Status s = CheckUncompressedSize(chunk.compression, chunk.records, chunk.uncompressed_size,
+                                       at);
+      !s.ok()) {
+    return s;
+  }
   out->resize(chunk.uncompressed_size);
   if (Status s = Decompress(chunk.compression, chunk.records, *out, at); !s.ok()) return s;
   if (options_.verify_crcs && chunk.uncompressed_crc != 0) {
@@ -450,8 +455,11 @@ Status Reader::Scan(bool open_chunks) {
       pos = next;
       continue;
     }
-    content.resize(length);
-    if (Status s = source_->Read(at, length, content.data()); !s.ok()) return finish(s);
+    // A loose message is only noted here: its fixed fields are enough.
+    constexpr uint64_t kMessageFixed = 2 + 4 + 8 + 8;
+    const uint64_t take = opcode == Opcode::kMessage ? std::min(length, kMessageFixed) : length;
+    content.resize(take);
+    if (Status s = source_->Read(at, take, content.data()); !s.ok()) return finish(s);
     Status s;
     switch (opcode) {
       case Opcode::kSchema: {

@@ -17,27 +17,36 @@ h2r_add_test(test_mcap SOURCES test_mcap.cpp LIBS h2r_mcap)
 h2r_add_test(test_recording_tools SOURCES test_tools.cpp LIBS h2r_recording_tools)
 
 # Reader fuzz target. Always: replayed over the committed corpus as a test.
-add_executable(h2r-mcap-fuzz-corpus fuzz_corpus_main.cpp fuzz_reader.cpp)
-target_link_libraries(h2r-mcap-fuzz-corpus PRIVATE h2r_mcap)
+add_executable(h2r-mcap-fuzz-corpus fuzz_corpus_main.cpp fuzz_targets.cpp)
+target_link_libraries(h2r-mcap-fuzz-corpus PRIVATE h2r_recording_tools)
 add_test(NAME test_mcap_fuzz_corpus
          COMMAND h2r-mcap-fuzz-corpus ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_corpus)
 # The corpus generator (rerun it when the writer's output changes).
 add_executable(h2r-make-mcap-fuzz-corpus make_fuzz_corpus.cpp)
 target_link_libraries(h2r-make-mcap-fuzz-corpus PRIVATE h2r_mcap)
 
-# With H2R_FUZZ=ON and clang: a libFuzzer binary with the reader sources instrumented.
-#   h2r-mcap-fuzz -max_total_time=300 tests/recorder/fuzz_corpus
+# With H2R_FUZZ=ON and clang: libFuzzer binaries with the library sources instrumented.
+#   h2r-mcap-fuzz-reader -max_total_time=300 tests/recorder/fuzz_corpus
+#   h2r-mcap-fuzz-recover -max_total_time=300 tests/recorder/fuzz_corpus
 option(H2R_FUZZ "Build libFuzzer targets (clang only)" OFF)
 if(H2R_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
     message(FATAL_ERROR "H2R_FUZZ=ON needs clang (-DCMAKE_CXX_COMPILER=clang++)")
   endif()
-  get_target_property(mcap_sources h2r_mcap SOURCES)
-  get_target_property(mcap_dir h2r_mcap SOURCE_DIR)
-  list(TRANSFORM mcap_sources PREPEND ${mcap_dir}/)
-  add_executable(h2r-mcap-fuzz fuzz_reader.cpp ${mcap_sources})
-  target_include_directories(h2r-mcap-fuzz PRIVATE ${mcap_dir})
-  target_compile_options(h2r-mcap-fuzz PRIVATE -fsanitize=fuzzer,address,undefined -g -O1)
-  target_link_options(h2r-mcap-fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
-  target_link_libraries(h2r-mcap-fuzz PRIVATE PkgConfig::ZSTD PkgConfig::LZ4)
+  set(fuzz_sources)
+  foreach(lib h2r_mcap h2r_recording_tools)
+    get_target_property(lib_sources ${lib} SOURCES)
+    get_target_property(lib_dir ${lib} SOURCE_DIR)
+    list(TRANSFORM lib_sources PREPEND ${lib_dir}/)
+    list(APPEND fuzz_sources ${lib_sources})
+  endforeach()
+  foreach(target reader recover)
+    add_executable(h2r-mcap-fuzz-${target} fuzz_${target}.cpp fuzz_targets.cpp ${fuzz_sources})
+    target_include_directories(h2r-mcap-fuzz-${target} PRIVATE ${lib_dir})
+    target_compile_options(h2r-mcap-fuzz-${target} PRIVATE
+      -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -g -O1)
+    target_link_options(h2r-mcap-fuzz-${target} PRIVATE -fsanitize=fuzzer,address,undefined)
+    target_link_libraries(h2r-mcap-fuzz-${target} PRIVATE PkgConfig::ZSTD PkgConfig::LZ4
+                          nlohmann_json::nlohmann_json)
+  endforeach()
 endif()

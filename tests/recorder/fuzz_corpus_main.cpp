@@ -1,6 +1,7 @@
-// Replays every file of tests/recorder/fuzz_corpus/ through the reader fuzz target.
-// valid_* files must read clean and deliver messages; corrupt_* and crash_* files must come back
-// with an error that names a byte offset (or, for crash_* reproducers, just not crash).
+// Replays every file of tests/recorder/fuzz_corpus/ through both fuzz targets.
+// Reader: valid_* files must read clean; corrupt_* files must come back with an error; any other
+// file (a minimized fuzzer finding) must just not crash. Recover: for every file, an output it
+// writes must be complete and hold exactly the messages it kept.
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -8,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "fuzz_reader.h"
+#include "fuzz_targets.h"
 
 int main(int argc, char** argv) {
   namespace fs = std::filesystem;
@@ -32,6 +33,13 @@ int main(int argc, char** argv) {
       ok = s.ok();
     } else if (name.starts_with("corrupt_")) {
       ok = !s.ok() && !s.message().empty();
+    }
+    std::string violation;
+    const bool recovered = h2r::mcap::fuzz::RecoverRoundTrip(
+        bytes.data(), bytes.size(), std::filesystem::temp_directory_path().string(), &violation);
+    if (!recovered) {
+      ok = false;
+      std::cout << "FAIL recover " << name << ": " << violation << "\n";
     }
     std::cout << (ok ? "ok   " : "FAIL ") << name << ": " << s.ToString() << "\n";
     failures += ok ? 0 : 1;
