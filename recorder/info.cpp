@@ -162,8 +162,8 @@ nlohmann::json ToJson(const RecordingSummary& s) {
           {"messages", s.messages},
           {"start_ns", s.start_ns},
           {"end_ns", s.end_ns},
-          {"duration_s", s.end_ns >= s.start_ns ? static_cast<double>(s.end_ns - s.start_ns) * 1e-9
-                                                : 0.0},
+          {"duration_s",
+           s.end_ns >= s.start_ns ? static_cast<double>(s.end_ns - s.start_ns) * 1e-9 : 0.0},
           {"compression", s.compression},
           {"chunks", s.chunks},
           {"indexed", s.indexed},

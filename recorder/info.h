@@ -1,10 +1,9 @@
 // `h2r info`: what a recording holds, from its summary when it has one, otherwise by reading it.
 #pragma once
 
-#include <nlohmann/json.hpp>
-
 #include <cstdint>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -32,11 +31,11 @@ struct RecordingSummary {
   std::string profile;
   std::vector<ChannelSummary> channels;  ///< by channel id
   uint64_t messages = 0;
-  uint64_t start_ns = 0;  ///< earliest log time (0 when there are no messages)
-  uint64_t end_ns = 0;    ///< latest log time
+  uint64_t start_ns = 0;                 ///< earliest log time (0 when there are no messages)
+  uint64_t end_ns = 0;                   ///< latest log time
   std::vector<std::string> compression;  ///< distinct chunk compressions: "zstd", "lz4", "none"
   uint64_t chunks = 0;
-  std::vector<mcap::Metadata> metadata;  ///< every Metadata record, h2r.drops included
+  std::vector<mcap::Metadata> metadata;   ///< every Metadata record, h2r.drops included
   std::map<std::string, uint64_t> drops;  ///< from h2r.drops: topic -> dropped messages
   bool indexed = false;  ///< the counts come from the file's summary (else from reading it)
   /// Problems found (damaged summary, truncated tail, malformed drop counts); empty when clean.

@@ -53,8 +53,8 @@ class InputFile {
     out->resize(n);
     uint64_t done = 0;
     while (done < n) {
-      const ssize_t r = ::pread(fd_, out->data() + done, n - done,
-                                static_cast<off_t>(offset + done));
+      const ssize_t r =
+          ::pread(fd_, out->data() + done, n - done, static_cast<off_t>(offset + done));
       if (r < 0 && errno == EINTR) continue;
       if (r <= 0) {
         return Status(StatusCode::kIoError, AtOffset(offset + done) + "read failed");
@@ -107,7 +107,7 @@ class Recovery {
   std::string out_path_;
   mcap::Header header_;
   std::unique_ptr<mcap::Writer> writer_;
-  std::map<mcap::SchemaId, mcap::Schema> schemas_;     // input id -> record
+  std::map<mcap::SchemaId, mcap::Schema> schemas_;       // input id -> record
   std::map<mcap::SchemaId, mcap::SchemaId> schema_map_;  // input id -> output id
   std::map<mcap::ChannelId, mcap::ChannelId> channel_map_;
   uint64_t kept_record_bytes_ = 0;  // message record bytes kept, for estimates
@@ -163,8 +163,8 @@ Status Recovery::WriteMessage(const mcap::Message& message) {
 uint64_t Recovery::EstimateMessages(uint64_t uncompressed_size) const {
   if (uncompressed_size == 0) return 0;
   if (result_->messages_kept == 0) return 1;  // nothing to scale by: at least one
-  const double mean = static_cast<double>(kept_record_bytes_) /
-                      static_cast<double>(result_->messages_kept);
+  const double mean =
+      static_cast<double>(kept_record_bytes_) / static_cast<double>(result_->messages_kept);
   return std::max<uint64_t>(1, static_cast<uint64_t>(std::llround(uncompressed_size / mean)));
 }
 
@@ -184,8 +184,8 @@ bool Recovery::CopyChunk(const mcap::Chunk& chunk, ByteOffset at, Status* fatal)
     result_->notes.push_back("dropped chunk: " + why.message());
     ++result_->chunks_bad;
     bad_chunk_pending_ = true;
-    bad_chunk_uncompressed_ = std::min(
-        {chunk.uncompressed_size, kMaxChunk, mcap::MaxDecodedSize(chunk.compression, chunk.records)});
+    bad_chunk_uncompressed_ = std::min({chunk.uncompressed_size, kMaxChunk,
+                                        mcap::MaxDecodedSize(chunk.compression, chunk.records)});
     bad_chunk_indexed_ = 0;
     bad_chunk_has_index_ = false;
     return false;
@@ -248,9 +248,9 @@ bool Recovery::CopyChunk(const mcap::Chunk& chunk, ByteOffset at, Status* fatal)
   for (const auto& c : channels) known.insert(c.id);
   for (const auto& [index, m] : messages) {
     if (!known.contains(m.channel_id)) {
-      return bad(Status(StatusCode::kMalformed,
-                        AtOffset(at) + "chunk has a message on undefined channel " +
-                            std::to_string(m.channel_id)));
+      return bad(Status(StatusCode::kMalformed, AtOffset(at) +
+                                                    "chunk has a message on undefined channel " +
+                                                    std::to_string(m.channel_id)));
     }
   }
   // Emit in record order.
@@ -457,14 +457,15 @@ void Recovery::Run(const std::string& in_path, const std::string& out_path) {
       }
       case Opcode::kMetadata: {
         mcap::Metadata x;
-        if (s = mcap::Parse(buf, at, &x); s.ok()) r.status = writer_->WriteMetadata(x.name, x.metadata);
+        if (s = mcap::Parse(buf, at, &x); s.ok())
+          r.status = writer_->WriteMetadata(x.name, x.metadata);
         break;
       }
       case Opcode::kAttachment: {
         mcap::Attachment x;
         if (s = mcap::Parse(buf, at, &x); s.ok()) {
-          r.status = writer_->WriteAttachment(x.name, x.media_type, x.log_time, x.create_time,
-                                              x.data);
+          r.status =
+              writer_->WriteAttachment(x.name, x.media_type, x.log_time, x.create_time, x.data);
         }
         break;
       }

@@ -6,18 +6,19 @@
 //                "mb_per_cpu_s":...}, ...]}
 // mb_per_s counts message payload bytes (10^6 bytes per MB) over the wall time from Open to
 // Close; mb_per_cpu_s the same over the process's CPU time (user + system), which is the
-// figure to trust on a loaded machine. The file goes to --dir (the page cache, unless --fsync). The payload is a seeded
-// synthetic image (smooth shading + noise, compressible like a render) or random bytes.
+// figure to trust on a loaded machine. The file goes to --dir (the page cache, unless --fsync). The
+// payload is a seeded synthetic image (smooth shading + noise, compressible like a render) or
+// random bytes.
 //   h2r-bench-mcap-write --messages 2000 --variants zstd:1,lz4:0,none
-#include <CLI/CLI.hpp>
-#include <nlohmann/json.hpp>
 #include <sys/resource.h>
 #include <unistd.h>
 
+#include <CLI/CLI.hpp>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <iostream>
+#include <nlohmann/json.hpp>
 #include <random>
 #include <sstream>
 #include <string>
@@ -70,7 +71,8 @@ int main(int argc, char** argv) {
   app.add_option("--message-bytes", message_bytes, "bytes per message");
   app.add_option("--messages", messages, "messages per variant");
   app.add_option("--variants", variants, "comma-separated compression:level (zstd, lz4, none)");
-  app.add_option("--payload", payload, "image or random")->check(CLI::IsMember({"image", "random"}));
+  app.add_option("--payload", payload, "image or random")
+      ->check(CLI::IsMember({"image", "random"}));
   app.add_option("--dir", dir, "where the files go (deleted afterwards)");
   app.add_option("--chunk-size", chunk_size, "chunk size in bytes");
   app.add_flag("--fsync", fsync, "fsync every chunk (measures the disk, not the page cache)");
@@ -94,7 +96,8 @@ int main(int argc, char** argv) {
   std::stringstream list(variants);
   for (std::string item; std::getline(list, item, ',');) {
     const std::string name = item.substr(0, item.find(':'));
-    const int level = item.find(':') == std::string::npos ? 0 : std::stoi(item.substr(item.find(':') + 1));
+    const int level =
+        item.find(':') == std::string::npos ? 0 : std::stoi(item.substr(item.find(':') + 1));
     h2r::mcap::WriterOptions options;
     options.chunk_size = chunk_size;
     options.fsync_chunks = fsync;
@@ -110,7 +113,8 @@ int main(int argc, char** argv) {
       return 2;
     }
     const std::string path =
-        (fs::path(dir) / ("h2r_bench_" + std::to_string(::getpid()) + "_" + name + ".mcap")).string();
+        (fs::path(dir) / ("h2r_bench_" + std::to_string(::getpid()) + "_" + name + ".mcap"))
+            .string();
     const auto start = std::chrono::steady_clock::now();
     const double cpu_start = CpuSeconds();
     auto opened = h2r::mcap::Writer::Open(path, options);
@@ -119,7 +123,8 @@ int main(int argc, char** argv) {
       return 1;
     }
     auto& w = *opened.value();
-    const auto schema = w.AddSchema("h2r::CameraImage", "omgidl", std::string_view("module h2r {};"));
+    const auto schema =
+        w.AddSchema("h2r::CameraImage", "omgidl", std::string_view("module h2r {};"));
     const auto channel = w.AddChannel(schema.value(), "h2r/CameraImage", "cdr", {}).value();
     for (int i = 0; i < messages; ++i) {
       const uint64_t t = 1'000'000'000ull + 33'333'333ull * static_cast<uint64_t>(i);
@@ -149,12 +154,9 @@ int main(int argc, char** argv) {
                        {"cpu_seconds", cpu_seconds},
                        {"mb_per_cpu_s", payload_bytes / cpu_seconds / 1e6}});
   }
-  std::cout << nlohmann::json{{"bench", "mcap_write"},
-                              {"message_bytes", message_bytes},
-                              {"messages", messages},
-                              {"payload", payload},
-                              {"chunk_size", chunk_size},
-                              {"fsync", fsync},
+  std::cout << nlohmann::json{{"bench", "mcap_write"},    {"message_bytes", message_bytes},
+                              {"messages", messages},     {"payload", payload},
+                              {"chunk_size", chunk_size}, {"fsync", fsync},
                               {"results", results}}
                    .dump()
             << "\n";

@@ -10,30 +10,48 @@ std::string AtOffset(ByteOffset offset) { return "offset " + std::to_string(offs
 
 const char* Name(Opcode opcode) {
   switch (opcode) {
-    case Opcode::kHeader: return "Header";
-    case Opcode::kFooter: return "Footer";
-    case Opcode::kSchema: return "Schema";
-    case Opcode::kChannel: return "Channel";
-    case Opcode::kMessage: return "Message";
-    case Opcode::kChunk: return "Chunk";
-    case Opcode::kMessageIndex: return "MessageIndex";
-    case Opcode::kChunkIndex: return "ChunkIndex";
-    case Opcode::kAttachment: return "Attachment";
-    case Opcode::kAttachmentIndex: return "AttachmentIndex";
-    case Opcode::kStatistics: return "Statistics";
-    case Opcode::kMetadata: return "Metadata";
-    case Opcode::kMetadataIndex: return "MetadataIndex";
-    case Opcode::kSummaryOffset: return "SummaryOffset";
-    case Opcode::kDataEnd: return "DataEnd";
+    case Opcode::kHeader:
+      return "Header";
+    case Opcode::kFooter:
+      return "Footer";
+    case Opcode::kSchema:
+      return "Schema";
+    case Opcode::kChannel:
+      return "Channel";
+    case Opcode::kMessage:
+      return "Message";
+    case Opcode::kChunk:
+      return "Chunk";
+    case Opcode::kMessageIndex:
+      return "MessageIndex";
+    case Opcode::kChunkIndex:
+      return "ChunkIndex";
+    case Opcode::kAttachment:
+      return "Attachment";
+    case Opcode::kAttachmentIndex:
+      return "AttachmentIndex";
+    case Opcode::kStatistics:
+      return "Statistics";
+    case Opcode::kMetadata:
+      return "Metadata";
+    case Opcode::kMetadataIndex:
+      return "MetadataIndex";
+    case Opcode::kSummaryOffset:
+      return "SummaryOffset";
+    case Opcode::kDataEnd:
+      return "DataEnd";
   }
   return "Unknown";
 }
 
 const char* CompressionString(Compression compression) {
   switch (compression) {
-    case Compression::kNone: return "";
-    case Compression::kLz4: return "lz4";
-    case Compression::kZstd: return "zstd";
+    case Compression::kNone:
+      return "";
+    case Compression::kLz4:
+      return "lz4";
+    case Compression::kZstd:
+      return "zstd";
   }
   return "";
 }
@@ -461,10 +479,10 @@ Status Parse(std::span<const uint8_t> content, ByteOffset content_offset, Attach
   if (r.ok() && out->crc != 0) {
     const uint32_t computed = Crc32::Of(content.data(), covered);
     if (computed != out->crc) {
-      return Status(StatusCode::kCrcMismatch,
-                    AtOffset(content_offset) + "Attachment '" + out->name + "' CRC " +
-                        std::to_string(computed) + " does not match stored " +
-                        std::to_string(out->crc));
+      return Status(StatusCode::kCrcMismatch, AtOffset(content_offset) + "Attachment '" +
+                                                  out->name + "' CRC " + std::to_string(computed) +
+                                                  " does not match stored " +
+                                                  std::to_string(out->crc));
     }
   }
   return r.status();

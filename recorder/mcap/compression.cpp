@@ -182,8 +182,10 @@ uint64_t MaxDecodedSize(std::string_view compression, std::span<const uint8_t> i
   Compression c;
   if (!ParseCompression(compression, &c)) return 0;
   switch (c) {
-    case Compression::kNone: return in.size();
-    case Compression::kLz4: return 255ull * in.size() + 65536;
+    case Compression::kNone:
+      return in.size();
+    case Compression::kLz4:
+      return 255ull * in.size() + 65536;
     case Compression::kZstd: {
       bool corrupt = false;
       if (auto declared = ZstdDeclaredSize(in, &corrupt)) return *declared;
@@ -209,25 +211,26 @@ Status CheckUncompressedSize(std::string_view compression, std::span<const uint8
                     AtOffset(at) + "zstd chunk: the records are not valid zstd frames");
     }
     if (declared && *declared != claimed) {
-      return Status(StatusCode::kMalformed,
-                    AtOffset(at) + "chunk uncompressed_size " + std::to_string(claimed) +
-                        " differs from the " + std::to_string(*declared) +
-                        " bytes its zstd frames declare");
+      return Status(StatusCode::kMalformed, AtOffset(at) + "chunk uncompressed_size " +
+                                                std::to_string(claimed) + " differs from the " +
+                                                std::to_string(*declared) +
+                                                " bytes its zstd frames declare");
     }
   }
   const uint64_t bound = MaxDecodedSize(compression, in);
   if (claimed > bound) {
-    return Status(StatusCode::kMalformed,
-                  AtOffset(at) + "chunk uncompressed_size " + std::to_string(claimed) +
-                      " is impossible for " + std::to_string(in.size()) + " bytes of " +
-                      (compression.empty() ? std::string("uncompressed") : std::string(compression)) +
-                      " records (at most " + std::to_string(bound) + ")");
+    return Status(
+        StatusCode::kMalformed,
+        AtOffset(at) + "chunk uncompressed_size " + std::to_string(claimed) +
+            " is impossible for " + std::to_string(in.size()) + " bytes of " +
+            (compression.empty() ? std::string("uncompressed") : std::string(compression)) +
+            " records (at most " + std::to_string(bound) + ")");
   }
   return Status::Ok();
 }
 
-Status Decompress(std::string_view compression, std::span<const uint8_t> in,
-                  std::span<uint8_t> out, ByteOffset at) {
+Status Decompress(std::string_view compression, std::span<const uint8_t> in, std::span<uint8_t> out,
+                  ByteOffset at) {
   Compression c;
   if (!ParseCompression(compression, &c)) {
     return Status(StatusCode::kUnsupportedCompression,
@@ -246,8 +249,12 @@ Status Decompress(std::string_view compression, std::span<const uint8_t> in,
       }
       if (!in.empty()) std::memcpy(out.data(), in.data(), in.size());
       return Status::Ok();
-    case Compression::kLz4: produced = Lz4Decode(in, out, &error, &complete); break;
-    case Compression::kZstd: produced = ZstdDecode(in, out, &error, &complete); break;
+    case Compression::kLz4:
+      produced = Lz4Decode(in, out, &error, &complete);
+      break;
+    case Compression::kZstd:
+      produced = ZstdDecode(in, out, &error, &complete);
+      break;
   }
   if (!error.empty()) {
     return Status(StatusCode::kDecompressionFailed,
@@ -256,8 +263,9 @@ Status Decompress(std::string_view compression, std::span<const uint8_t> in,
   if (!complete || produced != out.size()) {
     return Status(StatusCode::kDecompressionFailed,
                   AtOffset(at) + std::string(compression) + " chunk decoded to " +
-                      std::to_string(produced) + " bytes" + (complete ? "" : " (incomplete frame)") +
-                      " but uncompressed_size says " + std::to_string(out.size()));
+                      std::to_string(produced) + " bytes" +
+                      (complete ? "" : " (incomplete frame)") + " but uncompressed_size says " +
+                      std::to_string(out.size()));
   }
   return Status::Ok();
 }
@@ -274,8 +282,10 @@ size_t DecompressPrefix(std::string_view compression, std::span<const uint8_t> i
       if (n > 0) std::memcpy(out.data(), in.data(), n);
       return n;
     }
-    case Compression::kLz4: return Lz4Decode(in, out, &error, &complete);
-    case Compression::kZstd: return ZstdDecode(in, out, &error, &complete);
+    case Compression::kLz4:
+      return Lz4Decode(in, out, &error, &complete);
+    case Compression::kZstd:
+      return ZstdDecode(in, out, &error, &complete);
   }
   return 0;
 }

@@ -47,8 +47,8 @@ uint64_t MaxDecodedSize(std::string_view compression, std::span<const uint8_t> i
 
 /// Decompresses a whole chunk's records into `out`, which must be exactly `out.size()` bytes
 /// (the chunk's uncompressed_size) when decoded. `at` names the chunk's file offset in errors.
-Status Decompress(std::string_view compression, std::span<const uint8_t> in,
-                  std::span<uint8_t> out, ByteOffset at);
+Status Decompress(std::string_view compression, std::span<const uint8_t> in, std::span<uint8_t> out,
+                  ByteOffset at);
 
 /// Decodes as much of a (possibly truncated) compressed stream as possible into `out` (at most
 /// out.size() bytes); returns the number of bytes produced. Used to estimate what a truncated

@@ -38,8 +38,8 @@ class FileSource final : public Reader::Source {
       const ssize_t r = ::pread(fd_, out + done, n - done, static_cast<off_t>(offset + done));
       if (r < 0 && errno == EINTR) continue;
       if (r < 0) {
-        return Status(StatusCode::kIoError,
-                      AtOffset(offset + done) + "cannot read " + path_ + ": " + std::strerror(errno));
+        return Status(StatusCode::kIoError, AtOffset(offset + done) + "cannot read " + path_ +
+                                                ": " + std::strerror(errno));
       }
       if (r == 0) {
         return Status(StatusCode::kTruncated,
@@ -82,9 +82,9 @@ Status ForEachRecordIn(std::span<const uint8_t> bytes, ByteOffset base, const ch
   uint64_t pos = 0;
   while (pos < bytes.size()) {
     if (bytes.size() - pos < kRecordPrefixSize) {
-      return Status(StatusCode::kTruncated,
-                    AtOffset(base + pos) + where + ": " + std::to_string(bytes.size() - pos) +
-                        " trailing bytes are too few for a record prefix");
+      return Status(StatusCode::kTruncated, AtOffset(base + pos) + where + ": " +
+                                                std::to_string(bytes.size() - pos) +
+                                                " trailing bytes are too few for a record prefix");
     }
     const auto opcode = static_cast<Opcode>(bytes[pos]);
     uint64_t length;
@@ -159,11 +159,11 @@ Status Reader::ReadRecordAt(ByteOffset offset, Opcode* opcode, std::vector<uint8
   std::memcpy(&length, prefix + 1, 8);
   const uint64_t left = size - offset - kRecordPrefixSize;
   if (length > left) {
-    return Status(StatusCode::kTruncated,
-                  AtOffset(offset) + Name(*opcode) + " record (opcode " +
-                      std::to_string(prefix[0]) + ") claims " + std::to_string(length) +
-                      " content bytes but only " + std::to_string(left) +
-                      " remain in the file (truncated?)");
+    return Status(StatusCode::kTruncated, AtOffset(offset) + Name(*opcode) + " record (opcode " +
+                                              std::to_string(prefix[0]) + ") claims " +
+                                              std::to_string(length) + " content bytes but only " +
+                                              std::to_string(left) +
+                                              " remain in the file (truncated?)");
   }
   content->resize(length);
   return source_->Read(offset + kRecordPrefixSize, length, content->data());
@@ -184,9 +184,9 @@ Status Reader::Init() {
   std::vector<uint8_t> content;
   if (Status s = ReadRecordAt(sizeof(kMagic), &opcode, &content); !s.ok()) return s;
   if (opcode != Opcode::kHeader) {
-    return Status(StatusCode::kMalformed, AtOffset(sizeof(kMagic)) +
-                                              "the first record must be a Header, found " +
-                                              Name(opcode));
+    return Status(
+        StatusCode::kMalformed,
+        AtOffset(sizeof(kMagic)) + "the first record must be a Header, found " + Name(opcode));
   }
   if (Status s = Parse(content, sizeof(kMagic) + kRecordPrefixSize, &header_); !s.ok()) return s;
   data_start_ = sizeof(kMagic) + kRecordPrefixSize + content.size();
@@ -214,8 +214,9 @@ Status Reader::ReadSummary() {
   uint64_t length;
   std::memcpy(&length, tail + 1, 8);
   if (tail[0] != static_cast<uint8_t>(Opcode::kFooter) || length != 20) {
-    return Status(StatusCode::kMalformed, AtOffset(footer_at) + "no Footer record before the "
-                                                                "trailing magic");
+    return Status(StatusCode::kMalformed, AtOffset(footer_at) +
+                                              "no Footer record before the "
+                                              "trailing magic");
   }
   Footer footer;
   if (Status s = Parse({tail + kRecordPrefixSize, 20}, footer_at + kRecordPrefixSize, &footer);
@@ -224,9 +225,8 @@ Status Reader::ReadSummary() {
   }
   if (footer.summary_start == 0) return Status::Ok();  // a valid file without a summary
   if (footer.summary_start < data_start_ || footer.summary_start > footer_at ||
-      (footer.summary_offset_start != 0 &&
-       (footer.summary_offset_start < footer.summary_start ||
-        footer.summary_offset_start > footer_at))) {
+      (footer.summary_offset_start != 0 && (footer.summary_offset_start < footer.summary_start ||
+                                            footer.summary_offset_start > footer_at))) {
     return Status(StatusCode::kMalformed,
                   AtOffset(footer_at) + "Footer points outside the file (summary_start " +
                       std::to_string(footer.summary_start) + ", summary_offset_start " +
@@ -253,9 +253,9 @@ Status Reader::ReadSummary() {
   std::vector<ChunkIndex> chunks;
   std::vector<AttachmentIndex> attachments;
   std::vector<MetadataIndex> metadata_indexes;
-  const uint64_t groups_end = (footer.summary_offset_start != 0 ? footer.summary_offset_start
-                                                                : footer_at) -
-                              footer.summary_start;
+  const uint64_t groups_end =
+      (footer.summary_offset_start != 0 ? footer.summary_offset_start : footer_at) -
+      footer.summary_start;
   Status s = ForEachRecordIn(
       std::span<const uint8_t>(summary).first(groups_end), footer.summary_start, "summary",
       [&](const RecordView& r) -> Status {
@@ -313,8 +313,8 @@ Status Reader::ReadSummary() {
     std::vector<uint8_t> content;
     if (Status e = ReadRecordAt(index.offset, &opcode, &content); !e.ok()) return e;
     if (opcode != Opcode::kMetadata) {
-      return Status(StatusCode::kMalformed, AtOffset(index.offset) +
-                                                "MetadataIndex points at a " + Name(opcode));
+      return Status(StatusCode::kMalformed,
+                    AtOffset(index.offset) + "MetadataIndex points at a " + Name(opcode));
     }
     Metadata m;
     if (Status e = Parse(content, index.offset + kRecordPrefixSize, &m); !e.ok()) return e;
@@ -346,9 +346,9 @@ Status Reader::RegisterSchema(Schema schema, ByteOffset at) {
 
 Status Reader::RegisterChannel(Channel channel, ByteOffset at) {
   auto [it, inserted] = channels_.try_emplace(channel.id, channel);
-  if (!inserted && (it->second.topic != channel.topic ||
-                    it->second.schema_id != channel.schema_id ||
-                    it->second.message_encoding != channel.message_encoding)) {
+  if (!inserted &&
+      (it->second.topic != channel.topic || it->second.schema_id != channel.schema_id ||
+       it->second.message_encoding != channel.message_encoding)) {
     return Status(StatusCode::kMalformed, AtOffset(at) + "Channel " + std::to_string(channel.id) +
                                               " differs from an earlier Channel with that id");
   }
@@ -357,19 +357,19 @@ Status Reader::RegisterChannel(Channel channel, ByteOffset at) {
 
 Status Reader::DecodeChunk(const Chunk& chunk, ByteOffset at, std::vector<uint8_t>* out) {
   if (chunk.uncompressed_size > options_.max_chunk_size) {
-    return Status(StatusCode::kTooLarge,
-                  AtOffset(at) + "chunk uncompressed_size " +
-                      std::to_string(chunk.uncompressed_size) + " exceeds the limit of " +
-                      std::to_string(options_.max_chunk_size) + " bytes");
+    return Status(StatusCode::kTooLarge, AtOffset(at) + "chunk uncompressed_size " +
+                                             std::to_string(chunk.uncompressed_size) +
+                                             " exceeds the limit of " +
+                                             std::to_string(options_.max_chunk_size) + " bytes");
   }
   if (chunk.compression.empty() && chunk.uncompressed_size != chunk.records.size()) {
-    return Status(StatusCode::kMalformed,
-                  AtOffset(at) + "uncompressed chunk holds " +
-                      std::to_string(chunk.records.size()) + " bytes but uncompressed_size says " +
-                      std::to_string(chunk.uncompressed_size));
+    return Status(StatusCode::kMalformed, AtOffset(at) + "uncompressed chunk holds " +
+                                              std::to_string(chunk.records.size()) +
+                                              " bytes but uncompressed_size says " +
+                                              std::to_string(chunk.uncompressed_size));
   }
-  if (Status s = CheckUncompressedSize(chunk.compression, chunk.records, chunk.uncompressed_size,
-                                       at);
+  if (Status s =
+          CheckUncompressedSize(chunk.compression, chunk.records, chunk.uncompressed_size, at);
       !s.ok()) {
     return s;
   }
@@ -438,11 +438,11 @@ Status Reader::Scan(bool open_chunks) {
     uint64_t length;
     std::memcpy(&length, prefix + 1, 8);
     if (length > size - pos - kRecordPrefixSize) {
-      return finish(Status(StatusCode::kTruncated,
-                           AtOffset(pos) + Name(opcode) + " record claims " +
-                               std::to_string(length) + " content bytes but only " +
-                               std::to_string(size - pos - kRecordPrefixSize) +
-                               " remain in the file (truncated?)"));
+      return finish(
+          Status(StatusCode::kTruncated, AtOffset(pos) + Name(opcode) + " record claims " +
+                                             std::to_string(length) + " content bytes but only " +
+                                             std::to_string(size - pos - kRecordPrefixSize) +
+                                             " remain in the file (truncated?)"));
     }
     const ByteOffset at = pos + kRecordPrefixSize;
     const ByteOffset next = at + length;
@@ -488,8 +488,8 @@ Status Reader::Scan(bool open_chunks) {
       case Opcode::kAttachment: {
         Attachment x;
         if (s = Parse(content, at, &x); s.ok()) {
-          attachment_indexes_.push_back({pos, kRecordPrefixSize + length, x.log_time,
-                                         x.create_time, x.data.size(), x.name, x.media_type});
+          attachment_indexes_.push_back({pos, kRecordPrefixSize + length, x.log_time, x.create_time,
+                                         x.data.size(), x.name, x.media_type});
         }
         break;
       }
@@ -542,9 +542,9 @@ Status Reader::Deliver(const Message& message, ByteOffset at,
                        const std::function<void(const MessageView&)>& callback) {
   auto channel = channels_.find(message.channel_id);
   if (channel == channels_.end()) {
-    return Status(StatusCode::kMalformed,
-                  AtOffset(at) + "message on channel " + std::to_string(message.channel_id) +
-                      ", which no Channel record defines");
+    return Status(StatusCode::kMalformed, AtOffset(at) + "message on channel " +
+                                              std::to_string(message.channel_id) +
+                                              ", which no Channel record defines");
   }
   const Schema* schema = nullptr;
   if (auto it = schemas_.find(channel->second.schema_id); it != schemas_.end()) {
@@ -556,8 +556,7 @@ Status Reader::Deliver(const Message& message, ByteOffset at,
 
 Status Reader::ForEachMessage(const std::function<void(const MessageView&)>& callback,
                               ReadOrder order) {
-  return order == ReadOrder::kFile ? ForEachInFileOrder(callback)
-                                   : ForEachInLogTimeOrder(callback);
+  return order == ReadOrder::kFile ? ForEachInFileOrder(callback) : ForEachInLogTimeOrder(callback);
 }
 
 Status Reader::ForEachInFileOrder(const std::function<void(const MessageView&)>& callback) {
@@ -572,8 +571,9 @@ Status Reader::ForEachInFileOrder(const std::function<void(const MessageView&)>&
     Opcode opcode;
     if (Status s = ReadRecordAt(pos, &opcode, &content); !s.ok()) {
       if (pos == source_->size()) {
-        return Status(StatusCode::kTruncated, AtOffset(pos) + "the data section ends without a "
-                                                              "Data End record (file not closed?)");
+        return Status(StatusCode::kTruncated, AtOffset(pos) +
+                                                  "the data section ends without a "
+                                                  "Data End record (file not closed?)");
       }
       return s;
     }
@@ -583,10 +583,9 @@ Status Reader::ForEachInFileOrder(const std::function<void(const MessageView&)>&
       if (Status s = Parse(content, at, &end); !s.ok()) return s;
       if (options_.verify_crcs && end.data_section_crc != 0 &&
           end.data_section_crc != crc.Final()) {
-        return Status(StatusCode::kCrcMismatch, AtOffset(pos) + "data section CRC " +
-                                                    Hex(crc.Final()) +
-                                                    " does not match Data End's " +
-                                                    Hex(end.data_section_crc));
+        return Status(StatusCode::kCrcMismatch,
+                      AtOffset(pos) + "data section CRC " + Hex(crc.Final()) +
+                          " does not match Data End's " + Hex(end.data_section_crc));
       }
       return Status::Ok();
     }
@@ -646,8 +645,8 @@ Status Reader::ForEachInLogTimeOrder(const std::function<void(const MessageView&
   };
   std::vector<SourceRef> sources;
   for (size_t i = 0; i < chunk_indexes_.size(); ++i) {
-    sources.push_back({chunk_indexes_[i].message_start_time, chunk_indexes_[i].chunk_start_offset,
-                       true, i});
+    sources.push_back(
+        {chunk_indexes_[i].message_start_time, chunk_indexes_[i].chunk_start_offset, true, i});
   }
   for (size_t i = 0; i < loose_messages_.size(); ++i) {
     sources.push_back({loose_messages_[i].log_time, loose_messages_[i].offset, false, i});
@@ -686,10 +685,12 @@ Status Reader::ForEachInLogTimeOrder(const std::function<void(const MessageView&
         Status e;
         if (r.opcode == Opcode::kSchema) {
           Schema x;
-          if (e = Parse(r.content, r.offset, &x); e.ok()) e = RegisterSchema(std::move(x), ref.offset);
+          if (e = Parse(r.content, r.offset, &x); e.ok())
+            e = RegisterSchema(std::move(x), ref.offset);
         } else if (r.opcode == Opcode::kChannel) {
           Channel x;
-          if (e = Parse(r.content, r.offset, &x); e.ok()) e = RegisterChannel(std::move(x), ref.offset);
+          if (e = Parse(r.content, r.offset, &x); e.ok())
+            e = RegisterChannel(std::move(x), ref.offset);
         } else if (r.opcode == Opcode::kMessage) {
           Message x;
           if (e = Parse(r.content, r.offset, &x); e.ok()) {
@@ -727,8 +728,8 @@ Status Reader::ForEachInLogTimeOrder(const std::function<void(const MessageView&
     heap.pop();
     Loaded& slot = loaded[p.slot];
     Message m;
-    const auto content = std::span<const uint8_t>(slot.bytes).subspan(p.record_offset,
-                                                                      p.record_length);
+    const auto content =
+        std::span<const uint8_t>(slot.bytes).subspan(p.record_offset, p.record_length);
     if (Status s = Parse(content, p.source_offset, &m); !s.ok()) return s;
     if (Status s = Deliver(m, p.source_offset, callback); !s.ok()) return s;
     if (--slot.pending == 0) loaded.erase(p.slot);

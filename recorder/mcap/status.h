@@ -11,16 +11,16 @@ namespace h2r::mcap {
 /// What kind of failure a Status reports.
 enum class StatusCode {
   kOk = 0,
-  kInvalidArgument,       ///< the caller passed something the API does not accept
-  kIoError,               ///< open/read/write/close failed; the message carries errno text
-  kNotOpen,               ///< the writer or reader is closed
-  kBadMagic,              ///< the leading or trailing magic bytes are wrong
-  kTruncated,             ///< a record or field runs past the end of the file or of its parent
-  kMalformed,             ///< a field holds an impossible value (length, opcode, reference)
-  kCrcMismatch,           ///< a stored CRC does not match the bytes it covers
-  kUnsupportedCompression,///< a chunk names a compression this library cannot decode
-  kDecompressionFailed,   ///< the compressed bytes of a chunk do not decode to its stated size
-  kTooLarge,              ///< a length exceeds a configured safety limit
+  kInvalidArgument,         ///< the caller passed something the API does not accept
+  kIoError,                 ///< open/read/write/close failed; the message carries errno text
+  kNotOpen,                 ///< the writer or reader is closed
+  kBadMagic,                ///< the leading or trailing magic bytes are wrong
+  kTruncated,               ///< a record or field runs past the end of the file or of its parent
+  kMalformed,               ///< a field holds an impossible value (length, opcode, reference)
+  kCrcMismatch,             ///< a stored CRC does not match the bytes it covers
+  kUnsupportedCompression,  ///< a chunk names a compression this library cannot decode
+  kDecompressionFailed,     ///< the compressed bytes of a chunk do not decode to its stated size
+  kTooLarge,                ///< a length exceeds a configured safety limit
 };
 
 /// Name of a code, e.g. "crc mismatch".
@@ -53,7 +53,7 @@ class [[nodiscard]] Status {
 template <typename T>
 class [[nodiscard]] Result {
  public:
-  Result(T value) : value_(std::move(value)) {}  // NOLINT: implicit by design
+  Result(T value) : value_(std::move(value)) {}          // NOLINT: implicit by design
   Result(Status status) : status_(std::move(status)) {}  // NOLINT: implicit by design
 
   bool ok() const { return value_.has_value(); }

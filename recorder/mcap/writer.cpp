@@ -68,9 +68,9 @@ Status Writer::WriteBytes(std::span<const uint8_t> bytes) {
 
 Result<SchemaId> Writer::AddSchema(std::string_view name, std::string_view encoding,
                                    std::string_view data) {
-  return AddSchema(name, encoding,
-                   std::span<const uint8_t>(reinterpret_cast<const uint8_t*>(data.data()),
-                                            data.size()));
+  return AddSchema(
+      name, encoding,
+      std::span<const uint8_t>(reinterpret_cast<const uint8_t*>(data.data()), data.size()));
 }
 
 Result<SchemaId> Writer::AddSchema(std::string_view name, std::string_view encoding,
@@ -102,9 +102,9 @@ Result<ChannelId> Writer::AddChannel(SchemaId schema_id, std::string_view topic,
                                      const KeyValueMap& metadata) {
   if (Status s = CheckOpen(); !s.ok()) return s;
   if (schema_id > schemas_.size()) {
-    return Status(StatusCode::kInvalidArgument,
-                  "AddChannel(" + std::string(topic) + "): unknown schema id " +
-                      std::to_string(schema_id));
+    return Status(
+        StatusCode::kInvalidArgument,
+        "AddChannel(" + std::string(topic) + "): unknown schema id " + std::to_string(schema_id));
   }
   if (channels_.size() > 0xFFFF) {
     return Status(StatusCode::kInvalidArgument, "too many channels (65536 at most)");
@@ -216,8 +216,7 @@ Status Writer::WriteAttachment(std::string_view name, std::string_view media_typ
                                Timestamp log_time, Timestamp create_time,
                                std::span<const uint8_t> data) {
   if (Status s = CheckOpen(); !s.ok()) return s;
-  Attachment attachment{log_time, create_time, std::string(name), std::string(media_type), data,
-                        0};
+  Attachment attachment{log_time, create_time, std::string(name), std::string(media_type), data, 0};
   std::vector<uint8_t> bytes;
   AppendAttachment(attachment, &bytes);
   attachment_indexes_.push_back({file_offset_, bytes.size(), log_time, create_time, data.size(),

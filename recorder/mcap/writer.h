@@ -60,8 +60,8 @@ struct WriterOptions {
 struct WriterStats {
   uint64_t messages = 0;
   uint64_t chunks = 0;
-  uint64_t bytes_written = 0;        ///< bytes handed to the OS
-  uint64_t uncompressed_bytes = 0;   ///< chunk records before compression
+  uint64_t bytes_written = 0;       ///< bytes handed to the OS
+  uint64_t uncompressed_bytes = 0;  ///< chunk records before compression
 };
 
 class Writer final {

@@ -73,8 +73,8 @@ bool RecoverRoundTrip(const uint8_t* data, size_t size, const std::string& scrat
       *violation = "output does not open: " + opened.status().ToString();
       ok = false;
     } else if (!opened.value()->has_summary() || !opened.value()->scan_status().ok()) {
-      *violation = "output is incomplete: " + opened.value()->summary_status().ToString() +
-                   " / " + opened.value()->scan_status().ToString();
+      *violation = "output is incomplete: " + opened.value()->summary_status().ToString() + " / " +
+                   opened.value()->scan_status().ToString();
       ok = false;
     } else {
       int i = 0;

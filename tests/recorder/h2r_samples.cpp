@@ -39,8 +39,10 @@ std::vector<RecordedSample> MakeH2rSamples(CycloneCdr& cdr) {
     m.participant = S("P07");
     m.text = S(text.c_str());
     m.language = S("en");
-    out.push_back({"h2r/Reminder", "h2r::Reminder",
-                   cdr.ToCdr(&h2r_Reminder_desc, "h2r/Reminder", &m), t0 + 100 * i,
+    out.push_back({"h2r/Reminder",
+                   "h2r::Reminder",
+                   cdr.ToCdr(&h2r_Reminder_desc, "h2r/Reminder", &m),
+                   t0 + 100 * i,
                    {{"episode_id", "ep-0001"},
                     {"sim_time_ns", m.sim_time_ns},
                     {"published_wall_ns", std::to_string(m.published_wall_ns)},
@@ -52,11 +54,15 @@ std::vector<RecordedSample> MakeH2rSamples(CycloneCdr& cdr) {
   // CorrectionCommand: nested appendable structs, a sequence of structs, enums, strings.
   for (int i = 0; i < 2; ++i) {
     h2r_RankedCorrection alts[2]{};
-    alts[0].correction = {h2r_CORRECTION_RETARGET, h2r_ACTION_GRASP, S("cup_red"), h2r_GRASP_TOP,
-                          h2r_RELATION_LEFT_OF, S("")};
+    alts[0].correction = {h2r_CORRECTION_RETARGET, h2r_ACTION_GRASP,     S("cup_red"),
+                          h2r_GRASP_TOP,           h2r_RELATION_LEFT_OF, S("")};
     alts[0].probability = 0.75;
-    alts[1].correction = {h2r_CORRECTION_CHANGE_PLACEMENT, h2r_ACTION_PUSH, S(""),
-                          h2r_GRASP_TILTED, h2r_RELATION_BEHIND, S("table_left")};
+    alts[1].correction = {h2r_CORRECTION_CHANGE_PLACEMENT,
+                          h2r_ACTION_PUSH,
+                          S(""),
+                          h2r_GRASP_TILTED,
+                          h2r_RELATION_BEHIND,
+                          S("table_left")};
     alts[1].probability = 0.125;
     char* served[2] = {S("h2r-corrector@0.1"), S("h2r-attention-fusion@0.1")};
     h2r_CorrectionCommand m{};
@@ -70,14 +76,23 @@ std::vector<RecordedSample> MakeH2rSamples(CycloneCdr& cdr) {
     m.alternatives = {2, 2, alts, false};
     m.served_by = {2, 2, served, false};
     nlohmann::json alt0 = {{"correction",
-                            {{"kind", 2}, {"action", 0}, {"target_object", "cup_red"},
-                             {"grasp", 1}, {"relation", 1}, {"target_place", ""}}},
+                            {{"kind", 2},
+                             {"action", 0},
+                             {"target_object", "cup_red"},
+                             {"grasp", 1},
+                             {"relation", 1},
+                             {"target_place", ""}}},
                            {"probability", 0.75}};
     nlohmann::json alt1 = {{"correction",
-                            {{"kind", 4}, {"action", 1}, {"target_object", ""}, {"grasp", 2},
-                             {"relation", 3}, {"target_place", "table_left"}}},
+                            {{"kind", 4},
+                             {"action", 1},
+                             {"target_object", ""},
+                             {"grasp", 2},
+                             {"relation", 3},
+                             {"target_place", "table_left"}}},
                            {"probability", 0.125}};
-    out.push_back({"h2r/CorrectionCommand", "h2r::CorrectionCommand",
+    out.push_back({"h2r/CorrectionCommand",
+                   "h2r::CorrectionCommand",
                    cdr.ToCdr(&h2r_CorrectionCommand_desc, "h2r/CorrectionCommand", &m),
                    t0 + 150 + 100 * i,
                    {{"episode_id", "ep-0001"},
@@ -93,17 +108,21 @@ std::vector<RecordedSample> MakeH2rSamples(CycloneCdr& cdr) {
 
   // WorldState: booleans, uint64, sequences of nested appendable structs, uint16.
   for (int i = 0; i < 3; ++i) {
-    h2r_JointState joints[2] = {{S("shoulder"), 0.5 + i, -0.25, 1.5},
-                                {S("elbow"), -1.0, 0.0, 0.0}};
+    h2r_JointState joints[2] = {{S("shoulder"), 0.5 + i, -0.25, 1.5}, {S("elbow"), -1.0, 0.0, 0.0}};
     h2r_BodyState bodies[1]{};
-    bodies[0] = {S("cup_red"), S("cup.obj"), {1.0f, 0.0f, 0.0f, 1.0f}, {1, 1, 1},
-                 {{0.5, -0.25, 0.75}, {1, 0, 0, 0}}, 7};
+    bodies[0] = {S("cup_red"),
+                 S("cup.obj"),
+                 {1.0f, 0.0f, 0.0f, 1.0f},
+                 {1, 1, 1},
+                 {{0.5, -0.25, 0.75}, {1, 0, 0, 0}},
+                 7};
     h2r_ObjectInfo objects[1]{};
-    objects[0] = {S("cup_red"), S("cup"), S("red"), S("cylinder"), S("small"),
-                  {{0.5, -0.25, 0.75}, {1, 0, 0, 0}}, {0.08, 0.08, 0.1}, 7};
+    objects[0] = {S("cup_red"),      S("cup"),   S("red"),
+                  S("cylinder"),     S("small"), {{0.5, -0.25, 0.75}, {1, 0, 0, 0}},
+                  {0.08, 0.08, 0.1}, 7};
     h2r_PlaceInfo places[1]{};
-    places[0] = {S("table_left"), S("table_area"), {{0, 0.5, 0.7}, {0.5, 0.5, 0.5, 0.5}},
-                 {0.4, 0.3, 0.0}};
+    places[0] = {
+        S("table_left"), S("table_area"), {{0, 0.5, 0.7}, {0.5, 0.5, 0.5, 0.5}}, {0.4, 0.3, 0.0}};
     h2r_WorldState m{};
     m.episode_id = S("ep-0001");
     m.sim_time_ns = 1000000000 + 20000000 * i;
@@ -121,8 +140,10 @@ std::vector<RecordedSample> MakeH2rSamples(CycloneCdr& cdr) {
     m.plan = {h2r_ACTION_PUSH, S("gear_3"), h2r_GRASP_SIDE, h2r_RELATION_INSIDE, S("bin")};
     nlohmann::json pose = {{"position", Vec(0.5, -0.25, 0.75)}, {"orientation", QuatJ(1, 0, 0, 0)}};
     out.push_back(
-        {"h2r/WorldState", "h2r::WorldState",
-         cdr.ToCdr(&h2r_WorldState_desc, "h2r/WorldState", &m), t0 + 20 + 100 * i,
+        {"h2r/WorldState",
+         "h2r::WorldState",
+         cdr.ToCdr(&h2r_WorldState_desc, "h2r/WorldState", &m),
+         t0 + 20 + 100 * i,
          {{"episode_id", "ep-0001"},
           {"sim_time_ns", m.sim_time_ns},
           {"seq", std::to_string(m.seq)},
@@ -182,22 +203,24 @@ std::vector<RecordedSample> MakeH2rSamples(CycloneCdr& cdr) {
     m.intrinsics = {500.5, 501.25, 2.0, 1.5, 4, 3};
     m.camera_pose = {{0.0, -0.5, 1.25}, {0.0, 1.0, 0.0, 0.0}};
     std::vector<int> data(pixels, pixels + 36);
-    out.push_back({"h2r/CameraImage", "h2r::CameraImage",
-                   cdr.ToCdr(&h2r_CameraImage_desc, "h2r/CameraImage", &m), t0 + 50 + 100 * i,
-                   {{"episode_id", "ep-0001"},
-                    {"sim_time_ns", m.sim_time_ns},
-                    {"world_seq", 11 + i},
-                    {"camera", "robot"},
-                    {"width", 4},
-                    {"height", 3},
-                    {"encoding", "rgb8"},
-                    {"step", 12},
-                    {"data", data},
-                    {"intrinsics",
-                     {{"fx", 500.5}, {"fy", 501.25}, {"cx", 2.0}, {"cy", 1.5}, {"width", 4},
-                      {"height", 3}}},
-                    {"camera_pose",
-                     {{"position", Vec(0.0, -0.5, 1.25)}, {"orientation", QuatJ(0, 1, 0, 0)}}}}});
+    out.push_back(
+        {"h2r/CameraImage",
+         "h2r::CameraImage",
+         cdr.ToCdr(&h2r_CameraImage_desc, "h2r/CameraImage", &m),
+         t0 + 50 + 100 * i,
+         {{"episode_id", "ep-0001"},
+          {"sim_time_ns", m.sim_time_ns},
+          {"world_seq", 11 + i},
+          {"camera", "robot"},
+          {"width", 4},
+          {"height", 3},
+          {"encoding", "rgb8"},
+          {"step", 12},
+          {"data", data},
+          {"intrinsics",
+           {{"fx", 500.5}, {"fy", 501.25}, {"cx", 2.0}, {"cy", 1.5}, {"width", 4}, {"height", 3}}},
+          {"camera_pose",
+           {{"position", Vec(0.0, -0.5, 1.25)}, {"orientation", QuatJ(0, 1, 0, 0)}}}}});
   }
 
   // AttentionMap: float sequences (exactly representable values), uint32, strings.
@@ -226,8 +249,10 @@ std::vector<RecordedSample> MakeH2rSamples(CycloneCdr& cdr) {
     m.fused = {3, 3, fused, false};
     m.model_version = S("sa2-v1");
     m.served_by = {1, 1, served, false};
-    out.push_back({"h2r/AttentionMap", "h2r::AttentionMap",
-                   cdr.ToCdr(&h2r_AttentionMap_desc, "h2r/AttentionMap", &m), t0 + 170 + 100 * i,
+    out.push_back({"h2r/AttentionMap",
+                   "h2r::AttentionMap",
+                   cdr.ToCdr(&h2r_AttentionMap_desc, "h2r/AttentionMap", &m),
+                   t0 + 170 + 100 * i,
                    {{"episode_id", "ep-0001"},
                     {"sim_time_ns", m.sim_time_ns},
                     {"reminder_wall_ns", 123},

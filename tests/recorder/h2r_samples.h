@@ -2,9 +2,8 @@
 // a decoder must find in it (as JSON, field names as in interfaces/h2r.idl, enums as numbers).
 #pragma once
 
-#include <nlohmann/json.hpp>
-
 #include <cstdint>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 

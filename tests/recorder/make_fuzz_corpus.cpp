@@ -56,7 +56,8 @@ std::pair<size_t, size_t> FirstRecord(const std::vector<uint8_t>& b, uint8_t opc
 
 void Save(const fs::path& dir, const std::string& name, const std::vector<uint8_t>& bytes) {
   std::ofstream(dir / name, std::ios::binary)
-      .write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+      .write(reinterpret_cast<const char*>(bytes.data()),
+             static_cast<std::streamsize>(bytes.size()));
 }
 
 }  // namespace

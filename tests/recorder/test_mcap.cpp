@@ -163,16 +163,17 @@ TEST_P(RoundTrip, WriterAndReaderAgree) {
   fs::remove(path);
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    Compressions, RoundTrip,
-    ::testing::Values(Case{"zstd", Compression::kZstd, true, 4u << 20},
-                      Case{"zstd_small", Compression::kZstd, true, 2000},
-                      Case{"lz4", Compression::kLz4, true, 4u << 20},
-                      Case{"lz4_small", Compression::kLz4, true, 2000},
-                      Case{"none", Compression::kNone, true, 4u << 20},
-                      Case{"none_small", Compression::kNone, true, 2000},
-                      Case{"unchunked", Compression::kNone, false, 4u << 20}),
-    [](const ::testing::TestParamInfo<Case>& info) { return std::string(info.param.name); });
+INSTANTIATE_TEST_SUITE_P(Compressions, RoundTrip,
+                         ::testing::Values(Case{"zstd", Compression::kZstd, true, 4u << 20},
+                                           Case{"zstd_small", Compression::kZstd, true, 2000},
+                                           Case{"lz4", Compression::kLz4, true, 4u << 20},
+                                           Case{"lz4_small", Compression::kLz4, true, 2000},
+                                           Case{"none", Compression::kNone, true, 4u << 20},
+                                           Case{"none_small", Compression::kNone, true, 2000},
+                                           Case{"unchunked", Compression::kNone, false, 4u << 20}),
+                         [](const ::testing::TestParamInfo<Case>& info) {
+                           return std::string(info.param.name);
+                         });
 
 TEST(Writer, RejectsUnknownIdsAndReusesSchemas) {
   const std::string path = TempPath("ids");

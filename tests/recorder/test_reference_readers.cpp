@@ -86,7 +86,8 @@ std::string RunCommand(const std::string& command, int* exit_code) {
 TEST(ReferenceReaders, CycloneSamplesDecodeInMcapCoreAndOmgidl) {
   const fs::path js_dir = fs::path(H2R_SOURCE_DIR) / "tests/recorder/js";
   if (!fs::exists(js_dir / "node_modules/@mcap/core")) {
-    GTEST_SKIP() << js_dir / "node_modules" << " is absent: run `npm ci` in " << js_dir
+    GTEST_SKIP() << js_dir / "node_modules"
+                 << " is absent: run `npm ci` in " << js_dir
                  << " to check recordings against the reference MCAP readers";
   }
   int rc = 0;

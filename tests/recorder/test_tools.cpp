@@ -34,7 +34,8 @@ std::vector<uint8_t> ReadAll(const std::string& path) {
 
 void WriteAll(const std::string& path, std::span<const uint8_t> bytes) {
   std::ofstream(path, std::ios::binary)
-      .write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+      .write(reinterpret_cast<const char*>(bytes.data()),
+             static_cast<std::streamsize>(bytes.size()));
 }
 
 // Writes `n` messages round-robin on two channels (sizes seeded), optionally without Close.
@@ -79,9 +80,9 @@ std::vector<uint32_t> Sequences(const std::string& path, mcap::Status* status) {
     *status = r.status();
     return out;
   }
-  *status = r.value()->ForEachMessage([&](const mcap::MessageView& v) {
-    out.push_back(v.message.sequence);
-  }, mcap::ReadOrder::kFile);
+  *status = r.value()->ForEachMessage(
+      [&](const mcap::MessageView& v) { out.push_back(v.message.sequence); },
+      mcap::ReadOrder::kFile);
   return out;
 }
 
@@ -90,8 +91,9 @@ TEST(Info, CountsChannelsDropsAndMetadata) {
   {
     auto w = OpenWriter(path, {});
     Write(*w, 41, 1);
-    ASSERT_TRUE(w->WriteMetadata(kDropsMetadataName, {{"h2r/CameraImage", "5"},
-                                                       {"h2r/WorldState", "0"}}).ok());
+    ASSERT_TRUE(
+        w->WriteMetadata(kDropsMetadataName, {{"h2r/CameraImage", "5"}, {"h2r/WorldState", "0"}})
+            .ok());
     ASSERT_TRUE(w->WriteMetadata("episode", {{"episode_id", "ep-9"}}).ok());
     ASSERT_TRUE(w->Close().ok());
   }
