@@ -16,8 +16,9 @@ h2r_add_test(test_mcap SOURCES test_mcap.cpp LIBS h2r_mcap)
 
 h2r_add_test(test_recording_tools SOURCES test_tools.cpp LIBS h2r_recording_tools)
 
-# Reader fuzz target. Always: replayed over the committed corpus as a test.
-add_executable(h2r-mcap-fuzz-corpus fuzz_corpus_main.cpp fuzz_targets.cpp)
+# Fuzz targets. Always: fuzz_reader.cpp replayed over the committed corpus as a test, with the
+# expectations of fuzz_corpus_main.cpp.
+add_executable(h2r-mcap-fuzz-corpus fuzz_corpus_main.cpp fuzz_reader.cpp fuzz_targets.cpp)
 target_link_libraries(h2r-mcap-fuzz-corpus PRIVATE h2r_recording_tools)
 add_test(NAME test_mcap_fuzz_corpus
          COMMAND h2r-mcap-fuzz-corpus ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_corpus)

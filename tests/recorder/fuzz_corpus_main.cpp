@@ -11,6 +11,9 @@
 
 #include "fuzz_targets.h"
 
+// The libFuzzer entry point of fuzz_reader.cpp, linked in as is.
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size);
+
 int main(int argc, char** argv) {
   namespace fs = std::filesystem;
   if (argc != 2) {
@@ -26,6 +29,7 @@ int main(int argc, char** argv) {
     std::ifstream in(entry.path(), std::ios::binary);
     const std::vector<uint8_t> bytes{std::istreambuf_iterator<char>(in),
                                      std::istreambuf_iterator<char>()};
+    LLVMFuzzerTestOneInput(bytes.data(), bytes.size());  // exactly what the fuzzer runs
     const h2r::mcap::Status s = h2r::mcap::fuzz::ReadEverything(bytes.data(), bytes.size());
     ++files;
     bool ok = true;
