@@ -128,7 +128,11 @@ bool ParseCheckpoint(const std::string& b, const std::string& source, Checkpoint
     return false;
   };
   // Header: magic, version, payload size, then the checksum over the payload.
-  if (b.size() < 20 || std::memcmp(b.data(), kMagic, sizeof kMagic) != 0) {
+  if (b.size() >= sizeof kMagic && std::memcmp(b.data(), kMagic, sizeof kMagic) == 0 &&
+      b.size() < 28) {
+    return fail("truncated header: " + std::to_string(b.size()) + " bytes, at least 28 expected");
+  }
+  if (b.size() < 28 || std::memcmp(b.data(), kMagic, sizeof kMagic) != 0) {
     return fail("not an H2R-AT model: field \"magic\": expected \"H2RATMDL\", found \"" +
                 b.substr(0, std::min<size_t>(8, b.size())) + "\"");
   }
@@ -141,9 +145,9 @@ bool ParseCheckpoint(const std::string& b, const std::string& source, Checkpoint
     return fail("field \"format_version\": expected " + std::to_string(kCheckpointVersion) +
                 ", found " + std::to_string(version));
   }
-  if (b.size() < 28 || payload_size != b.size() - 28) {
+  if (payload_size != b.size() - 28) {
     return fail("field \"payload_size\": header says " + std::to_string(payload_size) +
-                " bytes, file holds " + std::to_string(b.size() < 28 ? 0 : b.size() - 28) +
+                " bytes, file holds " + std::to_string(b.size() - 28) +
                 " (truncated or extended file)");
   }
   const size_t begin = 20, end = 20 + payload_size;

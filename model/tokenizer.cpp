@@ -444,6 +444,13 @@ std::vector<std::string> Lexicon::Hypernyms(std::string_view word) const {
   return out;
 }
 
+bool Lexicon::InWordNet(std::string_view word) const {
+  for (const Part& p : parts_) {
+    if (!SynsetOffsets(p, word).empty()) return true;
+  }
+  return false;
+}
+
 bool Lexicon::IsEnglish(std::string_view word) const {
   if (word.empty()) return false;
   const std::string w(word);
@@ -545,6 +552,9 @@ MappedText MapToVocabulary(std::string_view text, const Vocabulary& vocab,
           if ((id = FirstInVocabulary(lexicon->Synonyms(base), vocab)) >= 0) break;
         }
       }
+    }
+    if (id < 0 && english && ascii_word && tok.size() >= 4 && !lexicon->InWordNet(tok)) {
+      id = ClosestBySpelling(tok, vocab, 1);
     }
     if (id < 0 && lexicon != nullptr) id = FirstInVocabulary(lexicon->Hypernyms(tok), vocab);
     if (id < 0) id = Vocabulary::kUnk;

@@ -75,6 +75,8 @@ class Lexicon final {
   std::vector<std::string> Synonyms(std::string_view word) const;
   // Members of the direct hypernym synsets of the word's senses ("tumbler" -> "glass").
   std::vector<std::string> Hypernyms(std::string_view word) const;
+  // True when WordNet has the exact lemma (content words; not "and", "the").
+  bool InWordNet(std::string_view word) const;
   bool HasDictionary() const { return !dictionary_.empty(); }
   bool HasWordNet() const;
   // "hunspell: 49k words; wordnet: 4 parts of speech" or what is missing.
@@ -102,8 +104,9 @@ struct MappedText {
 // base form ("holding" -> "hold"); if it is not an English word, by the closest vocabulary
 // word by edit distance (<= 1 for words up to 4 letters, <= 2 beyond: "bleu" -> "blue"); by a
 // WordNet synonym ("clutch" -> "grasp"); by a hypernym; else by "<unk>". Real English words
-// are never spelling-corrected ("stop" does not become "top"). Ties go to the more frequent
-// (lower index) vocabulary word.
+// are spelling-corrected only at distance 1, with 4+ letters, and only when WordNet lacks
+// them, so "stop" never becomes "top" nor "and" "hand". Ties go to the
+// more frequent (lower index) vocabulary word.
 // `lexicon` may be null (edit distance only).
 MappedText MapToVocabulary(std::string_view text, const Vocabulary& vocab, const Lexicon* lexicon);
 

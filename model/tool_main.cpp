@@ -28,6 +28,9 @@ int main(int argc, char** argv) {
   train->add_option("--threads", to.threads, "threads");
   train->add_option("--batch", to.batch_size, "minibatch size");
   train->add_option("--lr", to.learning_rate, "learning rate");
+  train->add_option("--attention1-weight", to.loss.attention1, "attention-1 supervision weight");
+  train->add_option("--attention2-weight", to.loss.attention2, "attention-2 supervision weight");
+  train->add_option("--word-dropout", to.word_dropout, "token -> <unk> probability");
   auto* eval = app.add_subcommand("eval", "score a model on a dataset split");
   eval->add_option("--model", model_path, "model file")->required();
   eval->add_option("--data", data, "dataset directory")->required();

@@ -131,5 +131,16 @@ TEST(CheckInput, ForeignWordsNeedTheDictionary) {
   EXPECT_EQ(CheckInput("grab the mug from the top please", v, &lex).status, Status::kOk);
 }
 
+TEST(MapToVocabulary, RealWordsAreNotBentIntoVocabularyWords) {
+  if (!HaveSystemDictionaries()) GTEST_SKIP() << "hunspell en_US or wordnet-base not installed";
+  const Lexicon lex{Lexicon::Paths{}};
+  const Vocabulary v = Vocabulary::Build({"grasp the blue cup from the top", "hand it over"});
+  const MappedText m = MapToVocabulary("blie and stop", v, &lex);
+  ASSERT_EQ(m.ids.size(), 3u);
+  EXPECT_EQ(m.ids[0], v.Find("blue"));  // not a word: a typo
+  EXPECT_NE(m.ids[1], v.Find("hand"));  // a function word stays itself (<unk> here)
+  EXPECT_NE(m.ids[2], v.Find("top"));   // a WordNet word is never spelling-corrected
+}
+
 }  // namespace
 }  // namespace h2r::model
