@@ -12,3 +12,15 @@ target_include_directories(h2r_render PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(h2r_render
   PUBLIC h2r_camera h2r_messages OpenGL::EGL
   PRIVATE OpenGL::OpenGL assimp::assimp opencv_core opencv_imgproc opencv_imgcodecs)
+
+# h2r_render_offline: snapshot and benchmark, running the simulator in-process. Only where the
+# simulator library is defined (sim/CMakeLists.txt defines h2r_sim before adding this folder).
+if(TARGET h2r_sim)
+  add_library(h2r_render_offline offline.cpp)
+  target_include_directories(h2r_render_offline PUBLIC ${PROJECT_SOURCE_DIR})
+  target_link_libraries(h2r_render_offline
+    PUBLIC h2r_render h2r_messages
+    PRIVATE h2r_sim nlohmann_json::nlohmann_json)
+else()
+  message(STATUS "h2r_render_offline skipped: no h2r_sim target yet")
+endif()

@@ -63,15 +63,16 @@ Camera LookAt(const Vec3& eye, const Vec3& target, const CameraIntrinsics& intri
 }
 
 Camera RobotCamera(Scenario scenario, uint64_t seed, int width, int height) {
-  // A mast 0.9 m tall just behind the base, tilted down onto the workspace. With a 56 degree
-  // horizontal field of view the whole workspace, with a margin for the jitter, is in the frame,
-  // and a flat 8 cm gear at the far corner still spans about 17 pixels at 320 x 240 (the steep
-  // view makes a flat object look large enough).
+  // On a bracket of the robot's station at its right-hand side, 1.2 m above the table, looking
+  // across the workspace. Behind the base the arm's own links (held out over the table from
+  // the start) hide about 40% of the objects' pixels; from here under 2%. With a 51 degree
+  // horizontal field of view the workspace, with a margin for the jitter, fills the frame, and
+  // a flat 8 cm gear at the far side still spans about 15 pixels at 320 x 240.
   (void)scenario;  // both scenarios share the table and the workspace
-  constexpr double kFovDeg = 56.0;
-  Camera camera = LookAt({-0.10, 0.0, 1.65}, {0.40, 0.0, 0.75},
+  constexpr double kFovDeg = 51.0;
+  Camera camera = LookAt({0.55, -0.70, 1.95}, {0.52, 0.0, 0.75},
                          IntrinsicsFromFov(width, height, kFovDeg * kPi / 180.0));
-  return Jitter(camera, seed, /*stream=*/1, 0.01, 1.0 * kPi / 180.0);
+  return Jitter(camera, seed, /*stream=*/1, 0.005, 0.5 * kPi / 180.0);
 }
 
 Camera ObserverCamera(Scenario scenario, uint64_t seed, int width, int height) {

@@ -34,11 +34,13 @@ CameraIntrinsics IntrinsicsFromFov(int width, int height, double horizontal_fov_
 // world +z (`eye` and `target` must differ and not be vertically aligned).
 Camera LookAt(const Vec3& eye, const Vec3& target, const CameraIntrinsics& intrinsics);
 
-// The robot's camera, on a mast at the back of the arm's base (the base sits at (0, 0, 0.75)),
-// looking down at the workspace x in [0.30, 0.75], y in [-0.40, 0.40] on the table top. The
-// mounting carries a small jitter drawn from `seed` (up to 1 cm, up to 1 degree), so a
-// data set sees slightly different views. Its field of view does not depend on the size: an
-// 8 cm object anywhere in the workspace covers at least 12 x 12 pixels at 320 x 240.
+// The robot's camera: fixed to the robot's station on its right-hand side (at (0.55, -0.70,
+// 1.95); the arm's base sits at (0, 0, 0.75)), looking down across the workspace x in
+// [0.30, 0.75], y in [-0.40, 0.40] on the table top, so that the arm does not stand between it
+// and the objects. The robot's base is on the left of the image, the person on the right. The
+// mounting carries a small jitter drawn from `seed` (up to 5 mm, up to 0.5 degree), so a data
+// set sees slightly different views. Its field of view does not depend on the size: an 8 cm
+// object anywhere in the workspace covers at least 12 x 12 pixels at 320 x 240.
 Camera RobotCamera(Scenario scenario, uint64_t seed, int width = 320, int height = 240);
 
 // The person's view: just in front of the eyes of an adult seated across the table (at

@@ -597,7 +597,15 @@ void Renderer::RenderInto(const WorldState& world, const Camera& camera,
   glDepthFunc(GL_LESS);
   glDepthMask(GL_TRUE);
   glDisable(GL_BLEND);
-  glDisable(GL_CULL_FACE);
+  glFrontFace(GL_CW);
+  // The light's frame is set up like a camera's (x right, y down, z forward): front faces run
+  // clockwise in its window too.
+  if (cull_back_faces_) {
+    glEnable(GL_CULL_FACE);
+    glCullFace(GL_BACK);
+  } else {
+    glDisable(GL_CULL_FACE);
+  }
   glEnable(GL_POLYGON_OFFSET_FILL);
   glPolygonOffset(1.5f, 2.0f);
   glEnable(GL_DEPTH_CLAMP);  // casters nearer the light than the box still cast

@@ -59,7 +59,7 @@ struct RendererOptions {
   int width = 320;          // size of a frame whose camera gives no size of its own
   int height = 240;
   std::string asset_dir;    // meshes are read from <asset_dir>/meshes/<BodyState.mesh>
-  int shadow_map_size = 512;  // texels on a side of the key light's depth map
+  int shadow_map_size = 256;  // texels on a side of the key light's depth map (about 6 mm each)
   // Skip triangles facing away from the camera. Closed meshes wound inside out are turned
   // right when read (by the sign of their volume); turn this off only for meshes of open
   // surfaces that must be seen from both sides.

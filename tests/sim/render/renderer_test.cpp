@@ -69,12 +69,12 @@ double Luminance(const Frame& frame, size_t pixel) {
 TEST_F(RendererTest, SegmentationMatchesProjectedSilhouettes) {
   struct Spec { Vec3 size, center; Quat q; };
   const std::vector<Spec> specs = {
-      {{0.08, 0.08, 0.09}, {0.35, 0.30, 0.795}, {}},
-      {{0.10, 0.05, 0.04}, {0.40, -0.05, 0.77}, AxisAngle(0, 0, 1, 0.6)},
-      {{0.06, 0.06, 0.06}, {0.70, 0.30, 0.78}, AxisAngle(1, 1, 0, 0.5)},
+      {{0.08, 0.08, 0.09}, {0.30, 0.30, 0.795}, {}},
+      {{0.10, 0.05, 0.04}, {0.42, -0.28, 0.77}, AxisAngle(0, 0, 1, 0.6)},
+      {{0.06, 0.06, 0.06}, {0.52, 0.25, 0.78}, AxisAngle(1, 1, 0, 0.5)},
       {{0.12, 0.08, 0.03}, {0.62, -0.30, 0.765}, AxisAngle(0, 0, 1, -0.9)},
-      {{0.05, 0.05, 0.15}, {0.55, 0.05, 0.825}, AxisAngle(0, 0, 1, 0.3)},
-      {{0.07, 0.07, 0.07}, {0.50, -0.20, 1.05}, AxisAngle(1, 0.3, 0.2, 1.1)},  // in the air
+      {{0.05, 0.05, 0.15}, {0.74, 0.10, 0.825}, AxisAngle(0, 0, 1, 0.3)},
+      {{0.07, 0.07, 0.07}, {0.50, -0.05, 1.00}, AxisAngle(1, 0.3, 0.2, 1.1)},  // in the air
   };
   WorldState world;
   world.seed = 3;
@@ -90,16 +90,23 @@ TEST_F(RendererTest, SegmentationMatchesProjectedSilhouettes) {
     ASSERT_FALSE(frame.empty());
     ASSERT_TRUE(frame.problems.empty()) << frame.problems.front();
     ASSERT_EQ(frame.labels.size(), 320u * 240u);
+    std::vector<std::vector<Eigen::Vector2d>> hulls;
+    for (size_t i = 0; i < specs.size(); ++i) {
+      hulls.push_back(ProjectedHull(camera, world.bodies[i + 1].pose, specs[i].size));
+      ASSERT_GE(hulls.back().size(), 4u);
+    }
     for (size_t i = 0; i < specs.size(); ++i) {
       const auto label = static_cast<uint16_t>(10 + i);
-      const std::vector<Eigen::Vector2d> hull =
-          ProjectedHull(camera, world.bodies[i + 1].pose, specs[i].size);
-      ASSERT_GE(hull.size(), 4u);
+      const std::vector<Eigen::Vector2d>& hull = hulls[i];
       int both = 0, either = 0, in_hull = 0;
       for (int v = 0; v < frame.height; ++v) {
         for (int u = 0; u < frame.width; ++u) {
           const bool in_mask = frame.labels[static_cast<size_t>(v) * frame.width + u] == label;
           const bool inside = InsideConvex(hull, {u + 0.5, v + 0.5});
+          for (size_t j = 0; j < hulls.size(); ++j) {  // the layout keeps the boxes apart
+            ASSERT_FALSE(inside && j != i && InsideConvex(hulls[j], {u + 0.5, v + 0.5}))
+                << "boxes " << i << " and " << j << " overlap in the image";
+          }
           both += in_mask && inside;
           either += in_mask || inside;
           in_hull += inside;
@@ -238,19 +245,23 @@ TEST_F(RendererTest, LightingVariesWithTheSeedButLabelsDoNot) {
 }
 
 // Rows come out top first: a body high above the table appears above one on the table, and one
-// on the robot's left (+y) appears on the left of the robot's image.
+// further from the robot's base (+x) appears further right in the robot's image, as
+// Project() says (the camera stands at the robot's right, looking across the table).
 TEST_F(RendererTest, ImageIsUprightAndNotMirrored) {
   WorldState world;
   world.bodies.push_back(Body("low", "cube.obj", {0.06, 0.06, 0.06}, {0.5, 0.0, 0.78}, 2));
   world.bodies.push_back(Body("high", "cube.obj", {0.06, 0.06, 0.06}, {0.5, 0.0, 1.00}, 3));
-  world.bodies.push_back(Body("left", "cube.obj", {0.06, 0.06, 0.06}, {0.5, 0.3, 0.78}, 4));
-  const Frame frame = renderer_->Render(world, RobotCamera(Scenario::kKitchen, 0));
-  const PixelBox low = LabelBox(frame, 2), high = LabelBox(frame, 3), left = LabelBox(frame, 4);
+  world.bodies.push_back(Body("far", "cube.obj", {0.06, 0.06, 0.06}, {0.7, 0.0, 0.78}, 4));
+  const Camera camera = RobotCamera(Scenario::kKitchen, 0);
+  const Frame frame = renderer_->Render(world, camera);
+  const PixelBox low = LabelBox(frame, 2), high = LabelBox(frame, 3), far = LabelBox(frame, 4);
   ASSERT_GT(low.area(), 0);
   ASSERT_GT(high.area(), 0);
-  ASSERT_GT(left.area(), 0);
+  ASSERT_GT(far.area(), 0);
   EXPECT_LT(high.v_max, low.v_min + 1);
-  EXPECT_LT(left.u_max, low.u_min);
+  EXPECT_GT(far.u_min, low.u_max);
+  // The same sense as the projection.
+  EXPECT_GT(Project(camera, Vec3{0.7, 0.0, 0.78})->x(), Project(camera, Vec3{0.5, 0.0, 0.78})->x());
 }
 
 TEST_F(RendererTest, InsideOutMeshRendersLikeTheRightOne) {
