@@ -191,7 +191,11 @@ struct Episode::Impl {
           g.grasp = Make(gp, r);
           if (pose == GraspPose::kTop) g.carry = r;
           g.pre = Make(gp - 0.10 * z, r);
-          g.pre_above = Make(g.pre.translation() + 0.10 * up, r);
+          // Hover high above the approach point first, so that the joint-space move never
+          // sweeps low over the other objects.
+          g.pre_above = Make(Eigen::Vector3d(g.pre.translation().x(), g.pre.translation().y(),
+                                             std::max(g.pre.translation().z() + 0.10, kKitchenCarryZ - 0.03)),
+                             r);
           candidates.push_back(g);
         }
       }
@@ -269,7 +273,10 @@ struct Episode::Impl {
                q0.slerp(u, q1).toRotationMatrix());
       IkResult r = SolveIk(p, seed, local);
       if (!r.ok) r = SolveIk(p, seed);
-      if (!r.ok || (r.q - seed).cwiseAbs().maxCoeff() > 0.35) return std::nullopt;
+      if (!r.ok || (r.q - seed).cwiseAbs().maxCoeff() > 0.35) {
+        if (std::getenv("H2R_SIM_DEBUG")) std::fprintf(stderr, "line fail at %d/%d ok=%d jump=%.3f pos=(%.3f %.3f %.3f)\n", i, n, r.ok, (r.q - seed).cwiseAbs().maxCoeff(), p.translation().x(), p.translation().y(), p.translation().z());
+        return std::nullopt;
+      }
       path.push_back(r.q);
       seed = r.q;
     }
@@ -359,18 +366,39 @@ struct Episode::Impl {
     return Make(goal - r * offset_hand, r);
   }
 
-  // Hand orientation over a goal: the carry orientation turned about the vertical so that
-  // the approach axis points away from the robot base, as at the pick.
-  Eigen::Matrix3d CarryAt(const Eigen::Vector3d& goal) const {
+  // Hand orientation over a goal: the carry orientation turned about the vertical. In the
+  // kitchen the hand comes in from the plate's side when it can (its wrist then passes over
+  // the empty plate, not over the other cups), else more from the robot's side.
+  Eigen::Matrix3d CarryAt(int k, const Eigen::Vector3d& goal, const std::string& place) const {
     if (!grasp) return TcpNow().linear();
     const Eigen::Matrix3d carry = grasp->carry;
     if (!kitchen()) return carry;
     const Eigen::Vector3d a0 = carry.col(2);
     const double yaw0 = std::atan2(a0.y(), a0.x());
+    const PlaceInfo* p = FindPlace(layout, place);
+    const Eigen::Vector3d ref = p ? ToEigen(p->pose.position) : Eigen::Vector3d::Zero();
+    const double from_place = std::atan2(goal.y() - ref.y(), goal.x() - ref.x());
     const double radial = std::atan2(goal.y(), goal.x());
-    // Turn towards the goal's radial direction by as much as the pick was turned from x.
-    const double yaw = std::clamp(radial, -0.6, 0.6) * 0.5 + yaw0 * 0.0;
-    return Eigen::AngleAxisd(yaw - yaw0, Eigen::Vector3d::UnitZ()).toRotationMatrix() * carry;
+    const double mid = std::atan2(std::sin(from_place) + std::sin(radial),
+                                  std::cos(from_place) + std::cos(radial));
+    std::optional<Eigen::Matrix3d> best;
+    double best_cost = 1e9;
+    int order = 0;
+    for (double yaw : {from_place, mid, radial, 0.0}) {
+      const Eigen::Matrix3d r =
+          Eigen::AngleAxisd(yaw - yaw0, Eigen::Vector3d::UnitZ()).toRotationMatrix() * carry;
+      const Eigen::Vector3d on_table(goal.x(), goal.y(), kTable + 0.004);
+      const auto q = Ik(TcpForObjectAt(k, on_table, r), q_cmd);
+      if (q) {
+        const double cost = PosturePenalty(*q) + 0.05 * order;
+        if (cost < best_cost) {
+          best_cost = cost;
+          best = r;
+        }
+      }
+      ++order;
+    }
+    return best ? *best : carry;
   }
 
   void AppendPlace(int k) {
@@ -381,7 +409,7 @@ struct Episode::Impl {
                            const auto goal = PlacementGoal(layout, layout.objects[k], relation, place);
                            if (!goal || world.held() != k) return std::nullopt;
                            Eigen::Vector3d g = *goal;
-                           const Eigen::Matrix3d r = CarryAt(g);
+                           const Eigen::Matrix3d r = CarryAt(k, g, place);
                            Eigen::Isometry3d tcp = TcpForObjectAt(k, g, r);
                            tcp.translation().z() = kitchen() ? kKitchenCarryZ : kFactoryCarryZ;
                            return tcp;
@@ -422,20 +450,22 @@ struct Episode::Impl {
       d.z() = 0;
       return d.norm() > 1e-3 ? Eigen::Vector3d(d.normalized()) : Eigen::Vector3d(1, 0, 0);
     };
+    // A closed hand, fingertips down, beside the object on the far side from where it should
+    // go: at two thirds of a cup's height (high enough to tip it), or low beside a gear.
     const auto contact_pose = [this, k, direction](double back) -> Eigen::Isometry3d {
       const ObjectVariant& v = VariantOf(layout.objects[k]);
       const Eigen::Vector3d c = world.ObjectPose(k).translation();
       const Eigen::Vector3d d = direction();
       const double bottom = c.z() - v.height / 2;
-      if (kitchen()) {
-        // A closed fist pointed along the push, at two thirds of the cup's height.
-        const Eigen::Vector3d p = Eigen::Vector3d(c.x(), c.y(), bottom + 0.66 * v.height) -
-                                  (v.radius + 0.012 + back) * d;
-        return Make(p, HandFrame(d, Eigen::Vector3d::UnitZ().cross(d)));
+      const double z = kitchen() ? bottom + 0.66 * v.height + 0.012 : bottom + 0.024;
+      const Eigen::Vector3d p = Eigen::Vector3d(c.x(), c.y(), z) - (v.radius + 0.03 + back) * d;
+      const Eigen::Vector3d down = -Eigen::Vector3d::UnitZ();
+      // The finger plane across the push when the arm can, else along it.
+      for (const Eigen::Vector3d& y : {Eigen::Vector3d(d), Eigen::Vector3d(Eigen::Vector3d::UnitZ().cross(d))}) {
+        const Eigen::Isometry3d t = Make(p, HandFrame(down, y));
+        if (Ik(t, q_cmd)) return t;
       }
-      // Fingertips down beside the gear, sweeping it along the tray.
-      const Eigen::Vector3d p = Eigen::Vector3d(c.x(), c.y(), bottom + 0.024) - (v.radius + 0.02 + back) * d;
-      return Make(p, HandFrame(-Eigen::Vector3d::UnitZ(), Eigen::Vector3d::UnitZ().cross(d)));
+      return Make(p, HandFrame(down, d));
     };
     steps.push_back(Gripper(Phase::kApproach, true));
     steps.push_back(Move(Kind::kJointMove, Phase::kApproach, 1.0, [contact_pose]() {
@@ -653,6 +683,16 @@ struct Episode::Impl {
   Outcome Judge(bool timeout) const {
     char buf[256];
     const int kt = target_index;
+    // The target pushed about instead of grasped (whatever else it knocked over).
+    if (kt >= 0 && !world.ever_grasped(kt) && !world.grasp_attempted(kt)) {
+      const Eigen::Isometry3d p = world.ObjectPose(kt);
+      const double moved = (p.translation() - initial[kt].translation()).head<2>().norm();
+      if (moved > 0.02 || Tilt(p) > kTipLimit) {
+        std::snprintf(buf, sizeof(buf), "%s was pushed %.3f m instead of grasped (tilt %.0f deg)",
+                      layout.objects[kt].id.c_str(), moved, Tilt(p) * 180 / kPi);
+        return {false, "pushed", buf};
+      }
+    }
     // Another object disturbed: moved, tipped, or binned.
     for (int k = 0; k < world.num_objects(); ++k) {
       if (k == kt) continue;
@@ -707,6 +747,17 @@ struct Episode::Impl {
                       Tilt(tp) * 180 / kPi);
         return {true, "success", buf};
       }
+      // Set down beside the plate, but on the wrong side of it?
+      for (Relation r : {Relation::kRightOf, Relation::kLeftOf, Relation::kBehind}) {
+        if (r == layout.truth.relation) continue;
+        const auto other = PlacementGoal(layout, info, r, layout.truth.target_place);
+        if (other && (base - *other).head<2>().norm() <= 0.08 && on_table) {
+          std::snprintf(buf, sizeof(buf), "%s stands %s the plate instead of %s it",
+                        info.id.c_str(), std::string(Name(r)).c_str(),
+                        std::string(Name(layout.truth.relation)).c_str());
+          return {false, "wrong_place", buf};
+        }
+      }
       if (world.slipped(kt)) {
         return {false, "dropped", info.id + " slipped out of the grasp"};
       }
@@ -725,12 +776,12 @@ struct Episode::Impl {
     if (in_bin(layout.truth.target_place)) {
       return {true, "success", info.id + " lies in the " + layout.truth.target_place};
     }
-    if (world.slipped(kt)) return {false, "dropped", info.id + " slipped out of the grasp"};
     for (const PlaceInfo& p : layout.places) {
       if (p.kind == "bin" && in_bin(p.id)) {
         return {false, "wrong_place", info.id + " lies in the " + p.id};
       }
     }
+    if (world.slipped(kt)) return {false, "dropped", info.id + " slipped out of the grasp"};
     std::snprintf(buf, sizeof(buf), "%s ended at (%.2f, %.2f), not in the %s", info.id.c_str(),
                   base.x(), base.y(), layout.truth.target_place.c_str());
     return {false, timeout ? "timeout" : "wrong_place", buf};

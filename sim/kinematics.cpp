@@ -23,6 +23,10 @@ Eigen::Isometry3d DhTransform(double theta, const Jaco::DhRow& row) {
 
 double Deg(double d) { return d * kPi / 180.0; }
 
+// Joints 1, 4, 5 and 6 turn without end stops; they are bounded at +-4 turns.
+constexpr double kContinuous = 8 * kPi;
+constexpr std::array<bool, kArmDof> kIsContinuous = {true, false, false, true, true, true};
+
 }  // namespace
 
 std::array<Jaco::DhRow, kArmDof> Jaco::DhTable() {
@@ -41,13 +45,13 @@ std::array<Jaco::DhRow, kArmDof> Jaco::DhTable() {
 
 ArmJoints Jaco::LowerLimits() {
   ArmJoints q;
-  q << -2 * kPi, Deg(42), Deg(17), -2 * kPi, -2 * kPi, -2 * kPi;
+  q << -kContinuous, Deg(42), Deg(17), -kContinuous, -kContinuous, -kContinuous;
   return q;
 }
 
 ArmJoints Jaco::UpperLimits() {
   ArmJoints q;
-  q << 2 * kPi, Deg(318), Deg(343), 2 * kPi, 2 * kPi, 2 * kPi;
+  q << kContinuous, Deg(318), Deg(343), kContinuous, kContinuous, kContinuous;
   return q;
 }
 
@@ -155,8 +159,9 @@ IkResult SolveIk(const Eigen::Isometry3d& target, const ArmJoints& seed,
   IkResult best;
   best.position_error_m = 1e9;
   best.orientation_error_rad = 1e9;
-  // Deterministic restart seeds: the given seed, then perturbations of the elbow and wrist.
-  static constexpr std::array<std::array<double, kArmDof>, 7> kPerturb = {{
+  // Deterministic restart seeds: the given seed, its wrist flip, then perturbations of the
+  // shoulder, elbow and wrist.
+  static constexpr std::array<std::array<double, kArmDof>, 10> kPerturb = {{
       {0, 0, 0, 0, 0, 0},
       {0, 0.3, -0.4, 0.8, 0.5, 0.3},
       {0, -0.3, 0.4, -0.8, -0.5, -0.3},
@@ -164,11 +169,22 @@ IkResult SolveIk(const Eigen::Isometry3d& target, const ArmJoints& seed,
       {-0.4, -0.2, -0.3, -1.6, -0.9, 0.9},
       {0, 0.5, 0.8, 3.0, 0.0, 1.5},
       {0, -0.5, -0.8, -3.0, 0.0, -1.5},
+      {0, 0.4, 1.2, 1.0, -1.0, 0.5},
+      {0, -0.6, -1.0, 2.0, 1.2, -2.0},
+      {0.8, 0.6, 1.6, -2.0, 1.5, 2.5},
   }};
-  const int attempts = std::min<int>(1 + options.restarts, kPerturb.size());
+  const int attempts = std::min<int>(2 + 2 * options.restarts, 2 * kPerturb.size());
   for (int attempt = 0; attempt < attempts; ++attempt) {
     ArmJoints q = seed;
-    for (int i = 0; i < kArmDof; ++i) q[i] = std::clamp(q[i] + kPerturb[attempt][i], lo[i], hi[i]);
+    if (attempt % 2 == 1) {
+      // The wrist flip: joint 4 half a turn on, joint 5 mirrored about its straight pose.
+      q[3] += kPi;
+      q[4] = 2 * kPi - q[4];
+      q[5] += kPi;
+    }
+    for (int i = 0; i < kArmDof; ++i) {
+      q[i] = std::clamp(q[i] + kPerturb[attempt / 2][i], lo[i], hi[i]);
+    }
     int it = 0;
     double pe = 0, re = 0;
     for (; it < options.max_iterations; ++it) {
@@ -190,6 +206,10 @@ IkResult SolveIk(const Eigen::Isometry3d& target, const ArmJoints& seed,
       if (n > 0.3) dq *= 0.3 / n;
       q += dq;
       for (int i = 0; i < kArmDof; ++i) q[i] = std::clamp(q[i], lo[i], hi[i]);
+    }
+    // A continuous joint takes the turn of its angle nearest to the seed.
+    for (int i = 0; i < kArmDof; ++i) {
+      if (kIsContinuous[i]) q[i] = seed[i] + std::remainder(q[i] - seed[i], 2 * kPi);
     }
     const bool ok = pe < options.position_tolerance_m && re < options.orientation_tolerance_rad;
     const double score = pe + 0.1 * re;

@@ -41,7 +41,7 @@ struct Jaco {
       -3.14159265358979323846, 3.14159265358979323846 / 2};
 
   // Physical joint limits (rad). Joints 1, 4, 5, 6 turn continuously on the real arm; they
-  // are bounded here to +-2 pi so that a plan never winds cables.
+  // are bounded here at +-4 turns, and IK picks the turn nearest its seed.
   static ArmJoints LowerLimits();
   static ArmJoints UpperLimits();
   // Speed and acceleration limits (rad/s, rad/s^2).
@@ -84,7 +84,7 @@ struct IkOptions {
   double position_tolerance_m = 2e-4;
   double orientation_tolerance_rad = 2e-3;
   int max_iterations = 200;
-  int restarts = 6;       // extra deterministic restarts from perturbed seeds
+  int restarts = 9;       // extra restarts (each from a perturbed seed and its wrist flip)
   double damping = 0.02;  // lambda of damped least squares
 };
 

@@ -15,7 +15,7 @@ namespace h2r::sim {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
-constexpr double kServoGain = 25.0;     // 1/s, position loop around the velocity servo
+constexpr double kServoGain = 40.0;     // 1/s, position loop around the velocity servo
 constexpr double kFingerTorque = 0.8;   // N m per finger motor
 constexpr double kPadLever = 0.065;     // m, pivot to the pad's centre of pressure
 constexpr double kFingerCloseSpeed = 1.5;
@@ -434,12 +434,22 @@ void World::UpdateGrasp() {
     const auto& c = contacts_[held_];
     const bool touching = c[0].count > 0 && c[1].count + c[2].count > 0;
     lost_steps_ = touching ? 0 : lost_steps_ + 1;
+    // The load friction must carry: the fix's force on the object across the closing
+    // direction (along it, the finger contacts push; across it, only friction holds).
     const dJointFeedback& fb = ode_->fix_feedback;
-    const double load = Eigen::Vector3d(fb.f2[0], fb.f2[1], fb.f2[2]).norm();
+    const Eigen::Vector3d f(fb.f2[0], fb.f2[1], fb.f2[2]);
+    const Eigen::Vector3d n = Tcp().linear().col(1);
+    const double load = (f - f.dot(n) * n).norm();
     const double mu = objects_[held_].gear ? 0.5 : 0.9;
     const double capacity = 2 * mu * kFingerTorque / kPadLever;
     overload_steps_ = load > capacity ? overload_steps_ + 1 : 0;
-    if (lost_steps_ > 40 || overload_steps_ > 10) Release(true);
+    if (lost_steps_ > 40 || overload_steps_ > 10) {
+      if (std::getenv("H2R_SIM_DEBUG")) {
+        std::fprintf(stderr, "slip: lost %d overload %d load %.2f cap %.2f\n", lost_steps_,
+                     overload_steps_, load, capacity);
+      }
+      Release(true);
+    }
     return;
   }
   for (int k = 0; k < num_objects(); ++k) {
