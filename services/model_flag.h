@@ -2,6 +2,8 @@
 #pragma once
 
 #include <cstdlib>
+#include <filesystem>
+#include <iostream>
 #include <memory>
 #include <string>
 
@@ -16,10 +18,19 @@ inline std::string DefaultModelPath() {
   return std::string(H2R_SOURCE_DIR) + "/model/default/h2r-at.ckpt";
 }
 
-// Loads `path` ("none": no model). Returns null with *error when the file cannot be used.
-inline std::unique_ptr<model::Model> LoadModelFlag(const std::string& path, std::string* error) {
-  if (path == "none") return nullptr;
-  return model::Model::Load(path, error);
+// Loads the model named by --model into *model: "none" loads nothing, and so does the
+// default path when no default model exists (said on stderr). Returns false with *error when
+// a named model cannot be used.
+inline bool LoadModelFlag(const std::string& path, std::unique_ptr<model::Model>* model,
+                          std::string* error) {
+  model->reset();
+  if (path == "none") return true;
+  if (path == DefaultModelPath() && !std::filesystem::exists(path)) {
+    std::cerr << "warning: no default model at " << path << "; running without a model\n";
+    return true;
+  }
+  *model = model::Model::Load(path, error);
+  return *model != nullptr;
 }
 
 }  // namespace h2r

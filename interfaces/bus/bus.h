@@ -49,6 +49,7 @@ class Bus {
   void Advertise() {
     AdvertiseErased(Topic<T>());
   }
+  void Advertise(const TopicInfo& topic) { AdvertiseErased(topic); }
 
   // Raw CDR: replay publishes recorded bytes; the recorder takes bytes without decoding.
   // PublishCdr returns false (and counts it malformed) for bytes that are not a valid sample.

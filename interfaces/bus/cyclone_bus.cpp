@@ -62,6 +62,7 @@ CycloneBus::CycloneBus(uint32_t domain, int32_t participant, int32_t waitset, in
 CycloneBus::~CycloneBus() { dds_delete(participant_); }
 
 CycloneBus::Endpoint& CycloneBus::Ensure(const TopicInfo& topic) {
+  std::lock_guard lock(mu_);
   Endpoint& ep = endpoints_[&topic];
   if (ep.topic == 0) {
     QosPtr qos = MakeQos(topic.qos);
@@ -78,6 +79,7 @@ CycloneBus::Endpoint& CycloneBus::Ensure(const TopicInfo& topic) {
 
 int32_t CycloneBus::EnsureWriter(const TopicInfo& topic) {
   Endpoint& ep = Ensure(topic);
+  std::lock_guard lock(mu_);
   if (ep.writer == 0) {
     QosPtr qos = MakeQos(topic.qos);
     ep.writer = dds_create_writer(participant_, ep.topic, qos.get(), nullptr);
@@ -110,6 +112,7 @@ void CycloneBus::PublishErased(const TopicInfo& topic, const void* msg) {
   topic.to_c(msg, sample);
   const dds_return_t rc = dds_write(writer, sample);
   dds_sample_free(sample, topic.descriptor, DDS_FREE_ALL);
+  std::lock_guard lock(mu_);
   if (rc < 0) {
     ++counters_.lost;
     fprintf(stderr, "warning: %s\n", Err(("dds_write " + std::string(topic.name)).c_str(), rc).c_str());
@@ -125,6 +128,7 @@ bool CycloneBus::PublishCdr(const TopicInfo& topic, std::span<const uint8_t> cdr
   if (ok) {
     PublishErased(topic, cpp);
   } else {
+    std::lock_guard lock(mu_);
     ++counters_.malformed;
   }
   topic.delete_cpp(cpp);
@@ -213,11 +217,17 @@ int CycloneBus::Spin(std::chrono::milliseconds timeout) {
   // Drain every reader: cheap for a dozen topics, and nothing waits behind a busy one.
   int delivered = 0;
   for (const TopicInfo* topic : AllTopics()) {
-    auto it = endpoints_.find(topic);
-    if (it == endpoints_.end()) continue;
-    if (it->second.reader != 0) delivered += DrainTyped(*topic, it->second);
-    if (it->second.cdr_reader != 0) delivered += DrainCdr(*topic, it->second);
+    Endpoint* ep = nullptr;
+    {
+      std::lock_guard lock(mu_);
+      auto it = endpoints_.find(topic);
+      if (it != endpoints_.end()) ep = &it->second;  // nodes are stable in unordered_map
+    }
+    if (!ep) continue;
+    if (ep->reader != 0) delivered += DrainTyped(*topic, *ep);
+    if (ep->cdr_reader != 0) delivered += DrainCdr(*topic, *ep);
   }
+  std::lock_guard lock(mu_);
   counters_.delivered += static_cast<uint64_t>(delivered);
   return delivered;
 }
@@ -231,6 +241,7 @@ uint32_t CycloneBus::MatchedReaders(const TopicInfo& topic) {
 }
 
 BusCounters CycloneBus::counters() const {
+  std::lock_guard lock(mu_);
   BusCounters c = counters_;
   for (const auto& [topic, ep] : endpoints_) {
     for (dds_entity_t reader : {ep.reader, ep.cdr_reader}) {

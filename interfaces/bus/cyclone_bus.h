@@ -1,9 +1,10 @@
 // The Cyclone DDS implementation of the bus: one participant on one domain, a topic, writer
-// and reader per message type as needed, one waitset. Single-threaded: call everything but
-// Wake() from the thread that spins.
+// and reader per message type as needed, one waitset. Subscribe and Spin belong to the one
+// thread that spins; Publish and Wake may be called from any thread.
 #pragma once
 
 #include <memory>
+#include <mutex>
 #include <string>
 #include <unordered_map>
 
@@ -56,6 +57,7 @@ class CycloneBus final : public Bus {
   int32_t participant_;
   int32_t waitset_;
   int32_t guard_;
+  mutable std::mutex mu_;  // guards endpoints_ (the map, not the handlers) and counters_
   std::unordered_map<const TopicInfo*, Endpoint> endpoints_;
   BusCounters counters_;
 };

@@ -1,6 +1,7 @@
 #include "bus/service_host.h"
 
 #include <CLI/CLI.hpp>
+#include <condition_variable>
 #include <csignal>
 #include <cstdlib>
 #include <unistd.h>
@@ -76,7 +77,10 @@ void ServiceHost::Heartbeat(bool stopping) {
   hb.pid = getpid();
   hb.wall_ns = WallNowNs();
   hb.stopping = stopping;
-  hb.busy_episode = busy_episode_;
+  {
+    std::lock_guard lock(mu_);
+    hb.busy_episode = busy_episode_;
+  }
   const BusCounters c = bus_->counters();
   hb.dropped = dropped_ + c.lost;
   hb.late = late_;
@@ -84,17 +88,28 @@ void ServiceHost::Heartbeat(bool stopping) {
 }
 
 int ServiceHost::Run(std::chrono::milliseconds tick, const std::function<void()>& on_tick) {
-  using Clock = std::chrono::steady_clock;
-  auto next_heartbeat = Clock::now();
-  while (!shutdown_.requested()) {
-    const auto now = Clock::now();
-    if (now >= next_heartbeat) {
+  std::mutex m;
+  std::condition_variable cv;
+  bool done = false;
+  std::thread beat([&] {
+    std::unique_lock lock(m);
+    while (!done) {
+      lock.unlock();
       Heartbeat(false);
-      next_heartbeat = now + std::chrono::seconds(1);
+      lock.lock();
+      cv.wait_for(lock, std::chrono::seconds(1), [&] { return done; });
     }
+  });
+  while (!shutdown_.requested()) {
     bus_->Spin(tick);
     if (on_tick) on_tick();
   }
+  {
+    std::lock_guard lock(m);
+    done = true;
+  }
+  cv.notify_one();
+  beat.join();
   AnnounceStop();
   return 0;
 }

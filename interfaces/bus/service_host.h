@@ -6,6 +6,7 @@
 #include <chrono>
 #include <functional>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <thread>
 
@@ -64,12 +65,16 @@ class ServiceHost final {
   const std::string& service() const { return service_; }
   bool stopping() const { return shutdown_.requested(); }
 
-  void set_busy_episode(const std::string& episode) { busy_episode_ = episode; }
+  void set_busy_episode(const std::string& episode) {
+    std::lock_guard lock(mu_);
+    busy_episode_ = episode;
+  }
   void CountDropped(uint64_t n = 1) { dropped_ += n; }
   void CountLate(uint64_t n = 1) { late_ += n; }
 
-  // Spins until SIGINT/SIGTERM: delivers messages, calls on_tick at least every `tick`, and
-  // publishes a heartbeat once a second. Returns the exit code (0).
+  // Spins until SIGINT/SIGTERM: delivers messages and calls on_tick at least every `tick`.
+  // A thread of its own publishes the heartbeat once a second meanwhile, so that long work
+  // in a handler never makes the service look dead. Returns the exit code (0).
   int Run(std::chrono::milliseconds tick, const std::function<void()>& on_tick = {});
   // Sends the final heartbeat (stopping = true).
   void AnnounceStop();
@@ -82,9 +87,10 @@ class ServiceHost final {
   std::string service_;
   std::string instance_;
   std::unique_ptr<CycloneBus> bus_;
+  std::mutex mu_;
   std::string busy_episode_;
-  uint64_t dropped_ = 0;
-  uint64_t late_ = 0;
+  std::atomic<uint64_t> dropped_{0};
+  std::atomic<uint64_t> late_{0};
 };
 
 }  // namespace h2r::bus

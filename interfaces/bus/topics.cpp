@@ -265,15 +265,17 @@ class CSample {
 std::vector<uint8_t> SerializeCdr(const TopicInfo& topic, const void* cpp) {
   CSample c(topic.descriptor);
   topic.to_c(cpp, c.get());
-  constexpr uint32_t kXcdr2 = 2;
+  // The encoding Cyclone uses for the type: XCDR1 for @final types, XCDR2 otherwise.
+  const uint32_t xcdr = dds_stream_minimum_xcdr_version(topic.descriptor->m_ops);
   dds_ostreamLE_t os;
-  dds_ostreamLE_init(&os, 0, kXcdr2);
+  dds_ostreamLE_init(&os, 0, xcdr);
   dds_stream_writeLE(&os, static_cast<const char*>(c.get()), topic.descriptor->m_ops);
   const uint32_t payload = os.x.m_index;
   const uint32_t padding = (4 - payload % 4) % 4;
   std::vector<uint8_t> out(4 + payload + padding, 0);
-  const bool delimited = (dds_stream_minimum_xcdr_version(topic.descriptor->m_ops) == 2);
-  out[1] = delimited ? kDelimitedCdr2Le : kCdr2Le;
+  enum ddsi_sertype_extensibility ext = DDSI_SERTYPE_EXT_FINAL;
+  dds_stream_extensibility(topic.descriptor->m_ops, &ext);
+  out[1] = xcdr == 1 ? kCdrLe : ext == DDSI_SERTYPE_EXT_FINAL ? kCdr2Le : kDelimitedCdr2Le;
   out[3] = static_cast<uint8_t>(padding);
   std::memcpy(out.data() + 4, os.x.m_buffer, payload);
   dds_ostreamLE_fini(&os);

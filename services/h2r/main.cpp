@@ -3,6 +3,10 @@
 
 #include "bus/cli.h"
 #include "bus/service_host.h"
+#include "dataset.h"
+#include "recordings.h"
+#include "model/train.h"
+#include "model_flag.h"
 #include "launch.h"
 #include "study.h"
 #include "trust_stats.h"
@@ -89,7 +93,75 @@ int main(int argc, char** argv) {
       ->required();
   trust_cmd->add_flag("--json", json, "print JSON instead of tables");
 
+  // h2r dataset / train / eval
+  front::DatasetOptions dataset;
+  CLI::App* dataset_cmd = app.add_subcommand("dataset", "labelled samples from the simulator, "
+                                                        "renderer and reminder generator");
+  dataset_cmd->add_option("--samples", dataset.samples, "samples to make")
+      ->check(CLI::Range(1, 10000000));
+  dataset_cmd->add_option("--seed", dataset.seed, "layouts, mistakes, people");
+  dataset_cmd->add_option("--split", dataset.split, "train: training paraphrase families; "
+                                                    "test: only the held-out ones")
+      ->check(CLI::IsMember({"train", "test"}));
+  dataset_cmd->add_option("--out", dataset.out_dir, "output directory")->required();
+  dataset_cmd->add_option("--threads", dataset.threads, "simulation threads")
+      ->check(CLI::Range(1, 64));
+  std::string train_data, train_out;
+  model::TrainOptions train;
+  CLI::App* train_cmd = app.add_subcommand("train", "train the H2R-AT model from scratch");
+  train_cmd->add_option("--data", train_data, "dataset directory (h2r dataset)")->required();
+  train_cmd->add_option("--out", train_out, "checkpoint to write")->required();
+  train_cmd->add_option("--seed", train.seed, "initialisation and shuffling seed");
+  train_cmd->add_option("--epochs", train.epochs, "passes over the training samples")
+      ->check(CLI::Range(1, 1000));
+  std::string eval_model = DefaultModelPath(), eval_data, eval_split = "all";
+  CLI::App* eval_cmd = app.add_subcommand("eval", "score a model on held-out samples");
+  eval_cmd->add_option("--model", eval_model, "checkpoint (default: the default model)");
+  eval_cmd->add_option("--data", eval_data, "dataset directory")->required();
+  eval_cmd->add_option("--split", eval_split, "which samples: all|train|val|test");
+  bool eval_json = false;
+  eval_cmd->add_flag("--json", eval_json, "print one JSON line (the only output format)");
+
+  // h2r info / recover / score / replay
+  std::string info_file;
+  bool info_json = false;
+  CLI::App* info_cmd = app.add_subcommand("info", "summary of a recording");
+  info_cmd->add_option("FILE", info_file, "an .mcap recording")->required();
+  info_cmd->add_flag("--json", info_json, "print JSON");
+  std::string recover_in, recover_out;
+  CLI::App* recover_cmd = app.add_subcommand("recover", "restore what can be saved of a "
+                                                        "damaged recording");
+  recover_cmd->add_option("IN", recover_in, "damaged .mcap")->required();
+  recover_cmd->add_option("OUT", recover_out, "repaired .mcap to write")->required();
+  std::vector<std::string> score_paths;
+  bool score_json = false;
+  CLI::App* score_cmd = app.add_subcommand("score", "the study's episodes and metrics from "
+                                                    "recordings alone");
+  score_cmd->add_option("PATHS", score_paths, "recordings or directories of them")->required();
+  score_cmd->add_flag("--json", score_json, "print {episodes, metrics} as JSON");
+  front::ReplayOptions replay;
+  CLI::App* replay_cmd = app.add_subcommand("replay", "re-publish recordings with their timing");
+  replay_cmd->add_option("FILES", replay.files, "recordings")->required()->check(CLI::ExistingFile);
+  replay_cmd->add_option("--rate", replay.rate, "speed factor (0: as fast as possible)")
+      ->check(CLI::Range(0.0, 1000.0));
+  replay_cmd->add_option("--topics", replay.topics, "only topics matching this regex");
+  replay_cmd->add_option("--exclude", replay.exclude, "leave out topics matching this regex");
+  replay_cmd->add_option("--start-offset", replay.start_offset_s, "skip this many seconds");
+  replay_cmd->add_flag("--loop", replay.loop, "start again at the end");
+  replay_cmd->add_option("--domain", domain, "DDS domain (default: $H2R_DOMAIN or 0)")
+      ->check(CLI::Range(0, 230));
+
   if (auto code = bus::ParseCommandLine(app, argc, argv)) return *code;
+  if (info_cmd->parsed()) return front::RunInfo(info_file, info_json);
+  if (recover_cmd->parsed()) return front::RunRecover(recover_in, recover_out);
+  if (score_cmd->parsed()) return front::RunScore(score_paths, score_json);
+  if (replay_cmd->parsed()) {
+    replay.domain = domain;
+    return front::RunReplay(replay);
+  }
+  if (dataset_cmd->parsed()) return front::RunDataset(dataset);
+  if (train_cmd->parsed()) return model::TrainMain(train_data, train_out, train, std::cout, std::cerr);
+  if (eval_cmd->parsed()) return model::EvalMain(eval_model, eval_data, eval_split, std::cout, std::cerr);
 
   if (study_cmd->parsed()) {
     study.domain = domain;

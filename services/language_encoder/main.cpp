@@ -22,8 +22,8 @@ int main(int argc, char** argv) {
     std::cerr << "h2r-language-encoder: " << error << "\n";
     return bus::kExitUsage;
   }
-  auto model = LoadModelFlag(model_path, &error);
-  if (!model && model_path != "none") {
+  std::unique_ptr<model::Model> model;
+  if (!LoadModelFlag(model_path, &model, &error)) {
     std::cerr << "h2r-language-encoder: " << error << "\n";
     return bus::kExitUsage;
   }

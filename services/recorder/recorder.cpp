@@ -18,7 +18,7 @@ struct Recorder::Episode {
 };
 
 std::string EpisodeIdOf(std::span<const uint8_t> cdr) {
-  // header (4) | DHEADER (4, appendable) | uint32 length incl. NUL | chars
+  // header (4) | DHEADER (4, XCDR2 appendable only) | uint32 length incl. NUL | chars
   if (cdr.size() < 12) return {};
   const bool delimited = cdr[1] == 0x09 || cdr[1] == 0x08;
   const size_t at = delimited ? 8 : 4;

@@ -1,6 +1,5 @@
 // h2r-renderer: the robot's eyes on the bus, plus offline --snapshot and --bench.
 #include <iostream>
-#include <nlohmann/json.hpp>
 
 #include "bus/cli.h"
 #include "bus/service_host.h"
@@ -31,12 +30,14 @@ int Snapshot(const std::string& scenario, uint64_t seed, const std::string& mist
   o.width = width;
   o.height = height;
   o.out_png = out_path;
-  std::string error;
-  if (!render::Snapshot(o, &error)) {
-    std::cerr << "h2r-renderer: " << error << "\n";
+  const render::SnapshotResult r = render::Snapshot(o);
+  if (!r.ok) {
+    std::cerr << "h2r-renderer: " << r.error << "\n";
     return bus::kExitFailure;
   }
-  std::cout << "wrote " << out_path << "\n";
+  std::cout << "wrote " << out_path << " (sim time " << r.sim_time_s << " s, phase "
+            << Name(r.phase) << (r.episode_done ? ", episode already over" : "") << ")\n";
+  for (const std::string& p : r.problems) std::cerr << "h2r-renderer: warning: " << p << "\n";
   return bus::kExitOk;
 }
 
@@ -45,13 +46,12 @@ int Bench(int width, int height, int frames) {
   o.width = width;
   o.height = height;
   o.frames = frames;
-  std::string error;
-  const auto r = render::Bench(o, &error);
-  if (!r) {
-    std::cerr << "h2r-renderer: " << error << "\n";
+  const render::BenchResult r = render::Bench(o);
+  if (!r.ok) {
+    std::cerr << "h2r-renderer: " << r.error << "\n";
     return bus::kExitFailure;
   }
-  std::cout << render::ToJson(*r) << "\n";
+  std::cout << render::ToJson(r) << "\n";
   return bus::kExitOk;
 }
 

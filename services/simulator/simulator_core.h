@@ -22,7 +22,7 @@ struct Config {
   double world_rate_hz = 100.0;    // WorldState publication rate, sim time
   double physics_dt_s = 0.001;     // 1 kHz physics
   double max_sim_time_s = 30.0;    // an episode longer than this fails with "timeout"
-  double max_real_time_factor = 8; // pacing (sim s per wall s); 0: as fast as possible
+  double max_real_time_factor = 5; // pacing (sim s per wall s); 0: as fast as possible
   int max_concurrent_episodes = 1; // more requests wait in a queue
 };
 

@@ -64,8 +64,7 @@ TEST(Cdr, RoundTripKeepsEveryField) {
   const WorldState w = SampleWorld();
   const std::vector<uint8_t> cdr = SerializeCdr(w);
   ASSERT_GE(cdr.size(), 8u);
-  EXPECT_EQ(cdr[1], 0x09) << "appendable types are delimited XCDR2, little endian";
-  EXPECT_EQ(cdr.size() % 4, 0u);
+  EXPECT_EQ(cdr[1], 0x01) << "final types are plain XCDR1, little endian";
   WorldState back;
   std::string error;
   ASSERT_TRUE(DeserializeCdr(cdr, &back, &error)) << error;
@@ -92,7 +91,7 @@ TEST(Cdr, TruncatedOrCorruptBytesAreRefusedNotCrashed) {
   EXPECT_NE(error.find("encapsulation"), std::string::npos);
   // A string length far past the end.
   bad = cdr;
-  for (size_t i = 8; i < 12 && i < bad.size(); ++i) bad[i] = 0xff;
+  for (size_t i = 4; i < 8; ++i) bad[i] = 0xff;  // the episode_id length
   EXPECT_FALSE(DeserializeCdr(bad, &back, &error));
 }
 

@@ -1,0 +1,25 @@
+// `h2r dataset`: labelled samples made by the project's own simulator, renderer and
+// reminder generator. Each sample is the robot-camera frame at the moment a simulated person
+// alerts, the reminder they typed, and the labels: the mistake type, the focus cells of the
+// object or place where the mistake is, and the right correction.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+namespace h2r::front {
+
+struct DatasetOptions {
+  int samples = 12000;
+  uint64_t seed = 1;
+  std::string split = "train";   // "train" or "test": which reminder families are used
+  std::string out_dir;
+  int samples_per_episode = 4;   // alerts at different reaction times in one episode
+  int threads = 2;               // simulation threads (rendering is one more)
+  int width = 320, height = 240; // robot camera
+  bool progress = true;
+};
+
+int RunDataset(const DatasetOptions& options);
+
+}  // namespace h2r::front
