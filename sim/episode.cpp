@@ -4,9 +4,8 @@
 #include <cmath>
 #include <deque>
 #include <functional>
-#include <optional>
 #include <cstdio>
-#include <cstdlib>
+#include <optional>
 
 #include <Eigen/Geometry>
 
@@ -141,6 +140,38 @@ struct Episode::Impl {
     return penalty;
   }
 
+  // The smallest gap (m) between the arm's forearm, wrist and hand (sampled along the links
+  // from the elbow to the palm, less the link radius) and the objects other than `skip`.
+  double LinkClearance(const ArmJoints& q, int skip) const {
+    const auto frames = ArmFrames(q);
+    const Eigen::Vector3d palm = frames[kArmDof] * Eigen::Vector3d(0, 0, HandGeometry::kPalmBack);
+    const std::array<Eigen::Vector3d, 5> chain = {frames[2].translation(), frames[3].translation(),
+                                                  frames[4].translation(), frames[5].translation(),
+                                                  palm};
+    constexpr double kLinkRadius = 0.042;
+    double gap = 1e9;
+    for (size_t s = 0; s + 1 < chain.size(); ++s) {
+      for (int i = 0; i <= 8; ++i) {
+        const Eigen::Vector3d p = chain[s] + (chain[s + 1] - chain[s]) * (i / 8.0);
+        for (int j = 0; j < world.num_objects(); ++j) {
+          if (j == skip) continue;
+          const ObjectVariant& v = VariantOf(layout.objects[j]);
+          const Eigen::Vector3d c = world.ObjectPose(j).translation();
+          const double dxy = (p - c).head<2>().norm() - v.radius;
+          const double dz = p.z() - (c.z() + v.height / 2);
+          const double d = dz <= 0 ? dxy : (dxy <= 0 ? dz : std::hypot(dxy, dz));
+          gap = std::min(gap, d - kLinkRadius);
+        }
+      }
+    }
+    return gap;
+  }
+
+  // Cost of a posture near objects: grows as the links come within 3 cm of them.
+  double ClearancePenalty(const ArmJoints& q, int skip) const {
+    return 50.0 * std::max(0.0, 0.03 - LinkClearance(q, skip));
+  }
+
   // The smallest horizontal gap between the open fingertips at the grasp pose and any other
   // object standing at their height.
   double FingerClearance(int k, const GraspChoice& g) const {
@@ -231,21 +262,20 @@ struct Episode::Impl {
     for (const GraspChoice& g : candidates) {
       // The open fingertips must clear every other object by 1.5 cm.
       const double clearance = FingerClearance(k, g);
-      const bool dbg = std::getenv("H2R_SIM_DEBUG") != nullptr;
-      if (dbg) std::fprintf(stderr, "cand clearance %.3f\n", clearance);
       if (clearance < 0.008) continue;
-      const auto q1 = Ik(g.pre_above, q_cmd);
-      if (dbg) std::fprintf(stderr, "  q1 %d\n", q1.has_value());
+      // Seeded from where the arm is, else from its ready pose (the joint-space move to the
+      // first target may cross between IK branches).
+      auto q1 = Ik(g.pre_above, q_cmd);
+      if (!q1) q1 = Ik(g.pre_above, Jaco::Home());
       if (!q1) continue;
       const auto q2 = Ik(g.pre, *q1);
-      if (dbg) std::fprintf(stderr, "  q2 %d\n", q2.has_value());
       if (!q2) continue;
       const auto q3 = Ik(g.grasp, *q2);
-      if (dbg && q3) std::fprintf(stderr, "  q3 jump %.3f\n", (*q3 - *q2).cwiseAbs().maxCoeff());
       if (!q3) continue;
       if ((*q3 - *q2).cwiseAbs().maxCoeff() > 0.8) continue;
       const double cost = (*q1 - q_cmd).cwiseAbs().sum() + 2 * (*q3 - *q2).cwiseAbs().sum() +
-                          PosturePenalty(*q1) + PosturePenalty(*q3);
+                          PosturePenalty(*q1) + PosturePenalty(*q3) + ClearancePenalty(*q2, k) +
+                          ClearancePenalty(*q3, k);
       if (cost < best_cost) {
         best_cost = cost;
         best = g;
@@ -273,10 +303,7 @@ struct Episode::Impl {
                q0.slerp(u, q1).toRotationMatrix());
       IkResult r = SolveIk(p, seed, local);
       if (!r.ok) r = SolveIk(p, seed);
-      if (!r.ok || (r.q - seed).cwiseAbs().maxCoeff() > 0.35) {
-        if (std::getenv("H2R_SIM_DEBUG")) std::fprintf(stderr, "line fail at %d/%d ok=%d jump=%.3f pos=(%.3f %.3f %.3f)\n", i, n, r.ok, (r.q - seed).cwiseAbs().maxCoeff(), p.translation().x(), p.translation().y(), p.translation().z());
-        return std::nullopt;
-      }
+      if (!r.ok || (r.q - seed).cwiseAbs().maxCoeff() > 0.35) return std::nullopt;
       path.push_back(r.q);
       seed = r.q;
     }
@@ -390,7 +417,7 @@ struct Episode::Impl {
       const Eigen::Vector3d on_table(goal.x(), goal.y(), kTable + 0.004);
       const auto q = Ik(TcpForObjectAt(k, on_table, r), q_cmd);
       if (q) {
-        const double cost = PosturePenalty(*q) + 0.05 * order;
+        const double cost = PosturePenalty(*q) + ClearancePenalty(*q, k) + 0.05 * order;
         if (cost < best_cost) {
           best_cost = cost;
           best = r;
@@ -505,13 +532,20 @@ struct Episode::Impl {
         const auto target = s.target();
         if (!target) return false;
         if (s.kind == Kind::kJointMove) {
-          const auto q = Ik(*target, q_cmd);
+          auto q = Ik(*target, q_cmd);
+          if (!q) q = Ik(*target, Jaco::Home());
           if (!q) return false;
           path = {q_cmd, *q};
         } else {
           const auto line = LinePath(*target);
-          if (!line) return false;
-          path = *line;
+          if (line) {
+            path = *line;
+          } else {
+            // No straight line without a branch switch: a short joint-space move instead.
+            const auto q = Ik(*target, q_cmd);
+            if (!q) return false;
+            path = {q_cmd, *q};
+          }
         }
       }
       traj = JointTrajectory(std::move(path), s.speed, s.speed);

@@ -11,7 +11,7 @@ namespace {
 
 constexpr double kTable = Furniture::kTableTop;
 // Gap left between a placed cup and the plate's rim.
-constexpr double kBesideGap = 0.05;
+constexpr double kBesideGap = 0.035;
 
 double Uniform(std::mt19937_64& rng, double lo, double hi) {
   return std::uniform_real_distribution<double>(lo, hi)(rng);
@@ -49,7 +49,7 @@ Layout KitchenLayout(uint64_t seed) {
   l.seed = seed;
   // The person's place: a plate in front of the person, the person across the table.
   const double plate_x = Uniform(rng, 0.63, 0.68);
-  const double plate_y = Uniform(rng, -0.08, 0.08);
+  const double plate_y = Uniform(rng, -0.06, 0.06);
   l.places.push_back({"plate", "plate", PoseAt(plate_x, plate_y, kTable),
                       {2 * Furniture::kPlateRadius, 2 * Furniture::kPlateRadius,
                        Furniture::kPlateHeight}});
@@ -64,7 +64,8 @@ Layout KitchenLayout(uint64_t seed) {
   const int extra_kind = UniformInt(rng, 0, 1);
   int cup_index = 0;
   for (int slot = 0; slot < n; ++slot) {
-    const double y = -0.37 + slot * (0.74 / (n - 1)) + Uniform(rng, -0.015, 0.015);
+    const double y = std::clamp(-0.385 + slot * (0.77 / (n - 1)) + Uniform(rng, -0.015, 0.015),
+                                -0.40, 0.40);
     const double x = Uniform(rng, 0.34, 0.46);
     const double yaw = Uniform(rng, -3.14159, 3.14159);
     const uint16_t label = static_cast<uint16_t>(l.objects.size() + 1);

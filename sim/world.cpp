@@ -3,8 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <mutex>
-#include <cstdio>
-#include <cstdlib>
 
 #include <ode/ode.h>
 
@@ -34,9 +32,24 @@ GeomKind KindOf(dGeomID g) {
 }
 int IndexOf(dGeomID g) { return static_cast<int>(reinterpret_cast<intptr_t>(dGeomGetData(g)) & 0xFFFF); }
 
-void InitOdeOnce() {
+// ODE is initialised once per process and its per-thread collision data once per thread, so
+// that episodes may run on any thread.
+void InitOdeForThisThread() {
   static std::once_flag once;
   std::call_once(once, [] { dInitODE2(0); });
+  thread_local bool allocated = false;
+  if (!allocated) {
+    dAllocateODEDataForThread(dAllocateMaskAll);
+    allocated = true;
+  }
+}
+
+// ODE's quick-step solver draws from one process-wide random generator (to reorder
+// constraints). Each world keeps its own generator state and swaps it in under this lock, so
+// episodes stay deterministic however many run at once.
+std::mutex& OdeRandomMutex() {
+  static std::mutex m;
+  return m;
 }
 
 Eigen::Isometry3d BodyPose(dBodyID b) {
@@ -111,7 +124,7 @@ struct World::Ode {
 };
 
 World::World(const Layout& layout, const ArmJoints& q0) : ode_(std::make_unique<Ode>()) {
-  InitOdeOnce();
+  InitOdeForThisThread();
   ode_->world = dWorldCreate();
   ode_->space = dSimpleSpaceCreate(nullptr);
   ode_->contacts = dJointGroupCreate(0);
@@ -443,23 +456,11 @@ void World::UpdateGrasp() {
     const double mu = objects_[held_].gear ? 0.5 : 0.9;
     const double capacity = 2 * mu * kFingerTorque / kPadLever;
     overload_steps_ = load > capacity ? overload_steps_ + 1 : 0;
-    if (lost_steps_ > 40 || overload_steps_ > 10) {
-      if (std::getenv("H2R_SIM_DEBUG")) {
-        std::fprintf(stderr, "slip: lost %d overload %d load %.2f cap %.2f\n", lost_steps_,
-                     overload_steps_, load, capacity);
-      }
-      Release(true);
-    }
+    if (lost_steps_ > 40 || overload_steps_ > 10) Release(true);
     return;
   }
   for (int k = 0; k < num_objects(); ++k) {
     Object& o = objects_[k];
-    if (std::getenv("H2R_SIM_DEBUG") && (contacts_[k][0].count || contacts_[k][1].count || contacts_[k][2].count)) {
-      const auto& c = contacts_[k];
-      std::fprintf(stderr, "obj %d counts %d %d %d", k, c[0].count, c[1].count, c[2].count);
-      for (int f = 0; f < 3; ++f) if (c[f].count) { Eigen::Vector3d n = c[f].normal.normalized(); Eigen::Vector3d p = c[f].position / c[f].count; std::fprintf(stderr, " | f%d p=(%.3f %.3f %.3f) n=(%.2f %.2f %.2f)", f, p.x(), p.y(), p.z(), n.x(), n.y(), n.z()); }
-      std::fprintf(stderr, " anti=%d\n", Antipodal(k));
-    }
     o.stable_steps = Antipodal(k) ? o.stable_steps + 1 : 0;
     if (o.stable_steps >= kGraspSettleSteps) {
       dJointID fix = dJointCreateFixed(ode_->world, nullptr);
@@ -485,6 +486,7 @@ void World::ReadJoints() {
 }
 
 void World::Step(double dt) {
+  InitOdeForThisThread();
   // Arm servos: velocity command from the trajectory plus a position loop.
   const ArmJoints vmax = Jaco::MaxVelocity();
   for (int i = 0; i < kArmDof; ++i) {
@@ -505,9 +507,12 @@ void World::Step(double dt) {
     NearCallback(data, a, b);
   });
   UpdateGrasp();
-  dRandSetSeed(ode_->rand_state);
-  dWorldQuickStep(ode_->world, dt);
-  ode_->rand_state = dRandGetSeed();
+  {
+    std::lock_guard<std::mutex> lock(OdeRandomMutex());
+    dRandSetSeed(ode_->rand_state);
+    dWorldQuickStep(ode_->world, dt);
+    ode_->rand_state = dRandGetSeed();
+  }
   dJointGroupEmpty(ode_->contacts);
   ReadJoints();
 }
