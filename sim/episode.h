@@ -13,7 +13,8 @@
 namespace h2r::sim {
 
 // What the watching person knows and the robot does not: which object is meant and where it
-// should go. Used by the simulated participant, by the oracle and for labels; never by a
+// should go. Relations are in the person's frame (the person sits at +x facing -x): right of
+// is +y, left of is -y, behind is -x; in a bin is kInside. See sim/scenario.h. Used by the simulated participant, by the oracle and for labels; never by a
 // service that decides a correction.
 struct TaskTruth {
   std::string target_object;   // the person's cup / the defective gear
@@ -58,6 +59,8 @@ struct Outcome {
 // robot does (its approach, its grasp, its placing), so that a person could notice it.
 bool MistakeVisible(const Layout& layout, const WorldState& state);
 
+// Episodes are independent: several may run at once, on any threads (one thread per
+// episode at a time); each is deterministic by its config alone.
 class Episode final {
  public:
   explicit Episode(const EpisodeConfig& config);

@@ -1,5 +1,6 @@
 #include <filesystem>
 #include <set>
+#include <thread>
 
 #include <gtest/gtest.h>
 
@@ -128,6 +129,28 @@ TEST(Episode, SameSeedGivesTheSameWorldStateSequenceToTheBit) {
       ASSERT_EQ(pa.orientation.w, pb.orientation.w);
       ASSERT_EQ(pa.orientation.x, pb.orientation.x);
     }
+  }
+}
+
+TEST(Episode, EpisodesOnTwoThreadsMatchASequentialRun) {
+  const auto run = [](uint64_t seed) {
+    EpisodeConfig c;
+    c.scenario = Scenario::kFactory;
+    c.seed = seed;
+    Episode e(c);
+    for (int i = 0; i < 3000; ++i) e.Step();
+    return e.State().joints;
+  };
+  const auto a0 = run(1), b0 = run(2);
+  std::vector<JointState> a1, b1;
+  std::thread ta([&] { a1 = run(1); });
+  std::thread tb([&] { b1 = run(2); });
+  ta.join();
+  tb.join();
+  ASSERT_EQ(a0.size(), a1.size());
+  for (size_t i = 0; i < a0.size(); ++i) {
+    EXPECT_EQ(a0[i].position, a1[i].position);
+    EXPECT_EQ(b0[i].position, b1[i].position);
   }
 }
 
