@@ -3,6 +3,7 @@
 // with and without the oracle correction. Prints one JSON object.
 //   h2r-bench-sim [--seeds N] [--grid] [--scenario kitchen|factory] [--mistake NAME]
 #include <algorithm>
+#include <ctime>
 #include <cstdio>
 #include <cstring>
 #include <map>
@@ -66,7 +67,7 @@ int main(int argc, char** argv) {
   nlohmann::json out;
   // (1) Speed: a 10-second window of a mistake-free episode at 1 kHz, per seed.
   {
-    std::vector<double> rtf;
+    std::vector<double> rtf, cpu_rtf;
     for (int seed = 1; seed <= seeds; ++seed) {
       for (Scenario sc : scenarios) {
         h2r::sim::EpisodeConfig c;
@@ -74,15 +75,20 @@ int main(int argc, char** argv) {
         c.seed = seed;
         c.physics_dt_s = 0.001;
         c.max_sim_time_s = 10.0;
+        const std::clock_t cpu0 = std::clock();
         const h2r::sim::OfflineResult r = h2r::sim::RunOffline(c, false);
+        const double cpu_s = static_cast<double>(std::clock() - cpu0) / CLOCKS_PER_SEC;
         rtf.push_back(r.real_time_factor);
+        cpu_rtf.push_back(cpu_s > 0 ? r.sim_time_s / cpu_s : 0);
       }
     }
     out["speed"] = {{"episode_sim_s", 10.0},
                     {"physics_hz", 1000},
                     {"runs", rtf.size()},
                     {"median_real_time_factor", Median(rtf)},
-                    {"min_real_time_factor", *std::min_element(rtf.begin(), rtf.end())}};
+                    {"min_real_time_factor", *std::min_element(rtf.begin(), rtf.end())},
+                    // Sim time over this process's CPU time: what the machine's load leaves out.
+                    {"median_cpu_real_time_factor", Median(cpu_rtf)}};
   }
   // (2) Outcome rates.
   if (grid) {
