@@ -65,7 +65,18 @@ CorrectionCommand CorrectorCore::Decide(const AttentionMap& m) const {
       objects.emplace_back(o.id, mass_of(o.pose, o.extents));
     }
   }
-  for (const PlaceInfo& p : world.places) places.emplace_back(p.id, mass_of(p.pose, p.extents));
+  // A placement correction puts the object in another relation to the place the robot meant,
+  // or on another place of the same kind (the other bin): the robot's own idea of where the
+  // object can go.
+  std::string place_kind;
+  for (const PlaceInfo& p : world.places) {
+    if (p.id == world.plan.target_place) place_kind = p.kind;
+  }
+  for (const PlaceInfo& p : world.places) {
+    if (place_kind.empty() || p.kind == place_kind) {
+      places.emplace_back(p.id, mass_of(p.pose, p.extents));
+    }
+  }
   auto normalize = [](std::vector<std::pair<std::string, double>>& v) {
     double total = 0;
     for (const auto& [id, mass] : v) total += mass;
@@ -92,12 +103,20 @@ CorrectionCommand CorrectorCore::Decide(const AttentionMap& m) const {
           ranked.push_back({c, choice.probability * share});
         }
         break;
-      case CorrectionKind::kChangePlacement:
+      case CorrectionKind::kChangePlacement: {
+        // What the robot already intends is no correction: the person's attention may rest on
+        // the wrong place itself ("not that bin!"), so that place is not a candidate.
+        double total = 0;
         for (const auto& [id, share] : places) {
+          if (!(id == world.plan.target_place && c.relation == world.plan.relation)) total += share;
+        }
+        for (const auto& [id, share] : places) {
+          if (id == world.plan.target_place && c.relation == world.plan.relation) continue;
           c.target_place = id;
-          ranked.push_back({c, choice.probability * share});
+          ranked.push_back({c, choice.probability * (total > 0 ? share / total : 0)});
         }
         break;
+      }
       case CorrectionKind::kChangeAction:
       case CorrectionKind::kChangeGrasp:
         c.target_object = world.plan.target_object;  // the object the robot holds or nears

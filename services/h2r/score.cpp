@@ -173,9 +173,15 @@ nlohmann::json Metrics(const std::vector<EpisodeRecord>& records) {
 }
 
 nlohmann::json Score(const std::vector<EpisodeRecord>& records) {
+  // One canonical order (by episode id), so a live study and its recordings, however the
+  // files are listed, give the same episodes and bit-identical metrics.
+  std::vector<EpisodeRecord> sorted = records;
+  std::stable_sort(sorted.begin(), sorted.end(), [](const auto& a, const auto& b) {
+    return (a.request ? a.request->episode_id : "") < (b.request ? b.request->episode_id : "");
+  });
   nlohmann::json episodes = nlohmann::json::array();
-  for (const EpisodeRecord& r : records) episodes.push_back(EpisodeJson(r));
-  return {{"episodes", episodes}, {"metrics", Metrics(records)}};
+  for (const EpisodeRecord& r : sorted) episodes.push_back(EpisodeJson(r));
+  return {{"episodes", episodes}, {"metrics", Metrics(sorted)}};
 }
 
 }  // namespace h2r::front

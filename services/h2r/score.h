@@ -55,7 +55,7 @@ class EpisodeCollector final {
 nlohmann::json EpisodeJson(const EpisodeRecord& r);
 // Study-wide figures and the same per scenario x mistake under "by_case".
 nlohmann::json Metrics(const std::vector<EpisodeRecord>& records);
-// {"episodes": [...], "metrics": {...}}.
+// {"episodes": [...], "metrics": {...}}, episodes in episode-id order.
 nlohmann::json Score(const std::vector<EpisodeRecord>& records);
 
 // True when the attention peak falls in the person's focus region.

@@ -110,6 +110,13 @@ TEST(Study, OneParticipantFullGridThroughEightProcesses) {
   EXPECT_TRUE(fs::exists(out / "report.md"));
   EXPECT_TRUE(fs::exists(out / "trust.csv"));
   EXPECT_TRUE(ServicesOnDomain(domain).empty()) << "the study left services running";
+  // Offline scoring of the recordings alone gives exactly what the study reported live.
+  const fs::path scored = TempDir("full.score.json");
+  ASSERT_EQ(std::system((std::string(H2R_BIN_DIR) + "/h2r score --json " +
+                         (out / "recordings").string() + " > " + scored.string()).c_str()), 0);
+  const auto offline = nlohmann::json::parse(Slurp(scored));
+  EXPECT_EQ(offline["episodes"], report["episodes"]);
+  EXPECT_EQ(offline["metrics"], report["metrics"]);
 }
 
 TEST(Study, TwoStudiesOnTwoDomainsDoNotMix) {

@@ -1,0 +1,2 @@
+h2r_add_test(dataset_test SOURCES dataset_test.cpp LIBS h2r_model)
+h2r_add_test(score_test SOURCES score_test.cpp LIBS h2r_front)

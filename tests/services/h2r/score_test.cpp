@@ -1,0 +1,75 @@
+// The one scoring path: metrics from episode records.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "score.h"
+
+namespace h2r::front {
+namespace {
+
+EpisodeRecord Episode(const std::string& id, Mistake mistake, bool success, double latency,
+                      uint32_t peak, std::vector<uint32_t> focus) {
+  EpisodeRecord r;
+  r.request = EpisodeRequest{};
+  r.request->episode_id = id;
+  r.request->scenario = Scenario::kKitchen;
+  r.request->mistake = mistake;
+  r.outcome = EpisodeOutcome{};
+  r.outcome->success = success;
+  r.outcome->reason = success ? "success" : "tipped";
+  r.outcome->latency_ms = latency;
+  r.annotation = HumanAnnotation{};
+  r.annotation->grid_cols = r.annotation->grid_rows = 8;
+  r.annotation->focus_cells = std::move(focus);
+  r.attention = AttentionMap{};
+  r.attention->grid_cols = r.attention->grid_rows = 8;
+  r.attention->attention2.assign(64, 1.0f / 64);
+  r.attention->peak_cell = peak;
+  r.correction = CorrectionCommand{};
+  r.correction->probability = 0.8;
+  return r;
+}
+
+TEST(Score, MetricsCountWhatHappened) {
+  std::vector<EpisodeRecord> rs = {
+      Episode("a", Mistake::kWrongRegion, true, 1.0, 5, {5, 6}),
+      Episode("b", Mistake::kWrongRegion, false, 3.0, 9, {5, 6}),
+      Episode("c", Mistake::kWrongPose, true, 2.0, 6, {6}),
+  };
+  rs[1].correction->status = Status::kLowConfidence;  // a hold: its best alternative counts
+  rs[1].correction->alternatives = {{Correction{}, 0.2}};
+  const auto j = Score(rs);
+  const auto& m = j["metrics"];
+  EXPECT_EQ(m["episodes"], 3);
+  EXPECT_DOUBLE_EQ(m["failure_avoidance_accuracy"].get<double>(), 2.0 / 3);
+  EXPECT_DOUBLE_EQ(m["attention_transfer_accuracy"].get<double>(), 2.0 / 3);
+  EXPECT_DOUBLE_EQ(m["mean_top_solution_probability"].get<double>(), (0.8 + 0.2 + 0.8) / 3);
+  EXPECT_DOUBLE_EQ(m["latency_ms"]["p50"].get<double>(), 2.0);
+  EXPECT_DOUBLE_EQ(m["latency_ms"]["max"].get<double>(), 3.0);
+  EXPECT_EQ(m["by_case"]["kitchen/wrong_region"]["episodes"], 2);
+  EXPECT_EQ(j["episodes"][1]["attention_transferred"], false);
+}
+
+TEST(Score, EpisodesThatDidNotRunAreFailuresWithTheirReason) {
+  EpisodeRecord r;
+  r.request = EpisodeRequest{};
+  r.request->episode_id = "x";
+  r.request->mistake = Mistake::kWrongAction;
+  r.failure = "not run: service died: h2r-corrector";
+  const auto j = Score({r});
+  EXPECT_EQ(j["episodes"][0]["success"], false);
+  EXPECT_EQ(j["episodes"][0]["reason"], "not_run");
+  EXPECT_EQ(j["metrics"]["failure_avoidance_accuracy"], 0.0);
+  EXPECT_TRUE(j["metrics"]["latency_ms"]["p50"].is_null());
+}
+
+TEST(Score, PercentileInterpolatesLikeNumpy) {
+  EXPECT_DOUBLE_EQ(Percentile({1, 2, 3, 4}, 50), 2.5);
+  EXPECT_DOUBLE_EQ(Percentile({10}, 99), 10);
+  EXPECT_NEAR(Percentile({1, 2, 3, 4, 5, 6, 7, 8, 9, 10}, 99), 9.91, 1e-12);
+  EXPECT_TRUE(std::isnan(Percentile({}, 50)));
+}
+
+}  // namespace
+}  // namespace h2r::front
