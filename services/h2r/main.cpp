@@ -16,8 +16,8 @@ namespace {
 using namespace h2r;
 
 // The default panel of `h2r study` with no options: the largest panel that finishes within
-// 15 minutes on a 2-core machine (README, "The main job").
-constexpr int kDefaultParticipants = 25;
+// 15 minutes on a 2-core machine at the measured 16.7 episodes per minute (README).
+constexpr int kDefaultParticipants = 50;
 
 std::vector<std::string> SplitList(const std::string& s) {
   std::vector<std::string> out;
