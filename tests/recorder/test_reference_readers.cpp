@@ -108,18 +108,13 @@ TEST(ReferenceReaders, CycloneSamplesDecodeInMcapCoreAndOmgidl) {
     expect["topics"][s.topic].push_back(s.expected);
     ++counts[s.topic];
   }
-  // Known decoder gap: @foxglove/omgidl-serialization 1.0.3 does not read the XCDR2 DHEADER that
-  // precedes a sequence of non-primitive elements, so with @appendable types (which Cyclone writes
-  // as XCDR2) every type holding a sequence<struct> or sequence<string> fails to decode. The
-  // reader must then fail on exactly those topics and decode all others to the written values;
-  // with @final types (XCDR1) everything must decode. If the decoder is fixed, this fails: drop
-  // the gap. See tests/recorder/js/README.md.
-  const bool xcdr2 = idl.find("@appendable") != std::string::npos;
-  if (xcdr2) {
-    expect["expect_decode_failure"] = {"h2r/WorldState", "h2r/CorrectionCommand",
-                                       "h2r/AttentionMap"};
-    std::printf("NOTE: @appendable IDL (XCDR2): expecting omgidl-serialization to fail on %s\n",
-                expect["expect_decode_failure"].dump().c_str());
+  // Every type is @final, so Cyclone writes XCDR1, which @foxglove/omgidl-serialization reads
+  // fully: every message must decode to the written values. (With @appendable types Cyclone
+  // writes XCDR2, whose sequence headers that decoder does not read; see
+  // tests/recorder/js/README.md.)
+  for (const RecordedSample& s : samples) {
+    ASSERT_GE(s.cdr.size(), 4u);
+    EXPECT_EQ(s.cdr[1], 0x01) << s.topic << " is not XCDR1 little endian";
   }
   const fs::path expect_path = dir / "expect.json";
   std::ofstream(expect_path) << expect.dump();
