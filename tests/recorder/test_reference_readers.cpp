@@ -144,7 +144,7 @@ TEST(ReferenceReaders, CycloneSamplesDecodeInMcapCoreAndOmgidl) {
     EXPECT_FALSE(j.contains("error")) << line;
     EXPECT_FALSE(j.contains("errors")) << line;
     EXPECT_EQ(j.value("messages", -1), static_cast<int>(samples.size())) << line;
-    EXPECT_EQ(j.value("decode_errors", -1), xcdr2 ? 7 : 0) << line;
+    EXPECT_EQ(j.value("decode_errors", -1), 0) << line;
     EXPECT_TRUE(j.value("data_crc_checked", false)) << line;
     EXPECT_TRUE(j.value("summary_crc_checked", false)) << line;
     for (const auto& [topic, n] : counts) {
