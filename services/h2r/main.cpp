@@ -16,7 +16,7 @@ namespace {
 using namespace h2r;
 
 // The default panel of `h2r study` with no options: the largest panel that finishes within
-// 15 minutes on a 2-core machine at the measured 16.7 episodes per minute (README).
+// 15 minutes on a 2-core machine at the measured 17.3 episodes per minute (README).
 constexpr int kDefaultParticipants = 50;
 
 std::vector<std::string> SplitList(const std::string& s) {
