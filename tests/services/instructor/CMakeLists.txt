@@ -1,5 +1,2 @@
-foreach(t reminders_test participant_trust_test instructor_core_test)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${t}.cpp)
-    h2r_add_test(${t} SOURCES ${t}.cpp LIBS h2r_instructor_core)
-  endif()
-endforeach()
+h2r_add_test(reminders_test SOURCES reminders_test.cpp LIBS h2r_instructor_core)
+h2r_add_test(participant_trust_test SOURCES participant_trust_test.cpp LIBS h2r_instructor_core)
