@@ -1,6 +1,6 @@
 # Benchmarks: separate programs that print figures (never tests). One subfolder per area.
 foreach(dir sim render model recorder latency)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt AND NOT "${dir}" IN_LIST H2R_SKIP)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()
 endforeach()
