@@ -86,12 +86,15 @@ std::vector<uint32_t> FocusCells(Scenario scenario, uint64_t seed, const Pose& p
   const double v0 = std::clamp(box->v_min, 0.0, height), v1 = std::clamp(box->v_max, 0.0, height);
   if (u1 <= u0 || v1 <= v0) return cells;
   const double cw = width / cols, ch = height / rows;
+  const double box_area = (u1 - u0) * (v1 - v0);
   for (uint32_t r = 0; r < rows; ++r) {
     for (uint32_t c = 0; c < cols; ++c) {
-      // A cell counts when the box covers at least a quarter of it, or holds its centre.
+      // A cell counts when the box covers at least a quarter of the cell, or the cell holds
+      // at least a quarter of the box: a small object straddling a cell border is in both.
       const double ox = std::min(u1, (c + 1) * cw) - std::max(u0, c * cw);
       const double oy = std::min(v1, (r + 1) * ch) - std::max(v0, r * ch);
-      if (ox > 0 && oy > 0 && ox * oy >= 0.25 * cw * ch) cells.push_back(r * cols + c);
+      if (ox <= 0 || oy <= 0) continue;
+      if (ox * oy >= 0.25 * cw * ch || ox * oy >= 0.25 * box_area) cells.push_back(r * cols + c);
     }
   }
   if (cells.empty()) {

@@ -68,8 +68,9 @@ class InstructorCore final {
   std::map<std::string, ParticipantTrust> participants_;  // by participant name
 };
 
-// The grid cells (row-major) that the box of `extents` at `pose` covers in the robot camera
-// of (scenario, seed); the centre cell at least when it is visible at all.
+// The grid cells (row-major) where the box of `extents` at `pose` appears in the robot camera of
+// (scenario, seed): each cell the box covers a quarter of, or that holds a quarter of the box;
+// the centre cell at least when it is visible at all.
 std::vector<uint32_t> FocusCells(Scenario scenario, uint64_t seed, const Pose& pose,
                                  const Vec3& extents, uint32_t cols, uint32_t rows);
 
