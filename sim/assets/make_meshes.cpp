@@ -272,16 +272,19 @@ int main(int argc, char** argv) {
   }
   {
     // A seated person facing +x (the simulator turns it to face the robot), origin on the floor.
+    // Coarser than the objects (it is scenery: only the forearms reach into the robot's view,
+    // the legs are under the table): 16 x 4 facets for the arms and head, 12 x 3 for the rest,
+    // 1716 triangles instead of 4172, which the renderer draws twice per frame.
     Mesh p;
-    p.Append(Box({-0.25, -0.22, 0.40}, {0.15, 0.22, 0.45}));            // seat
-    p.Append(Capsule({-0.05, 0, 0.55}, {-0.08, 0, 0.95}, 0.16));        // torso
-    p.Append(Sphere({-0.06, 0, 1.20}, 0.10));                           // head
-    p.Append(Capsule({-0.02, 0.2, 1.0}, {0.2, 0.2, 0.82}, 0.045));      // arms
-    p.Append(Capsule({-0.02, -0.2, 1.0}, {0.2, -0.2, 0.82}, 0.045));
-    p.Append(Capsule({0.0, 0.1, 0.5}, {0.3, 0.1, 0.48}, 0.07));          // thighs
-    p.Append(Capsule({0.0, -0.1, 0.5}, {0.3, -0.1, 0.48}, 0.07));
-    p.Append(Capsule({0.32, 0.1, 0.45}, {0.34, 0.1, 0.05}, 0.055));      // shins
-    p.Append(Capsule({0.32, -0.1, 0.45}, {0.34, -0.1, 0.05}, 0.055));
+    p.Append(Box({-0.25, -0.22, 0.40}, {0.15, 0.22, 0.45}));                   // seat
+    p.Append(Capsule({-0.05, 0, 0.55}, {-0.08, 0, 0.95}, 0.16, 12, 3));        // torso
+    p.Append(Capsule({-0.06, 0, 1.20}, {-0.06, 0, 1.20}, 0.10, 16, 4));        // head
+    p.Append(Capsule({-0.02, 0.2, 1.0}, {0.2, 0.2, 0.82}, 0.045, 16, 4));      // arms
+    p.Append(Capsule({-0.02, -0.2, 1.0}, {0.2, -0.2, 0.82}, 0.045, 16, 4));
+    p.Append(Capsule({0.0, 0.1, 0.5}, {0.3, 0.1, 0.48}, 0.07, 12, 3));          // thighs
+    p.Append(Capsule({0.0, -0.1, 0.5}, {0.3, -0.1, 0.48}, 0.07, 12, 3));
+    p.Append(Capsule({0.32, 0.1, 0.45}, {0.34, 0.1, 0.05}, 0.055, 12, 3));      // shins
+    p.Append(Capsule({0.32, -0.1, 0.45}, {0.34, -0.1, 0.05}, 0.055, 12, 3));
     ok &= Write(dir, "person", p, 1, 1, 1);
   }
   // The robot: pedestal (origin on the table top), links in their ODE body frames, fingers.

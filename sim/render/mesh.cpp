@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <map>
+#include <numeric>
 #include <utility>
 
 #include <assimp/Importer.hpp>
@@ -30,6 +32,59 @@ bool ValidMeshName(const std::string& name, std::string* why) {
     }
   }
   return true;
+}
+
+void SplitIntoChunks(MeshData* mesh, uint32_t min_triangles, uint32_t max_triangles) {
+  min_triangles = std::max<uint32_t>(min_triangles, 1);
+  max_triangles = std::max(max_triangles, min_triangles);
+  const std::vector<float>& v = mesh->vertices;
+  const size_t vertex_count = v.size() / 6;
+  // Connected pieces: union-find over vertices, joined by triangles and by equal positions.
+  std::vector<uint32_t> parent(vertex_count);
+  std::iota(parent.begin(), parent.end(), 0u);
+  const auto find = [&parent](uint32_t i) {
+    while (parent[i] != i) i = parent[i] = parent[parent[i]];
+    return i;
+  };
+  const auto unite = [&](uint32_t a, uint32_t b) {
+    a = find(a);
+    b = find(b);
+    if (a != b) parent[std::max(a, b)] = std::min(a, b);
+  };
+  std::map<std::array<float, 3>, uint32_t> by_position;
+  for (uint32_t i = 0; i < vertex_count; ++i) {
+    const auto [it, fresh] = by_position.try_emplace({v[6 * i], v[6 * i + 1], v[6 * i + 2]}, i);
+    if (!fresh) unite(i, it->second);
+  }
+  const std::vector<uint32_t>& idx = mesh->indices;
+  for (size_t t = 0; t + 2 < idx.size(); t += 3) {
+    unite(idx[t], idx[t + 1]);
+    unite(idx[t], idx[t + 2]);
+  }
+  for (MeshPart& part : mesh->parts) {
+    part.chunks.clear();
+    const uint32_t end = part.first_index + part.index_count;
+    uint32_t piece = 0;
+    for (uint32_t t = part.first_index; t + 2 < end; t += 3) {
+      const uint32_t this_piece = find(idx[t]);
+      MeshChunk* chunk = part.chunks.empty() ? nullptr : &part.chunks.back();
+      const uint32_t triangles = chunk ? chunk->index_count / 3 : 0;
+      if (chunk == nullptr || triangles >= max_triangles ||
+          (this_piece != piece && triangles >= min_triangles)) {
+        part.chunks.push_back({t, 0, {INFINITY, INFINITY, INFINITY}, {-INFINITY, -INFINITY, -INFINITY}});
+        chunk = &part.chunks.back();
+      }
+      piece = this_piece;
+      chunk->index_count += 3;
+      for (int k = 0; k < 3; ++k) {
+        const float* p = &v[6 * static_cast<size_t>(idx[t + k])];
+        for (int i = 0; i < 3; ++i) {
+          chunk->min[i] = std::min(chunk->min[i], p[i]);
+          chunk->max[i] = std::max(chunk->max[i], p[i]);
+        }
+      }
+    }
+  }
 }
 
 std::optional<MeshData> LoadMesh(const std::string& path, std::string* error) {
@@ -142,6 +197,7 @@ std::optional<MeshData> LoadMesh(const std::string& path, std::string* error) {
       for (int k = 3; k < 6; ++k) data.vertices[i + k] = -data.vertices[i + k];
     }
   }
+  SplitIntoChunks(&data);
   return data;
 }
 

@@ -59,17 +59,16 @@ uniform vec3 u_fill_color;
 uniform vec3 u_sky;
 uniform vec3 u_ground;
 uniform sampler2DShadow u_shadow_map;
-uniform vec2 u_shadow_texel;  // one texel in texture coordinates
 layout(location = 0) out vec4 o_color;
 layout(location = 1) out uint o_label;
 
-// Fraction of the key light reaching this point: two bilinear-filtered depth comparisons
-// (8 texels) around it; 1 outside the shadow map.
+// Fraction of the key light reaching this point: one bilinear-filtered depth comparison (the
+// four nearest texels; llvmpipe pays for every texel fetched, and a second, offset tap only
+// softened the penumbra by a fraction of a texel); 1 outside the shadow map.
 float KeyVisibility(float n_dot_l) {
   if (any(lessThan(v_shadow, vec3(0.0))) || any(greaterThan(v_shadow, vec3(1.0)))) return 1.0;
   float depth = v_shadow.z - (0.0015 + 0.003 * (1.0 - n_dot_l));
-  return 0.5 * (texture(u_shadow_map, vec3(v_shadow.xy + vec2(-0.5, -0.25) * u_shadow_texel, depth)) +
-                texture(u_shadow_map, vec3(v_shadow.xy + vec2(0.5, 0.25) * u_shadow_texel, depth)));
+  return texture(u_shadow_map, vec3(v_shadow.xy, depth));
 }
 
 void main() {
@@ -213,6 +212,62 @@ Matrix4f LightViewProjection(const SceneLighting& lighting) {
   return m;  // clip = m * world; depth grows away from the light
 }
 
+// True when the box [lo, hi] (mesh coordinates) lies wholly outside one clip plane of
+// `clip_from_mesh`: left, right, bottom, top, and near and far unless `depth_clamped` (then
+// nothing is clipped in depth). Everything in such a box is clipped away, so skipping it
+// changes no pixel; the test leaves a margin for rounding.
+bool OutsideClip(const Matrix4f& clip_from_mesh, const std::array<float, 3>& lo,
+                 const std::array<float, 3>& hi, bool depth_clamped) {
+  unsigned all = depth_clamped ? 0x0Fu : 0x3Fu;
+  for (int i = 0; i < 8 && all != 0; ++i) {
+    const Eigen::Vector4f corner((i & 1) ? hi[0] : lo[0], (i & 2) ? hi[1] : lo[1],
+                                 (i & 4) ? hi[2] : lo[2], 1.0f);
+    const Eigen::Vector4f c = clip_from_mesh * corner;
+    const float w = c.w() + 1e-4f * std::abs(c.w()) + 1e-6f;
+    unsigned out = 0;
+    if (c.x() < -w) out |= 0x01u;
+    if (c.x() > w) out |= 0x02u;
+    if (c.y() < -w) out |= 0x04u;
+    if (c.y() > w) out |= 0x08u;
+    if (c.z() < -w) out |= 0x10u;
+    if (c.z() > w) out |= 0x20u;
+    all &= out;
+  }
+  return all != 0;
+}
+
+// Draws the chunks of `part` that are not wholly outside the clip volume of `clip_from_mesh`,
+// consecutive ones in one call, in their order. Returns the triangles drawn.
+size_t DrawVisibleChunks(const MeshPart& part, const Matrix4f& clip_from_mesh,
+                         bool depth_clamped) {
+  size_t drawn = 0;
+  uint32_t first = 0, count = 0;  // the run of visible chunks not yet drawn
+  const auto flush = [&] {
+    if (count == 0) return;
+    glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(count), GL_UNSIGNED_INT,
+                   reinterpret_cast<const void*>(sizeof(uint32_t) * first));
+    drawn += count / 3;
+    count = 0;
+  };
+  for (const MeshChunk& chunk : part.chunks) {
+    if (OutsideClip(clip_from_mesh, chunk.min, chunk.max, depth_clamped)) {
+      flush();
+      continue;
+    }
+    if (count == 0) first = chunk.first_index;
+    count += chunk.index_count;
+  }
+  flush();
+  return drawn;
+}
+
+// True when some chunk of `part` may be seen through `clip_from_mesh`.
+bool AnyChunkVisible(const MeshPart& part, const Matrix4f& clip_from_mesh, bool depth_clamped) {
+  return std::any_of(part.chunks.begin(), part.chunks.end(), [&](const MeshChunk& chunk) {
+    return !OutsideClip(clip_from_mesh, chunk.min, chunk.max, depth_clamped);
+  });
+}
+
 Matrix4f ModelMatrix(const BodyState& body) {
   Eigen::Affine3f t = WorldFromPose(body.pose).cast<float>();
   t.scale(Vector3f(static_cast<float>(body.scale.x), static_cast<float>(body.scale.y),
@@ -278,7 +333,7 @@ struct Renderer::Gpu {
   GLint s_model = -1, s_normal_matrix = -1, s_view_projection = -1, s_light_matrix = -1;
   GLint s_albedo = -1, s_alpha = -1, s_specular = -1, s_shininess = -1, s_label = -1;
   GLint s_eye = -1, s_key_direction = -1, s_key_color = -1, s_fill_direction = -1;
-  GLint s_fill_color = -1, s_sky = -1, s_ground = -1, s_shadow_map = -1, s_shadow_texel = -1;
+  GLint s_fill_color = -1, s_sky = -1, s_ground = -1, s_shadow_map = -1;
   GLint d_model = -1, d_light_view_projection = -1;
 
   int shadow_size = 0;
@@ -433,7 +488,6 @@ std::unique_ptr<Renderer> Renderer::Create(const RendererOptions& options, std::
   gpu->s_sky = glGetUniformLocation(s, "u_sky");
   gpu->s_ground = glGetUniformLocation(s, "u_ground");
   gpu->s_shadow_map = glGetUniformLocation(s, "u_shadow_map");
-  gpu->s_shadow_texel = glGetUniformLocation(s, "u_shadow_texel");
   gpu->d_model = glGetUniformLocation(gpu->depth.get(), "u_model");
   gpu->d_light_view_projection = glGetUniformLocation(gpu->depth.get(), "u_light_view_projection");
 
@@ -614,11 +668,17 @@ void Renderer::RenderInto(const WorldState& world, const Camera& camera,
   glUniformMatrix4fv(gpu.d_light_view_projection, 1, GL_FALSE, light_view_projection.data());
   for (const Draw& d : draws) {
     if (d.transparent) continue;
+    // Casters outside the light's view cast on nothing the shadow map holds.
+    const Matrix4f clip_from_mesh = light_view_projection * d.model;
+    if (!std::any_of(d.mesh->parts.begin(), d.mesh->parts.end(), [&](const MeshPart& part) {
+          return AnyChunkVisible(part, clip_from_mesh, /*depth_clamped=*/true);
+        })) {
+      continue;
+    }
     glUniformMatrix4fv(gpu.d_model, 1, GL_FALSE, d.model.data());
     glBindVertexArray(d.mesh->vao.get());
     for (const MeshPart& part : d.mesh->parts) {
-      glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(part.index_count), GL_UNSIGNED_INT,
-                     reinterpret_cast<const void*>(sizeof(uint32_t) * part.first_index));
+      DrawVisibleChunks(part, clip_from_mesh, /*depth_clamped=*/true);
     }
   }
   glDisable(GL_POLYGON_OFFSET_FILL);
@@ -664,12 +724,21 @@ void Renderer::RenderInto(const WorldState& world, const Camera& camera,
   glUniform3fv(gpu.s_sky, 1, lighting.sky_ambient.data());
   glUniform3fv(gpu.s_ground, 1, lighting.ground_ambient.data());
   glUniform1i(gpu.s_shadow_map, 0);
-  glUniform2f(gpu.s_shadow_texel, 1.0f / static_cast<float>(gpu.shadow_size),
-              1.0f / static_cast<float>(gpu.shadow_size));
   glActiveTexture(GL_TEXTURE0);
   glBindTexture(GL_TEXTURE_2D, gpu.shadow_texture.get());
   bool blending = false;
+  std::vector<bool> visible_scratch;
   for (const Draw& d : draws) {
+    // Bodies and pieces of bodies outside the view are not drawn (no pixel changes).
+    const Matrix4f clip_from_mesh = view_projection * d.model;
+    std::vector<bool>& part_visible = visible_scratch;
+    part_visible.assign(d.mesh->parts.size(), false);
+    bool any_visible = false;
+    for (size_t i = 0; i < d.mesh->parts.size(); ++i) {
+      part_visible[i] = AnyChunkVisible(d.mesh->parts[i], clip_from_mesh, false);
+      any_visible = any_visible || part_visible[i];
+    }
+    if (!any_visible) continue;
     if (d.transparent && !blending) {
       // Transparent bodies blend their colour; labels (an integer target) are written as is.
       glEnable(GL_BLEND);
@@ -684,14 +753,15 @@ void Renderer::RenderInto(const WorldState& world, const Camera& camera,
     glUniform1f(gpu.s_alpha, std::clamp(d.body->color.a, 0.0f, 1.0f));
     const Vector3f body_color = ToLinear(d.body->color.r, d.body->color.g, d.body->color.b);
     glBindVertexArray(d.mesh->vao.get());
-    for (const MeshPart& part : d.mesh->parts) {
+    for (size_t i = 0; i < d.mesh->parts.size(); ++i) {
+      if (!part_visible[i]) continue;
+      const MeshPart& part = d.mesh->parts[i];
       Vector3f albedo = body_color;
       if (part.has_diffuse) albedo = albedo.cwiseProduct(Vector3f(part.diffuse[0], part.diffuse[1], part.diffuse[2]));
       glUniform3fv(gpu.s_albedo, 1, albedo.data());
       glUniform1f(gpu.s_specular, part.specular);
       glUniform1f(gpu.s_shininess, part.shininess);
-      glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(part.index_count), GL_UNSIGNED_INT,
-                     reinterpret_cast<const void*>(sizeof(uint32_t) * part.first_index));
+      DrawVisibleChunks(part, clip_from_mesh, /*depth_clamped=*/false);
     }
   }
   if (blending) {
