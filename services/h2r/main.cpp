@@ -83,6 +83,12 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0, 230));
   launch_cmd->add_option("--out", launch.out_dir, "the recorder's output directory");
   launch_cmd->add_option("--logs", launch.log_dir, "write each service's output to DIR/<name>.log");
+  launch_cmd->add_option("--manifest", launch.manifest, "launch manifest (deploy/manifests/)")
+      ->check(CLI::ExistingFile);
+  launch_cmd->add_option("--host", launch.host, "with --manifest: the host group to start");
+  launch_cmd->add_flag("--print-cyclonedds", launch.print_cyclonedds,
+                       "with --manifest: print the group's Cyclone DDS configuration and exit");
+  launch_cmd->add_flag("--dry-run", launch.dry_run, "print the command lines and exit");
 
   // h2r trust-stats
   std::string csv;
@@ -137,8 +143,12 @@ int main(int argc, char** argv) {
   bool score_json = false;
   CLI::App* score_cmd = app.add_subcommand("score", "the study's episodes and metrics from "
                                                     "recordings alone");
-  score_cmd->add_option("PATHS", score_paths, "recordings or directories of them")->required();
+  score_cmd->add_option("PATHS", score_paths, "recordings or directories of them");
   score_cmd->add_flag("--json", score_json, "print {episodes, metrics} as JSON");
+  std::vector<std::string> compare_dirs;
+  score_cmd->add_option("--compare", compare_dirs, "A B: episode-by-episode table of two "
+                                                   "recording sets (versions)")
+      ->expected(2);
   front::ReplayOptions replay;
   CLI::App* replay_cmd = app.add_subcommand("replay", "re-publish recordings with their timing");
   replay_cmd->add_option("FILES", replay.files, "recordings")->required()->check(CLI::ExistingFile);
@@ -154,7 +164,20 @@ int main(int argc, char** argv) {
   if (auto code = bus::ParseCommandLine(app, argc, argv)) return *code;
   if (info_cmd->parsed()) return front::RunInfo(info_file, info_json);
   if (recover_cmd->parsed()) return front::RunRecover(recover_in, recover_out);
-  if (score_cmd->parsed()) return front::RunScore(score_paths, score_json);
+  if (score_cmd->parsed()) {
+    if (!compare_dirs.empty()) {
+      if (!score_paths.empty()) {
+        std::cerr << "h2r score: give either PATHS or --compare A B\n";
+        return bus::kExitUsage;
+      }
+      return front::RunCompare(compare_dirs[0], compare_dirs[1], score_json);
+    }
+    if (score_paths.empty()) {
+      std::cerr << "h2r score: PATHS or --compare A B is required (h2r score --help)\n";
+      return bus::kExitUsage;
+    }
+    return front::RunScore(score_paths, score_json);
+  }
   if (replay_cmd->parsed()) {
     replay.domain = domain;
     return front::RunReplay(replay);
@@ -172,6 +195,7 @@ int main(int argc, char** argv) {
   }
   if (launch_cmd->parsed()) {
     launch.domain = domain;
+    launch.domain_given = launch_cmd->count("--domain") > 0 || std::getenv("H2R_DOMAIN");
     launch.services = SplitList(launch_services);
     return front::RunLaunch(launch);
   }

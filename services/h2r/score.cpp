@@ -2,7 +2,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <iostream>
 #include <limits>
+#include <set>
+#include <sstream>
+
+#include "bus/cli.h"
+#include "recordings.h"
 
 namespace h2r::front {
 
@@ -43,6 +50,14 @@ std::optional<bool> AttentionTransferred(const EpisodeRecord& r) {
          std::find(cells.begin(), cells.end(), r.attention->peak_cell) != cells.end();
 }
 
+std::optional<bool> CorrectionAsExpected(const EpisodeRecord& r) {
+  if (!r.annotation || r.annotation->expected.kind == CorrectionKind::kNone || !r.correction) {
+    return std::nullopt;
+  }
+  return r.correction->status == Status::kOk &&
+         Describe(r.correction->choice) == Describe(r.annotation->expected);
+}
+
 namespace {
 
 nlohmann::json OrNull(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
@@ -70,6 +85,7 @@ nlohmann::json CorrectionJson(const Correction& c) {
 
 nlohmann::json Figures(const std::vector<const EpisodeRecord*>& rs) {
   size_t n = 0, successes = 0, mistakes = 0, avoided = 0, annotated = 0, transferred = 0;
+  size_t expected = 0, as_expected = 0;
   std::vector<double> latency, top;
   for (const EpisodeRecord* r : rs) {
     ++n;
@@ -82,6 +98,10 @@ nlohmann::json Figures(const std::vector<const EpisodeRecord*>& rs) {
     if (auto t = AttentionTransferred(*r)) {
       ++annotated;
       transferred += *t;
+    }
+    if (auto c = CorrectionAsExpected(*r)) {
+      ++expected;
+      as_expected += *c;
     }
     if (r->outcome && r->outcome->latency_ms >= 0) latency.push_back(r->outcome->latency_ms);
     if (auto p = TopProbability(*r)) top.push_back(*p);
@@ -97,6 +117,8 @@ nlohmann::json Figures(const std::vector<const EpisodeRecord*>& rs) {
       {"failure_avoidance_accuracy", ratio(avoided, mistakes)},
       {"attention_episodes", annotated},
       {"attention_transfer_accuracy", ratio(transferred, annotated)},
+      {"correction_episodes", expected},
+      {"correction_accuracy", ratio(as_expected, expected)},
       {"mean_top_solution_probability",
        top.empty() ? nlohmann::json() : nlohmann::json(top_mean / top.size())},
       {"latency_ms",
@@ -122,7 +144,7 @@ nlohmann::json EpisodeJson(const EpisodeRecord& r) {
   }
   const bool ran = r.failure.empty() && r.outcome;
   j["success"] = ran && r.outcome->success;
-  j["reason"] = !r.failure.empty() ? "not_run" : r.outcome ? r.outcome->reason : "no_outcome";
+  j["reason"] = !r.failure.empty() ? (r.failure_reason.empty() ? "not_run" : r.failure_reason) : r.outcome ? r.outcome->reason : "no_outcome";
   j["detail"] = !r.failure.empty() ? r.failure : r.outcome ? r.outcome->detail : "";
   j["latency_ms"] = r.outcome && r.outcome->latency_ms >= 0 ? nlohmann::json(r.outcome->latency_ms)
                                                             : nlohmann::json();
@@ -182,6 +204,166 @@ nlohmann::json Score(const std::vector<EpisodeRecord>& records) {
   nlohmann::json episodes = nlohmann::json::array();
   for (const EpisodeRecord& r : sorted) episodes.push_back(EpisodeJson(r));
   return {{"episodes", episodes}, {"metrics", Metrics(sorted)}};
+}
+
+namespace {
+
+// One side of a compared episode.
+nlohmann::json Side(const EpisodeRecord& r) {
+  nlohmann::json j;
+  j["encoding_status"] = r.encoding ? nlohmann::json(Name(r.encoding->status)) : nlohmann::json();
+  j["attention_peak_cell"] = r.attention ? nlohmann::json(r.attention->peak_cell) : nlohmann::json();
+  const auto transferred = AttentionTransferred(r);
+  j["attention_transferred"] = transferred ? nlohmann::json(*transferred) : nlohmann::json();
+  j["correction"] = r.correction ? nlohmann::json(r.correction->status == Status::kOk
+                                                      ? Describe(r.correction->choice)
+                                                      : "hold: " + r.correction->reason)
+                                 : nlohmann::json();
+  const auto as_expected = CorrectionAsExpected(r);
+  j["correction_as_expected"] = as_expected ? nlohmann::json(*as_expected) : nlohmann::json();
+  j["correction_probability"] = r.correction ? nlohmann::json(r.correction->probability)
+                                             : nlohmann::json();
+  j["outcome"] = r.outcome ? nlohmann::json(r.outcome->success ? "success" : r.outcome->reason)
+                           : nlohmann::json();
+  std::vector<std::string> served;
+  if (r.correction) served = r.correction->served_by;
+  if (served.empty() && r.outcome) served = r.outcome->served_by;
+  j["served_by"] = served;
+  return j;
+}
+
+std::string Cell(const nlohmann::json& v) {
+  if (v.is_null()) return "–";
+  if (v.is_boolean()) return v.get<bool>() ? "yes" : "no";
+  if (v.is_string()) return v.get<std::string>();
+  if (v.is_number_float()) {
+    char buf[32];
+    std::snprintf(buf, sizeof(buf), "%.3f", v.get<double>());
+    return buf;
+  }
+  return v.dump();
+}
+
+nlohmann::json SideSummary(const std::vector<EpisodeRecord>& records, const std::string& name) {
+  std::set<std::string> versions;
+  for (const EpisodeRecord& r : records) {
+    for (const auto& s : Side(r)["served_by"]) versions.insert(s.get<std::string>());
+  }
+  return {{"path", name}, {"versions", versions}, {"metrics", Metrics(records)}};
+}
+
+}  // namespace
+
+nlohmann::json Compare(const std::vector<EpisodeRecord>& a, const std::vector<EpisodeRecord>& b,
+                       const std::string& a_name, const std::string& b_name) {
+  std::map<std::string, const EpisodeRecord*> by_a, by_b;
+  auto id = [](const EpisodeRecord& r) { return r.request ? r.request->episode_id : std::string(); };
+  for (const EpisodeRecord& r : a) by_a[id(r)] = &r;
+  for (const EpisodeRecord& r : b) by_b[id(r)] = &r;
+  std::set<std::string> ids;
+  for (const auto& [k, r] : by_a) ids.insert(k);
+  for (const auto& [k, r] : by_b) ids.insert(k);
+  nlohmann::json episodes = nlohmann::json::array();
+  size_t both = 0, only_a = 0, only_b = 0, differing = 0;
+  for (const std::string& k : ids) {
+    const EpisodeRecord* ra = by_a.contains(k) ? by_a[k] : nullptr;
+    const EpisodeRecord* rb = by_b.contains(k) ? by_b[k] : nullptr;
+    const EpisodeRecord& any = ra ? *ra : *rb;
+    nlohmann::json e = {{"episode_id", k}};
+    if (any.request) {
+      e["case"] = std::string(Name(any.request->scenario)) + "/" +
+                  std::string(Name(any.request->mistake));
+    }
+    e["reminder"] = any.reminder ? nlohmann::json(any.reminder->text) : nlohmann::json();
+    e["a"] = ra ? Side(*ra) : nlohmann::json();
+    e["b"] = rb ? Side(*rb) : nlohmann::json();
+    bool differs = false;
+    if (ra && rb) {
+      ++both;
+      const nlohmann::json &sa = e["a"], &sb = e["b"];
+      differs = sa["attention_peak_cell"] != sb["attention_peak_cell"] ||
+                sa["correction"] != sb["correction"] ||
+                (!sa["outcome"].is_null() && !sb["outcome"].is_null() &&
+                 sa["outcome"] != sb["outcome"]);
+      differing += differs;
+    } else {
+      only_a += ra != nullptr;
+      only_b += rb != nullptr;
+    }
+    e["differs"] = differs;
+    episodes.push_back(std::move(e));
+  }
+  return {{"a", SideSummary(a, a_name)},
+          {"b", SideSummary(b, b_name)},
+          {"episodes", episodes},
+          {"summary",
+           {{"episodes_in_both", both}, {"only_a", only_a}, {"only_b", only_b},
+            {"differing", differing}}}};
+}
+
+std::string CompareMarkdown(const nlohmann::json& c) {
+  std::ostringstream md;
+  for (const char* side : {"a", "b"}) {
+    md << (side[0] == 'a' ? "A" : "B") << ": " << c[side]["path"].get<std::string>() << "  ("
+       << c[side]["versions"].size() << " versions: ";
+    bool first = true;
+    for (const auto& v : c[side]["versions"]) {
+      md << (first ? "" : ", ") << v.get<std::string>();
+      first = false;
+    }
+    md << ")\n";
+  }
+  md << "\n| episode | case | A peak | A on focus | A correction | A ok | A outcome | B peak | "
+        "B on focus | B correction | B ok | B outcome | differs |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const auto& e : c["episodes"]) {
+    md << "| " << e["episode_id"].get<std::string>() << " | " << Cell(e.value("case", nlohmann::json()));
+    for (const char* side : {"a", "b"}) {
+      const auto& s = e[side];
+      if (s.is_null()) {
+        md << " | (absent) | | | | ";
+        continue;
+      }
+      md << " | " << Cell(s["attention_peak_cell"]) << " | " << Cell(s["attention_transferred"])
+         << " | " << Cell(s["correction"]) << " | " << Cell(s["correction_as_expected"]) << " | "
+         << Cell(s["outcome"]);
+    }
+    md << " | " << (e["differs"].get<bool>() ? "**yes**" : "") << " |\n";
+  }
+  const auto& ma = c["a"]["metrics"];
+  const auto& mb = c["b"]["metrics"];
+  md << "\n| metric | A | B |\n|---|---|---|\n";
+  for (const char* key : {"episodes", "attention_transfer_accuracy", "correction_accuracy",
+                          "mean_top_solution_probability", "success_rate"}) {
+    md << "| " << key << " | " << Cell(ma[key]) << " | " << Cell(mb[key]) << " |\n";
+  }
+  const auto& s = c["summary"];
+  md << "\n" << s["episodes_in_both"] << " episodes in both, " << s["differing"]
+     << " differ (peak cell, correction or outcome); only in A: " << s["only_a"]
+     << ", only in B: " << s["only_b"] << ".\n";
+  md << "success_rate needs outcomes: an offline replay of the correction path has none (the "
+        "arm never moved), so compare it only between two live studies.\n";
+  return md.str();
+}
+
+int RunCompare(const std::string& a, const std::string& b, bool json) {
+  std::vector<EpisodeRecord> ra, rb;
+  std::string error;
+  if (!LoadRecords({a}, &ra, &error) || !LoadRecords({b}, &rb, &error)) {
+    std::cerr << "h2r score: " << error << "\n";
+    return bus::kExitUsage;
+  }
+  if (ra.empty() || rb.empty()) {
+    std::cerr << "h2r score: no episodes in " << (ra.empty() ? a : b) << "\n";
+    return bus::kExitUsage;
+  }
+  const nlohmann::json c = Compare(ra, rb, a, b);
+  if (json) {
+    std::cout << c.dump(2) << "\n";
+  } else {
+    std::cout << CompareMarkdown(c);
+  }
+  return bus::kExitOk;
 }
 
 }  // namespace h2r::front

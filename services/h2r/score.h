@@ -24,6 +24,7 @@ struct EpisodeRecord {
   std::optional<CorrectionCommand> correction;
   std::vector<TrustReport> trust;
   std::string failure;  // why the study could not run it ("" when it ran)
+  std::string failure_reason;  // report.json's reason when `failure` is set ("" : "not_run")
 };
 
 // Groups messages by episode id, keeping the first of each kind (the trust reports all).
@@ -60,6 +61,26 @@ nlohmann::json Score(const std::vector<EpisodeRecord>& records);
 
 // True when the attention peak falls in the person's focus region.
 std::optional<bool> AttentionTransferred(const EpisodeRecord& r);
+
+// True when the corrector chose (status OK) the correction the person expected; nullopt when
+// the episode has no annotation (no mistake) or no correction.
+std::optional<bool> CorrectionAsExpected(const EpisodeRecord& r);
+
+// The A/B comparison of two recording sets of the same episodes (`h2r score --compare A B`):
+// {"a": {path, versions, metrics}, "b": {...}, "episodes": [{episode_id, case, a: {...},
+// b: {...}, differs}], "summary": {episodes_in_both, only_a, only_b, differing}}. Each side's
+// episode entry holds what that set's services did: encoding status, attention peak and
+// whether it fell on the person's focus, the correction and whether it is the expected one,
+// its probability, and the outcome when the set has one (a live study's; an offline replay
+// of the correction path has none, the robot never moved). `served_by` names the versions.
+// `differs` compares only what both sets decided: peak cell, correction and, when both have
+// one, the outcome.
+nlohmann::json Compare(const std::vector<EpisodeRecord>& a, const std::vector<EpisodeRecord>& b,
+                       const std::string& a_name, const std::string& b_name);
+// The comparison as a Markdown table with a summary.
+std::string CompareMarkdown(const nlohmann::json& compare);
+// `h2r score --compare A B`: loads both (files or directories), prints the table or JSON.
+int RunCompare(const std::string& a, const std::string& b, bool json);
 
 // Linear-interpolated percentile (q in [0, 100]) of `v`; NaN when empty.
 double Percentile(std::vector<double> v, double q);

@@ -1,6 +1,7 @@
 #include "study.h"
 
 #include <signal.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -329,21 +330,68 @@ int RunStudy(const StudyOptions& o) {
   bus->Subscribe<TrustReport>([&](const TrustReport& m) { collector.Add(m); });
   bus->Advertise<EpisodeRequest>();
 
-  // Which required services are missing, or dead (with why).
+  // Which required services are missing, or dead (with why). A service whose every instance
+  // stopped cleanly is in a gap (being swapped) until another instance answers or the grace
+  // runs out.
   std::map<std::string, std::string> dead;
+  struct Gap {
+    std::string service;
+    Clock::time_point from, to;
+    bool open = true;
+  };
+  std::vector<Gap> gaps;
+  auto open_gap = [&](const std::string& name) -> Gap* {
+    for (Gap& g : gaps) {
+      if (g.open && g.service == name) return &g;
+    }
+    return nullptr;
+  };
+  std::vector<std::string> notes;
   auto check_deaths = [&] {
-    for (const ChildExit& e : supervisor.Reap()) dead[e.name] = e.Describe();
+    for (const ChildExit& e : supervisor.Reap()) {
+      // A clean exit after announcing it is a stop, judged by the heartbeats below.
+      if (WIFEXITED(e.status) && WEXITSTATUS(e.status) == 0) {
+        notes.push_back("stopped during the study: " + e.Describe());
+      } else {
+        dead[e.name] = e.Describe();
+      }
+    }
     const auto now = Clock::now();
     for (const std::string& name : services) {
       if (dead.contains(name)) continue;
-      bool any = false, alive = false;
+      bool any = false, alive = false, stopped = false;
       for (const auto& [inst, s] : seen) {
         if (s.service != name) continue;
         any = true;
-        alive |= !s.stopping && std::chrono::duration<double>(now - s.last).count() < kHeartbeatLoss_s;
+        const bool fresh = std::chrono::duration<double>(now - s.last).count() < kHeartbeatLoss_s;
+        alive |= !s.stopping && fresh;
+        stopped |= s.stopping;
       }
-      if (any && !alive) dead[name] = name + " stopped answering (no heartbeat for " +
-                                      std::to_string(static_cast<int>(kHeartbeatLoss_s)) + " s)";
+      Gap* gap = open_gap(name);
+      if (alive) {
+        if (gap) {
+          gap->open = false;
+          gap->to = now;
+          std::cerr << "\nh2r study: " << name << " is back after "
+                    << static_cast<int>(std::chrono::duration<double>(now - gap->from).count() + 0.5)
+                    << " s\n";
+        }
+        continue;
+      }
+      if (!any) continue;
+      if (stopped) {
+        if (!gap) {
+          gaps.push_back({name, now, now, true});
+          std::cerr << "\nh2r study: " << name << " stopped; waiting up to "
+                    << static_cast<int>(o.swap_grace_s) << " s for another instance\n";
+        } else if (std::chrono::duration<double>(now - gap->from).count() > o.swap_grace_s) {
+          dead[name] = name + " stopped and no other instance answered within " +
+                       std::to_string(static_cast<int>(o.swap_grace_s)) + " s";
+        }
+        continue;
+      }
+      dead[name] = name + " stopped answering (no heartbeat for " +
+                   std::to_string(static_cast<int>(kHeartbeatLoss_s)) + " s)";
     }
   };
   auto missing = [&] {
@@ -386,12 +434,24 @@ int RunStudy(const StudyOptions& o) {
   std::map<std::string, InFlight> in_flight;
   std::map<std::string, int> sim_load;  // simulator instance -> episodes we gave it
   size_t next = 0, done = 0, successes = 0;
-  std::vector<std::string> notes;
   std::string stop_reason;
   auto finish = [&](const std::string& id, const std::string& failure) {
     auto it = in_flight.find(id);
     if (it == in_flight.end()) return;
     if (!failure.empty()) collector.Get(id).failure = failure;
+    // An episode whose reminder went uncorrected while a service was being swapped.
+    EpisodeRecord& rec = collector.Get(id);
+    if (failure.empty() && rec.outcome && rec.outcome->reminder_received &&
+        !rec.outcome->correction_received) {
+      for (const Gap& g : gaps) {
+        if (g.from <= Clock::now() && (g.open || g.to >= it->second.started)) {
+          rec.failure = "reminder fell in the gap while " + g.service +
+                        " was being swapped: no correction came";
+          rec.failure_reason = "service_gap";
+          break;
+        }
+      }
+    }
     if (sim_load.contains(it->second.request.simulator_id)) --sim_load[it->second.request.simulator_id];
     const EpisodeRecord* r = collector.Find(id);
     successes += r && r->failure.empty() && r->outcome && r->outcome->success;
@@ -424,7 +484,9 @@ int RunStudy(const StudyOptions& o) {
       std::fprintf(stderr, "\n");
       break;
     }
-    while (static_cast<int>(in_flight.size()) < o.concurrency && next < plan.size()) {
+    bool in_gap = false;
+    for (const Gap& g : gaps) in_gap |= g.open;
+    while (!in_gap && static_cast<int>(in_flight.size()) < o.concurrency && next < plan.size()) {
       EpisodeRequest r = plan[next++];
       std::string best;
       for (const auto& [inst, s] : seen) {
@@ -505,6 +567,14 @@ int RunStudy(const StudyOptions& o) {
       {"episodes_per_minute", episodes_wall_s > 0 ? done / episodes_wall_s * 60 : 0.0},
       {"stopped", stop_reason.empty() ? nlohmann::json() : nlohmann::json(stop_reason)},
   };
+  nlohmann::json gap_list = nlohmann::json::array();
+  for (const Gap& g : gaps) {
+    gap_list.push_back(
+        {{"service", g.service},
+         {"from_s", std::chrono::duration<double>(g.from - t0).count()},
+         {"to_s", g.open ? nlohmann::json() : nlohmann::json(std::chrono::duration<double>(g.to - t0).count())}});
+  }
+  report["study"]["service_gaps"] = gap_list;
   report["services"] = service_list;
   report["model_versions"] = model_versions;
   report["notes"] = notes;

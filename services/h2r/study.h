@@ -19,6 +19,11 @@ struct StudyOptions {
   double correction_deadline_s = 2.0;
   double episode_timeout_s = 90.0; // wall; an episode with no outcome by then fails
   double discovery_timeout_s = 30.0;
+  // A service that stops cleanly (its last heartbeat says so) may be replaced by another
+  // instance within this many wall seconds: no episode starts meanwhile, and an episode whose
+  // reminder went uncorrected during the gap is reported with reason "service_gap". Past it,
+  // the study stops as for a dead service.
+  double swap_grace_s = 30.0;
   std::string reminders_file;      // --reminders FILE.jsonl: exactly these episodes
   std::string model;               // passed to the encoder and fusion ("" : their default)
   std::vector<std::string> services;  // launch only these ("" : all eight)
