@@ -292,11 +292,14 @@ int main(int argc, char** argv) {
   for (int i = 1; i <= h2r::sim::kArmDof; ++i) {
     const h2r::sim::LinkSegment s = h2r::sim::LinkSegmentOf(i);
     const Vector3d o = h2r::sim::LinkBodyOrigin(i);
+    // 16 x 4 facets (288 triangles a link, not 520): at 320 x 240 a link is at most ~40 pixels
+    // across, where finer facets only cost the software renderer time.
     Mesh m;
     if ((s.b - s.a).norm() < 0.03) {
-      m.Append(Sphere((s.a + s.b) / 2 - o, s.radius));
+      const Vector3d c = (s.a + s.b) / 2 - o;
+      m.Append(Capsule(c, c, s.radius, 16, 4));
     } else {
-      m.Append(Capsule(s.a - o, s.b - o, s.radius));
+      m.Append(Capsule(s.a - o, s.b - o, s.radius, 16, 4));
     }
     if (i == h2r::sim::kArmDof) {
       Mesh palm = Cylinder(HandGeometry::kPalmRadius, HandGeometry::kPalmBack, HandGeometry::kPalmFront);
