@@ -1,7 +1,7 @@
 // h2r-model: the model's own developer tool (the lead's `h2r dataset/train/eval` call the same
 // library functions).
 //   h2r-model synth --out DIR [--count N] [--seed S]     synthetic dataset
-//   h2r-model train --data DIR --out MODEL [--seed S] [--epochs E] [--threads T]
+//   h2r-model train --data DIR --out MODEL [--seed S] [--epochs E] [--threads T] [--hidden H ...]
 //   h2r-model eval  --model MODEL --data DIR [--split test]
 #include <CLI/CLI.hpp>
 #include <iostream>
@@ -31,6 +31,12 @@ int main(int argc, char** argv) {
   train->add_option("--attention1-weight", to.loss.attention1, "attention-1 supervision weight");
   train->add_option("--attention2-weight", to.loss.attention2, "attention-2 supervision weight");
   train->add_option("--word-dropout", to.word_dropout, "token -> <unk> probability");
+  train->add_option("--dropout", to.dropout, "dropout on the fused vector");
+  train->add_option("--embed", to.arch.embed_dim, "word embedding size");
+  train->add_option("--hidden", to.arch.hidden_dim, "LSTM state = region feature size");
+  train->add_option("--attention-dim", to.arch.attention_dim, "attention layer size");
+  train->add_option("--conv1", to.arch.conv1_channels, "conv1 channels");
+  train->add_option("--conv2", to.arch.conv2_channels, "conv2 channels");
   auto* eval = app.add_subcommand("eval", "score a model on a dataset split");
   eval->add_option("--model", model_path, "model file")->required();
   eval->add_option("--data", data, "dataset directory")->required();

@@ -710,6 +710,15 @@ struct Episode::Impl {
     }
     steps.push_back(Gripper(Phase::kCorrecting, false));
     AppendRetreat(Phase::kCorrecting);
+    // Then straight up to carrying height, so that the move to the next pre-grasp pose cannot
+    // sweep the hand through the objects it was reaching among (an open hand interrupted on
+    // its way down beside a cup knocked that cup over on the way to the right one).
+    steps.push_back(Move(Kind::kLine, Phase::kCorrecting, 0.6, [this]() {
+      Eigen::Isometry3d p = TcpNow();
+      p.translation().z() =
+          std::max(p.translation().z(), kitchen() ? kKitchenCarryZ : kFactoryCarryZ);
+      return std::optional<Eigen::Isometry3d>(p);
+    }));
   }
 
   // ---- Judging ---------------------------------------------------------------------------
