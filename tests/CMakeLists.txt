@@ -2,7 +2,7 @@
 foreach(dir interfaces sim sim/render model recorder
             services/simulator services/renderer services/instructor services/language_encoder
             services/attention_fusion services/corrector services/trust_tracker services/recorder
-            services/h2r integration)
+            services/h2r integration deploy)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

@@ -1,8 +1,8 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <!-- Several machines, unicast discovery, no multicast: the template of
      `h2r launch --manifest FILE --host GROUP` for manifests with `cyclonedds: unicast`.
-     h2r launch replaces @H2R_ADDRESS@ with the group's own address (the interface DDS uses)
-     and @H2R_PEERS@ with one <Peer> per host group of the manifest, then hands the result to
+     h2r launch fills in the two placeholders below, the group's own address (the interface
+     DDS uses) and one Peer element per host group of the manifest, then hands the result to
      the services it starts through CYCLONEDDS_URI (`h2r launch ... --print-cyclonedds` prints
      it, for `h2r study --no-launch` or for a hand-written deployment).
 

@@ -247,7 +247,8 @@ std::string Cell(const nlohmann::json& v) {
 nlohmann::json SideSummary(const std::vector<EpisodeRecord>& records, const std::string& name) {
   std::set<std::string> versions;
   for (const EpisodeRecord& r : records) {
-    for (const auto& s : Side(r)["served_by"]) versions.insert(s.get<std::string>());
+    const nlohmann::json side = Side(r);
+    for (const auto& s : side["served_by"]) versions.insert(s.get<std::string>());
   }
   return {{"path", name}, {"versions", versions}, {"metrics", Metrics(records)}};
 }

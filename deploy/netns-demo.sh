@@ -1,0 +1,170 @@
+#!/usr/bin/env bash
+# Three hosts on one machine: three network namespaces, each with its own address on a
+# bridge (in a fourth namespace, the "switch"), multicast off on every link, and the services
+# of deploy/manifests/three-hosts.yaml started per host with `h2r launch --manifest --host`:
+#   10.99.0.1 sim    simulator, renderer
+#   10.99.0.2 model  language encoder, attention fusion, corrector
+#   10.99.0.3 study  instructor, trust tracker, recorder, and `h2r study --no-launch`
+# DDS discovers the peers by unicast (deploy/cyclonedds/multi-host.xml). Then, with
+# --compare, the same study on one host (loopback) and an episode-by-episode comparison: the
+# outcomes must be the same. Needs root (ip netns). Everything it made is removed on exit,
+# whatever happens.
+#
+#   sudo deploy/netns-demo.sh [--bin DIR] [--out DIR] [--participants N] [--grid paper|full]
+#                             [--seed S] [--domain D] [--compare]
+# Exit status: 0 when the study completed (and, with --compare, every episode matched),
+# 1 when it failed, 2 on bad usage, 77 when network namespaces cannot be made here.
+set -euo pipefail
+
+here="$(cd "$(dirname "$0")" && pwd)"
+root="$(dirname "$here")"
+bin="$root/build/bin"
+out=""
+participants=1
+grid=paper
+seed=7
+compare=0
+domain=$(( 1 + ($$ % 200) ))
+while [[ $# -gt 0 ]]; do
+  case "$1" in
+    --bin) bin="$2"; shift 2 ;;
+    --out) out="$2"; shift 2 ;;
+    --participants) participants="$2"; shift 2 ;;
+    --grid) grid="$2"; shift 2 ;;
+    --seed) seed="$2"; shift 2 ;;
+    --compare) compare=1; shift ;;
+    --domain) domain="$2"; shift 2 ;;
+    -h|--help) sed -n '2,17p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    *) echo "netns-demo: unknown argument '$1' (--help)" >&2; exit 2 ;;
+  esac
+done
+[[ -x "$bin/h2r" ]] || { echo "netns-demo: no $bin/h2r (build first, or --bin DIR)" >&2; exit 2; }
+manifest="$root/deploy/manifests/three-hosts.yaml"
+tag="h2r$$"                       # names of this run's namespaces and links (<= 15 chars)
+[[ -n "$out" ]] || out="$(mktemp -d /tmp/h2r-netns-XXXXXX)"
+mkdir -p "$out"
+out="$(cd "$out" && pwd)"
+
+hosts=(sim model study)
+declare -A address=([sim]=10.99.0.1 [model]=10.99.0.2 [study]=10.99.0.3)
+switch="$tag-sw"
+launch_pids=()
+
+cleanup() {
+  local rc=$?
+  set +e
+  for pid in "${launch_pids[@]}"; do kill -TERM "$pid" 2>/dev/null; done
+  for pid in "${launch_pids[@]}"; do
+    for _ in $(seq 100); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
+    kill -KILL "$pid" 2>/dev/null
+    wait "$pid" 2>/dev/null
+  done
+  for h in "${hosts[@]}" sw; do
+    ns="$tag-$h"
+    ip netns list 2>/dev/null | grep -q "^$ns\b" || continue
+    # Anything of ours still inside the namespace.
+    for pid in $(ip netns pids "$ns" 2>/dev/null); do kill -KILL "$pid" 2>/dev/null; done
+    ip netns del "$ns" 2>/dev/null
+  done
+  exit $rc
+}
+trap cleanup EXIT
+trap 'exit 130' INT TERM
+
+if [[ $EUID -ne 0 ]] || ! ip netns add "$switch" 2>/dev/null; then
+  echo "netns-demo: cannot create network namespaces here (needs root and ip netns)" >&2
+  exit 77
+fi
+
+# The switch: a bridge; each host: a veth pair with one end on the bridge.
+ip -n "$switch" link set lo up
+ip -n "$switch" link add br0 type bridge
+ip -n "$switch" link set br0 multicast off
+ip -n "$switch" link set br0 up
+i=0
+for h in "${hosts[@]}"; do
+  ns="$tag-$h"
+  i=$((i + 1))
+  ip netns add "$ns"
+  ip -n "$ns" link set lo up
+  ip link add "${tag}h$i" netns "$ns" type veth peer name "p${tag}h$i" netns "$switch"
+  ip -n "$ns" link set "${tag}h$i" name eth0
+  ip -n "$ns" addr add "${address[$h]}/24" dev eth0
+  ip -n "$ns" link set eth0 multicast off
+  ip -n "$ns" link set eth0 up
+  ip -n "$switch" link set "p${tag}h$i" master br0
+  ip -n "$switch" link set "p${tag}h$i" multicast off
+  ip -n "$switch" link set "p${tag}h$i" up
+done
+for h in sim model; do
+  command -v ping > /dev/null || break
+  if ! ip netns exec "$tag-study" ping -c 1 -W 2 "${address[$h]}" > /dev/null; then
+    echo "netns-demo: study cannot reach $h at ${address[$h]}" >&2
+    exit 1
+  fi
+done
+echo "netns-demo: hosts sim ${address[sim]}, model ${address[model]}, study ${address[study]}" \
+     "(namespaces $tag-*), domain $domain, output $out"
+
+# Each host's services, under its own host name (a UTS namespace of its own).
+mkdir -p "$out/three-hosts/recordings"
+for h in "${hosts[@]}"; do
+  mkdir -p "$out/logs/$h"
+  ip netns exec "$tag-$h" unshare --uts sh -c \
+    "hostname h2r-$h; exec \"$bin/h2r\" launch --manifest \"$manifest\" --host $h --domain $domain \
+       --logs \"$out/logs/$h\" --out \"$out/three-hosts/recordings\"" \
+    > "$out/logs/$h/launch.log" 2>&1 &
+  launch_pids+=($!)
+done
+"$bin/h2r" launch --manifest "$manifest" --host study --print-cyclonedds > "$out/logs/study/study-cyclonedds.xml"
+echo "netns-demo: three-host study (participants $participants, grid $grid, seed $seed)"
+set +e
+ip netns exec "$tag-study" unshare --uts sh -c \
+  "hostname h2r-study; CYCLONEDDS_URI=file://$out/logs/study/study-cyclonedds.xml exec \"$bin/h2r\" \
+     study --no-launch --participants $participants --grid $grid --seed $seed --domain $domain \
+     --out \"$out/three-hosts\"" 2> "$out/three-hosts.log"
+rc=$?
+set -e
+tail -n 3 "$out/three-hosts.log" | tr '\r' '\n' | tail -n 3
+if [[ $rc -ne 0 ]]; then
+  echo "netns-demo: the three-host study failed ($rc); logs in $out/logs/ and $out/three-hosts.log" >&2
+  exit 1
+fi
+# Which host served what (host names from the heartbeats).
+if command -v python3 > /dev/null; then
+  python3 - "$out/three-hosts/report.json" <<'EOF'
+import json, sys
+r = json.load(open(sys.argv[1]))
+hosts = {}
+for s in r["services"]:
+    hosts.setdefault(s["host"], []).append(s["service"])
+for h in sorted(hosts):
+    print("  %-10s %s" % (h, " ".join(sorted(hosts[h]))))
+EOF
+fi
+
+if [[ $compare -eq 1 ]]; then
+  for pid in "${launch_pids[@]}"; do kill -TERM "$pid" 2>/dev/null || true; done
+  echo "netns-demo: the same study on one host (loopback, domain $((domain + 1)))"
+  set +e
+  "$bin/h2r" study --participants "$participants" --grid "$grid" --seed "$seed" \
+    --domain $((domain + 1)) --out "$out/one-host" 2> "$out/one-host.log"
+  rc=$?
+  set -e
+  if [[ $rc -ne 0 ]]; then
+    echo "netns-demo: the one-host study failed ($rc); see $out/one-host.log" >&2
+    exit 1
+  fi
+  "$bin/h2r" score --compare "$out/one-host/recordings" "$out/three-hosts/recordings" \
+    > "$out/compare.md"
+  "$bin/h2r" score --compare "$out/one-host/recordings" "$out/three-hosts/recordings" --json \
+    > "$out/compare.json"
+  tail -n 9 "$out/compare.md"
+  if ! grep -q '"differing": 0' "$out/compare.json" || ! grep -q '"only_a": 0' "$out/compare.json" \
+     || ! grep -q '"only_b": 0' "$out/compare.json"; then
+    echo "netns-demo: the episodes differ between one host and three hosts ($out/compare.md)" >&2
+    exit 1
+  fi
+  echo "netns-demo: every episode has the same outcome on one host and on three"
+fi
+echo "netns-demo: done; reports in $out"

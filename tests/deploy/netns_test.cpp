@@ -1,0 +1,91 @@
+// Three hosts, each a network namespace with its own address on a bridge, multicast off:
+// deploy/netns-demo.sh runs the study across them (simulator and renderer; encoder, fusion
+// and corrector; instructor, trust tracker, recorder and the study) and then on one host with
+// the same seed. Every episode must have the same outcome. Needs root: skipped otherwise.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <set>
+
+#include <nlohmann/json.hpp>
+
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string Slurp(const fs::path& p) {
+  std::ifstream in(p);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+std::pair<int, std::string> RunCommand(const std::string& command) {
+  std::string out;
+  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
+  if (!pipe) return {-1, ""};
+  std::array<char, 4096> buf;
+  size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), pipe)) > 0) out.append(buf.data(), n);
+  const int status = pclose(pipe);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
+// An episode of report.json without what depends on timing or on which build served it.
+nlohmann::json Decisions(nlohmann::json e) {
+  for (const char* key : {"latency_ms", "alert_sim_time_s", "detail", "served_by"}) e.erase(key);
+  return e;
+}
+
+TEST(MultiHost, ThreeNamespacesSameOutcomesAsOneHost) {
+  if (geteuid() != 0) GTEST_SKIP() << "network namespaces need root (CI runs as root)";
+  if (RunCommand("ip netns list").first != 0) GTEST_SKIP() << "no `ip netns` here (iproute2)";
+  const fs::path out = fs::temp_directory_path() / ("h2r-netns-test-" + std::to_string(getpid()));
+  fs::remove_all(out);
+  const int domain = 1 + (getpid() * 13 + 41) % 200;
+  auto [code, text] = RunCommand(std::string(H2R_SOURCE_DIR) + "/deploy/netns-demo.sh --bin " +
+                          H2R_BIN_DIR + " --out " + out.string() +
+                          " --participants 1 --grid paper --seed 7 --compare --domain " +
+                          std::to_string(domain));
+  if (code == 77) GTEST_SKIP() << "cannot create network namespaces here: " << text;
+  // Whatever happened, the namespaces are gone.
+  std::smatch m;
+  const std::regex tag_re("namespaces (h2r[0-9]+)-");
+  if (std::regex_search(text, m, tag_re)) {
+    EXPECT_EQ(RunCommand("ip netns list").second.find(m[1].str() + "-"), std::string::npos)
+        << "namespaces left behind";
+  }
+  ASSERT_EQ(code, 0) << text << Slurp(out / "three-hosts.log");
+  const auto three = nlohmann::json::parse(Slurp(out / "three-hosts" / "report.json"));
+  const auto one = nlohmann::json::parse(Slurp(out / "one-host" / "report.json"));
+  ASSERT_EQ(three["episodes"].size(), 4u);
+  ASSERT_EQ(three["episodes"].size(), one["episodes"].size());
+  for (size_t i = 0; i < one["episodes"].size(); ++i) {
+    EXPECT_EQ(Decisions(three["episodes"][i]), Decisions(one["episodes"][i]))
+        << "episode " << one["episodes"][i]["episode_id"];
+    EXPECT_NE(three["episodes"][i]["reason"], "not_run");
+  }
+  // Each service answered from the host the manifest put it on.
+  std::map<std::string, std::string> host_of;
+  for (const auto& s : three["services"]) host_of[s["service"]] = s["host"];
+  EXPECT_EQ(host_of.size(), 8u) << three["services"].dump();
+  EXPECT_EQ(host_of["h2r-simulator"], "h2r-sim");
+  EXPECT_EQ(host_of["h2r-renderer"], "h2r-sim");
+  EXPECT_EQ(host_of["h2r-language-encoder"], "h2r-model");
+  EXPECT_EQ(host_of["h2r-attention-fusion"], "h2r-model");
+  EXPECT_EQ(host_of["h2r-corrector"], "h2r-model");
+  EXPECT_EQ(host_of["h2r-instructor"], "h2r-study");
+  EXPECT_EQ(host_of["h2r-trust-tracker"], "h2r-study");
+  EXPECT_EQ(host_of["h2r-recorder"], "h2r-study");
+  // Unicast only: the generated configurations turned multicast off.
+  const std::string xml = Slurp(out / "logs" / "model" / "cyclonedds-model.xml");
+  EXPECT_NE(xml.find("<AllowMulticast>false</AllowMulticast>"), std::string::npos) << xml;
+  EXPECT_NE(xml.find("10.99.0.2"), std::string::npos);
+  fs::remove_all(out);
+}
+
+}  // namespace

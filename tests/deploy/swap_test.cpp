@@ -1,0 +1,211 @@
+// Swapping one service: live (the LSTM encoder stopped mid-study and a bag-of-words encoder
+// started in its place; the study carries on and says who served each episode) and offline
+// (a study's recordings replayed into a candidate correction path, compared episode by
+// episode with `h2r score --compare`).
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+namespace {
+
+namespace fs = std::filesystem;
+using namespace std::chrono_literals;
+
+int PrivateDomain(int offset) { return 1 + (getpid() * 11 + 97 + offset) % 200; }
+
+fs::path TempDir(const std::string& name) {
+  fs::path p = fs::temp_directory_path() / ("h2r-swap-" + std::to_string(getpid()) + "-" + name);
+  fs::remove_all(p);
+  return p;
+}
+
+pid_t Spawn(const std::vector<std::string>& args, const fs::path& log) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    setpgid(0, 0);
+    freopen(log.c_str(), "w", stderr);
+    freopen("/dev/null", "w", stdout);
+    std::vector<char*> argv;
+    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    execv(argv[0], argv.data());
+    _exit(127);
+  }
+  return pid;
+}
+
+int Wait(pid_t pid, std::chrono::seconds limit) {
+  const auto end = std::chrono::steady_clock::now() + limit;
+  while (std::chrono::steady_clock::now() < end) {
+    int status = 0;
+    if (waitpid(pid, &status, WNOHANG) == pid) return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    std::this_thread::sleep_for(50ms);
+  }
+  kill(pid, SIGKILL);
+  waitpid(pid, nullptr, 0);
+  return -1;
+}
+
+void Stop(pid_t pid) {
+  if (pid <= 0) return;
+  kill(pid, SIGTERM);
+  if (Wait(pid, 20s) < 0) kill(-pid, SIGKILL);
+}
+
+std::string Slurp(const fs::path& p) {
+  std::ifstream in(p);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+std::vector<pid_t> ServicesOnDomain(int domain, const std::string& name) {
+  std::vector<pid_t> pids;
+  for (const auto& entry : fs::directory_iterator("/proc")) {
+    const std::string pid = entry.path().filename();
+    if (pid.find_first_not_of("0123456789") != std::string::npos) continue;
+    std::string cmd = Slurp(entry.path() / "cmdline");
+    std::replace(cmd.begin(), cmd.end(), '\0', ' ');
+    if (cmd.find("/" + name + " ") != std::string::npos &&
+        cmd.find("--domain " + std::to_string(domain) + " ") != std::string::npos) {
+      pids.push_back(std::stoi(pid));
+    }
+  }
+  return pids;
+}
+
+const std::string kBin = H2R_BIN_DIR;
+
+// Services this test starts itself use the loopback configuration, as `h2r study`'s do.
+class LoopbackEnvironment : public ::testing::Environment {
+ public:
+  void SetUp() override {
+    setenv("CYCLONEDDS_URI",
+           ("file://" + std::string(H2R_SOURCE_DIR) + "/deploy/cyclonedds/loopback.xml").c_str(), 0);
+  }
+};
+const auto* const kLoopback = ::testing::AddGlobalTestEnvironment(new LoopbackEnvironment);
+
+TEST(Swap, LiveEncoderSwapMidStudy) {
+  const int domain = PrivateDomain(0);
+  const fs::path out = TempDir("live"), log = TempDir("live.log"), enc_log = TempDir("bow.log");
+  const pid_t study = Spawn({kBin + "/h2r", "study", "--participants", "3", "--grid", "paper",
+                             "--seed", "5", "--domain", std::to_string(domain), "--out",
+                             out.string()},
+                            log);
+  // Two episodes served by the LSTM encoder, then the swap.
+  pid_t lstm = 0;
+  for (int i = 0; i < 1200 && lstm == 0; ++i) {
+    std::this_thread::sleep_for(100ms);
+    if (Slurp(log).find("[   2/12]") == std::string::npos) continue;
+    const auto pids = ServicesOnDomain(domain, "h2r-language-encoder");
+    if (!pids.empty()) lstm = pids.front();
+  }
+  ASSERT_NE(lstm, 0) << Slurp(log);
+  ASSERT_EQ(kill(lstm, SIGTERM), 0);
+  const pid_t bow = Spawn({kBin + "/h2r-language-encoder", "--encoder", "bow", "--domain",
+                           std::to_string(domain)},
+                          enc_log);
+  const int code = Wait(study, 600s);
+  Stop(bow);
+  ASSERT_EQ(code, 0) << Slurp(log) << Slurp(enc_log);
+  const auto report = nlohmann::json::parse(Slurp(out / "report.json"));
+  ASSERT_EQ(report["episodes"].size(), 12u);
+  std::set<std::string> encoders;
+  int by_lstm = 0, by_bow = 0, gap = 0;
+  for (const auto& e : report["episodes"]) {
+    if (e["reason"] == "service_gap") {
+      ++gap;
+      EXPECT_NE(e["detail"].get<std::string>().find("h2r-language-encoder was being swapped"),
+                std::string::npos) << e.dump();
+      continue;
+    }
+    EXPECT_NE(e["reason"], "not_run") << e.dump();
+    EXPECT_NE(e["reason"], "no_outcome") << e.dump();
+    std::string encoder;
+    for (const auto& s : e["served_by"]) {
+      if (s.get<std::string>().rfind("h2r-language-encoder@", 0) == 0) encoder = s;
+    }
+    ASSERT_FALSE(encoder.empty()) << "every corrected episode names its encoder: " << e.dump();
+    encoders.insert(encoder);
+    (encoder.ends_with("+bow") ? by_bow : by_lstm)++;
+  }
+  EXPECT_GE(by_lstm, 2) << report["episodes"].dump();
+  EXPECT_GE(by_bow, 1) << report["episodes"].dump();
+  EXPECT_EQ(encoders.size(), 2u);
+  EXPECT_LE(gap, 2) << "only episodes in flight during the swap may miss their correction";
+  ASSERT_EQ(report["study"]["service_gaps"].size(), 1u) << report["study"].dump();
+  EXPECT_EQ(report["study"]["service_gaps"][0]["service"], "h2r-language-encoder");
+  EXPECT_FALSE(report["study"]["service_gaps"][0]["to_s"].is_null());
+  // The encodings name the two models too.
+  std::set<std::string> versions(report["model_versions"].begin(), report["model_versions"].end());
+  EXPECT_EQ(versions.size(), 2u) << report["model_versions"].dump();
+  EXPECT_NE(Slurp(enc_log).find("bag of words"), std::string::npos) << Slurp(enc_log);
+  EXPECT_TRUE(ServicesOnDomain(domain, "h2r-language-encoder").empty());
+  fs::remove_all(out);
+  fs::remove(log);
+  fs::remove(enc_log);
+}
+
+TEST(Swap, OfflineAbOfTwoEncoders) {
+  const int domain = PrivateDomain(1);
+  const fs::path study = TempDir("ab-study"), log = TempDir("ab.log");
+  ASSERT_EQ(Wait(Spawn({kBin + "/h2r", "study", "--participants", "1", "--grid", "paper",
+                        "--seed", "3", "--domain", std::to_string(domain), "--out",
+                        study.string()},
+                       log),
+                 600s),
+            0)
+      << Slurp(log);
+  const std::string script = std::string(H2R_SOURCE_DIR) + "/deploy/ab-offline.sh";
+  auto run_ab = [&](const std::string& manifest, const fs::path& out) {
+    const std::string cmd = script + " --bin " + kBin + " --recordings " +
+                            (study / "recordings").string() + " --out " + out.string() +
+                            " --domain " + std::to_string(PrivateDomain(2)) + " --manifest " +
+                            H2R_SOURCE_DIR + "/deploy/manifests/" + manifest + " > " +
+                            (out.string() + ".log") + " 2>&1";
+    const int s = std::system(cmd.c_str());
+    return WIFEXITED(s) ? WEXITSTATUS(s) : -1;
+  };
+  // Control: the same LSTM path replayed reproduces every decision of the study.
+  const fs::path same = TempDir("ab-lstm");
+  ASSERT_EQ(run_ab("candidate-lstm.yaml", same), 0) << Slurp(same.string() + ".log");
+  const auto control = nlohmann::json::parse(Slurp(same / "compare.json"));
+  EXPECT_EQ(control["summary"]["episodes_in_both"], 4) << control["summary"].dump();
+  EXPECT_EQ(control["summary"]["differing"], 0) << Slurp(same / "compare.md");
+  // The bag-of-words candidate: every episode decided again, by the new version.
+  const fs::path bow = TempDir("ab-bow");
+  ASSERT_EQ(run_ab("candidate-encoder.yaml", bow), 0) << Slurp(bow.string() + ".log");
+  const auto c = nlohmann::json::parse(Slurp(bow / "compare.json"));
+  EXPECT_EQ(c["summary"]["episodes_in_both"], 4) << c["summary"].dump();
+  for (const auto& e : c["episodes"]) {
+    EXPECT_FALSE(e["b"]["correction"].is_null()) << e.dump();
+    EXPECT_TRUE(e["b"]["outcome"].is_null()) << "a replay has no outcome: " << e.dump();
+    EXPECT_FALSE(e["a"]["outcome"].is_null()) << e.dump();
+  }
+  bool bow_version = false, lstm_in_b = false;
+  for (const auto& v : c["b"]["versions"]) {
+    bow_version |= v.get<std::string>().ends_with("+bow");
+    lstm_in_b |= v.get<std::string>().rfind("h2r-language-encoder@", 0) == 0 &&
+                 !v.get<std::string>().ends_with("+bow");
+  }
+  EXPECT_TRUE(bow_version) << c["b"]["versions"].dump();
+  EXPECT_FALSE(lstm_in_b) << c["b"]["versions"].dump();
+  const std::string md = Slurp(bow / "compare.md");
+  EXPECT_NE(md.find("| episode | case | A peak |"), std::string::npos) << md;
+  EXPECT_NE(md.find("4 episodes in both"), std::string::npos) << md;
+  for (const fs::path& p : {study, same, bow}) fs::remove_all(p);
+  for (const fs::path& p : {log, fs::path(same.string() + ".log"), fs::path(bow.string() + ".log")}) {
+    fs::remove(p);
+  }
+}
+
+}  // namespace
