@@ -73,6 +73,10 @@ int main(int argc, char** argv) {
                         "wall seconds the paused arm waits for a correction");
   study_cmd->add_option("--episode-timeout", study.episode_timeout_s,
                         "wall seconds before an episode with no outcome fails");
+  study_cmd->add_option("--swap-grace", study.swap_grace_s,
+                        "wall seconds a cleanly stopped service may take to be replaced "
+                        "(live swap) before the study stops")
+      ->check(CLI::Range(0.0, 3600.0));
 
   // h2r launch
   front::LaunchOptions launch;
