@@ -334,9 +334,19 @@ std::string CompareMarkdown(const nlohmann::json& c) {
   const auto& ma = c["a"]["metrics"];
   const auto& mb = c["b"]["metrics"];
   md << "\n| metric | A | B |\n|---|---|---|\n";
+  // A side without outcomes (an offline replay) has no success rate, not a zero one.
+  auto has_outcomes = [&](const char* side) {
+    for (const auto& e : c["episodes"]) {
+      if (!e[side].is_null() && !e[side]["outcome"].is_null()) return true;
+    }
+    return false;
+  };
   for (const char* key : {"episodes", "attention_transfer_accuracy", "correction_accuracy",
                           "mean_top_solution_probability", "success_rate"}) {
-    md << "| " << key << " | " << Cell(ma[key]) << " | " << Cell(mb[key]) << " |\n";
+    const bool outcome_only = std::string(key) == "success_rate";
+    md << "| " << key << " | "
+       << (outcome_only && !has_outcomes("a") ? "– (no outcomes)" : Cell(ma[key])) << " | "
+       << (outcome_only && !has_outcomes("b") ? "– (no outcomes)" : Cell(mb[key])) << " |\n";
   }
   const auto& s = c["summary"];
   md << "\n" << s["episodes_in_both"] << " episodes in both, " << s["differing"]

@@ -98,6 +98,7 @@ TEST(Compare, EpisodeByEpisode) {
       << md;
   EXPECT_NE(md.find("(absent)"), std::string::npos) << md;
   EXPECT_NE(md.find("| correction_accuracy | 1.000 | 0.500 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| success_rate | 1.000 | – (no outcomes) |"), std::string::npos) << md;
 }
 
 TEST(Compare, ExpectedCorrection) {
