@@ -1,9 +1,16 @@
 #include "recordings.h"
 
+#include <time.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
+#include <condition_variable>
+#include <deque>
+#include <functional>
 #include <filesystem>
 #include <iostream>
+#include <mutex>
 #include <regex>
 #include <thread>
 
@@ -146,6 +153,124 @@ int RunScore(const std::vector<std::string>& paths, bool json) {
   return bus::kExitOk;
 }
 
+namespace {
+
+int64_t MonotonicNs() {
+  timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+// Sleeps until the CLOCK_MONOTONIC instant `deadline_ns` (absolute, so no drift accumulates
+// over a file), in slices of at most 100 ms so that a shutdown request is noticed. False when
+// shutdown was requested.
+bool SleepUntil(int64_t deadline_ns, const bus::ShutdownSignal& shutdown) {
+  for (;;) {
+    if (shutdown.requested()) return false;
+    const int64_t now = MonotonicNs();
+    if (now >= deadline_ns) return true;
+    const int64_t until = std::min(deadline_ns, now + 100'000'000);
+    const timespec ts{static_cast<time_t>(until / 1'000'000'000),
+                      static_cast<long>(until % 1'000'000'000)};
+    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+    }
+  }
+}
+
+// One message to publish, read ahead of its moment.
+struct Pending {
+  const bus::TopicInfo* topic = nullptr;
+  int64_t offset_ns = 0;  // log time minus the file's first log time
+  std::vector<uint8_t> cdr;
+};
+
+// Reads `file` on a thread of its own into a bounded queue, so that reading and decompressing
+// chunks never delays a message's moment.
+class ReadAhead final {
+ public:
+  ReadAhead(const std::string& file, const std::function<bool(const std::string&)>& wanted,
+            const bus::ShutdownSignal& shutdown)
+      : thread_([this, file, wanted, &shutdown] { Run(file, wanted, shutdown); }) {}
+  ~ReadAhead() {
+    {
+      std::lock_guard lock(mu_);
+      abandoned_ = true;
+    }
+    cv_.notify_all();
+    thread_.join();
+  }
+  ReadAhead(const ReadAhead&) = delete;
+  ReadAhead& operator=(const ReadAhead&) = delete;
+
+  // The next message, or false at the end (then status() says whether the file read cleanly).
+  bool Next(Pending* out) {
+    std::unique_lock lock(mu_);
+    cv_.wait(lock, [&] { return !queue_.empty() || done_; });
+    if (queue_.empty()) return false;
+    *out = std::move(queue_.front());
+    queue_.pop_front();
+    bytes_ -= out->cdr.size();
+    cv_.notify_all();
+    return true;
+  }
+  std::string error() {
+    std::lock_guard lock(mu_);
+    return error_;
+  }
+  uint64_t skipped() {
+    std::lock_guard lock(mu_);
+    return skipped_;
+  }
+
+ private:
+  static constexpr size_t kMaxBytes = 256u << 20;
+
+  void Run(const std::string& file, const std::function<bool(const std::string&)>& wanted,
+           const bus::ShutdownSignal& shutdown) {
+    std::string error;
+    auto reader = mcap::Reader::Open(file);
+    if (!reader.ok()) {
+      error = reader.status().message();
+    } else {
+      int64_t first = -1;
+      const mcap::Status st = reader.value()->ForEachMessage([&](const mcap::MessageView& v) {
+        const auto t = static_cast<int64_t>(v.message.log_time);
+        if (first < 0) first = t;
+        const bus::TopicInfo* topic = bus::FindTopic(v.channel.topic);
+        if (!topic || !wanted(v.channel.topic)) {
+          std::lock_guard lock(mu_);
+          ++skipped_;
+          return;
+        }
+        Pending p{topic, t - first, {v.message.data.begin(), v.message.data.end()}};
+        std::unique_lock lock(mu_);
+        cv_.wait(lock, [&] { return bytes_ < kMaxBytes || abandoned_ || shutdown.requested(); });
+        if (abandoned_) return;
+        bytes_ += p.cdr.size();
+        queue_.push_back(std::move(p));
+        cv_.notify_all();
+      }, mcap::ReadOrder::kLogTime);
+      if (!st.ok()) error = st.message();
+    }
+    std::lock_guard lock(mu_);
+    error_ = error;
+    done_ = true;
+    cv_.notify_all();
+  }
+
+  std::mutex mu_;
+  std::condition_variable cv_;
+  std::deque<Pending> queue_;
+  size_t bytes_ = 0;
+  bool done_ = false;
+  bool abandoned_ = false;
+  std::string error_;
+  uint64_t skipped_ = 0;
+  std::thread thread_;
+};
+
+}  // namespace
+
 int RunReplay(const ReplayOptions& o) {
   bus::ShutdownSignal shutdown;
   std::regex include, exclude;
@@ -156,6 +281,29 @@ int RunReplay(const ReplayOptions& o) {
     std::cerr << "h2r replay: bad regular expression: " << e.what() << "\n";
     return bus::kExitUsage;
   }
+  if (!(o.rate >= 0) || !(o.start_offset_s >= 0)) {
+    std::cerr << "h2r replay: --rate and --start-offset must be >= 0\n";
+    return bus::kExitUsage;
+  }
+  const auto wanted = [&](const std::string& topic) {
+    return (o.topics.empty() || std::regex_search(topic, include)) &&
+           (o.exclude.empty() || !std::regex_search(topic, exclude));
+  };
+  // Every file must open before anything is published.
+  std::vector<const bus::TopicInfo*> topics;
+  for (const std::string& file : o.files) {
+    auto reader = mcap::Reader::Open(file);
+    if (!reader.ok()) {
+      std::cerr << "h2r replay: " << file << ": " << reader.status().message() << "\n";
+      return bus::kExitUsage;
+    }
+    for (const auto& [id, channel] : reader.value()->channels()) {
+      const bus::TopicInfo* t = bus::FindTopic(channel.topic);
+      if (t && wanted(channel.topic) && std::find(topics.begin(), topics.end(), t) == topics.end()) {
+        topics.push_back(t);
+      }
+    }
+  }
   setenv("CYCLONEDDS_URI", ("file://" + std::string(H2R_SOURCE_DIR) +
                             "/deploy/cyclonedds/loopback.xml").c_str(), 0);
   std::string error;
@@ -164,41 +312,46 @@ int RunReplay(const ReplayOptions& o) {
     std::cerr << "h2r replay: " << error << "\n";
     return bus::kExitFailure;
   }
-  for (const bus::TopicInfo* t : bus::AllTopics()) bus->Advertise(*t);
-  // Discovery before the first message, so nothing is published into the void.
-  std::this_thread::sleep_for(std::chrono::milliseconds(500));
-  uint64_t published = 0, skipped = 0;
+  for (const bus::TopicInfo* t : topics) bus->Advertise(*t);
+  // Discovery before the first message, so nothing is published into the void: wait until
+  // every topic to publish has a reader (at most 3 s; with nobody listening, go on anyway).
+  const int64_t discovery_end = MonotonicNs() + 3'000'000'000;
+  for (;;) {
+    bool all = true;
+    for (const bus::TopicInfo* t : topics) all = all && bus->MatchedReaders(*t) > 0;
+    if (all || MonotonicNs() > discovery_end || shutdown.requested()) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  // Give the readers' side a moment to complete the match too.
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  const auto offset_ns = static_cast<int64_t>(o.start_offset_s * 1e9);
+  uint64_t published = 0, skipped = 0, failed = 0;
   do {
     for (const std::string& file : o.files) {
-      auto reader = mcap::Reader::Open(file);
-      if (!reader.ok()) {
-        std::cerr << "h2r replay: " << file << ": " << reader.status().message() << "\n";
-        return bus::kExitUsage;
-      }
-      int64_t first = -1;
-      auto wall0 = std::chrono::steady_clock::now();
-      const mcap::Status st = reader.value()->ForEachMessage([&](const mcap::MessageView& v) {
-        if (shutdown.requested()) return;
-        const auto t = static_cast<int64_t>(v.message.log_time);
-        if (first < 0) first = t;
-        const double offset_s = (t - first) * 1e-9;
-        if (offset_s < o.start_offset_s) return;
-        const bus::TopicInfo* topic = bus::FindTopic(v.channel.topic);
-        if (!topic || (!o.topics.empty() && !std::regex_search(v.channel.topic, include)) ||
-            (!o.exclude.empty() && std::regex_search(v.channel.topic, exclude))) {
+      ReadAhead ahead(file, wanted, shutdown);
+      int64_t wall0 = -1;
+      Pending p;
+      while (!shutdown.requested() && ahead.Next(&p)) {
+        if (p.offset_ns < offset_ns) {
           ++skipped;
-          return;
+          continue;
         }
+        if (wall0 < 0) wall0 = MonotonicNs();
         if (o.rate > 0) {
           // Original relative timing, scaled: wait until this message's moment.
-          const auto due = wall0 + std::chrono::nanoseconds(static_cast<int64_t>(
-                                       (offset_s - o.start_offset_s) / o.rate * 1e9));
-          std::this_thread::sleep_until(due);
+          const auto due = wall0 + static_cast<int64_t>((p.offset_ns - offset_ns) / o.rate);
+          if (!SleepUntil(due, shutdown)) break;
         }
-        if (bus->PublishCdr(*topic, v.message.data)) ++published;
-      }, mcap::ReadOrder::kLogTime);
-      if (!st.ok()) {
-        std::cerr << "h2r replay: " << file << ": " << st.message() << "\n";
+        if (bus->PublishCdr(*p.topic, p.cdr)) {
+          ++published;
+        } else {
+          ++failed;
+        }
+      }
+      skipped += ahead.skipped();
+      if (shutdown.requested()) break;
+      if (const std::string e = ahead.error(); !e.empty()) {
+        std::cerr << "h2r replay: " << file << ": " << e << "\n";
         return bus::kExitUsage;
       }
     }
@@ -206,8 +359,8 @@ int RunReplay(const ReplayOptions& o) {
   // Let reliable writers deliver before the participant goes.
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
   std::cerr << "h2r replay: published " << published << " messages, skipped " << skipped
-            << ", malformed " << bus->counters().malformed << "\n";
-  return bus::kExitOk;
+            << ", malformed " << failed << "\n";
+  return failed == 0 ? bus::kExitOk : bus::kExitFailure;
 }
 
 }  // namespace h2r::front

@@ -24,6 +24,7 @@ int main(int argc, char** argv) {
   if (!file || !file->Get("out", &config.out_dir, &error) ||
       !file->Get("compression", &compression, &error) ||
       !file->Get("close_after_s", &config.close_after_s, &error) ||
+      !file->Get("flush_after_s", &config.flush_after_s, &error) ||
       !file->Get("queue_bytes", &config.queue_bytes, &error) || !file->Finish(&error)) {
     std::cerr << "h2r-recorder: " << error << "\n";
     return bus::kExitUsage;
@@ -60,6 +61,7 @@ int main(int argc, char** argv) {
   std::cerr << "h2r-recorder: " << t.messages << " messages in " << t.files << " files; "
             << t.dropped << " dropped";
   for (const auto& [topic, n] : t.dropped_by_topic) std::cerr << " " << topic << "=" << n;
-  std::cerr << "; " << t.unroutable << " unroutable; " << t.errors << " write errors\n";
+  std::cerr << "; " << t.unroutable << " unroutable; " << t.late << " late; " << t.errors
+            << " write errors\n";
   return t.errors == 0 ? code : bus::kExitFailure;
 }

@@ -1,5 +1,6 @@
 #include "recorder.h"
 
+#include <algorithm>
 #include <cstring>
 #include <iostream>
 
@@ -15,7 +16,19 @@ struct Recorder::Episode {
   mcap::KeyValueMap metadata;
   int64_t outcome_wall_ns = 0;  // 0 until the outcome is recorded
   uint64_t messages = 0;
+  int64_t unflushed_since_ns = 0;                     // steady time; 0: nothing unflushed
+  std::map<std::string, uint64_t> shared_drops_at_open;  // Recorder::shared_drops_ then
 };
+
+namespace {
+
+int64_t SteadyNowNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+}  // namespace
 
 std::string EpisodeIdOf(std::span<const uint8_t> cdr) {
   // header (4) | DHEADER (4, XCDR2 appendable only) | uint32 length incl. NUL | chars
@@ -38,15 +51,25 @@ Recorder::Recorder(Config config) : config_(std::move(config)) {
 Recorder::~Recorder() { Stop(); }
 
 void Recorder::Push(const bus::CdrSample& sample) {
-  std::lock_guard lock(mu_);
-  if (stopping_ || queued_bytes_ + sample.bytes.size() > config_.queue_bytes) {
-    ++totals_.dropped;
-    ++totals_.dropped_by_topic[std::string(sample.topic->name)];
+  std::unique_lock lock(mu_);
+  if (!stopping_ && queued_bytes_ + sample.bytes.size() <= config_.queue_bytes) {
+    queued_bytes_ += sample.bytes.size();
+    queue_.push_back(sample);
+    cv_.notify_one();
     return;
   }
-  queued_bytes_ += sample.bytes.size();
-  queue_.push_back(sample);
-  cv_.notify_one();
+  lock.unlock();
+  const std::string id =
+      sample.topic == &bus::Topic<ServiceHeartbeat>() ? std::string() : EpisodeIdOf(sample.bytes);
+  const std::string topic(sample.topic->name);
+  lock.lock();
+  ++totals_.dropped;
+  ++totals_.dropped_by_topic[topic];
+  if (id.empty()) {
+    ++shared_drops_[topic];
+  } else {
+    ++episode_drops_[id][topic];
+  }
 }
 
 void Recorder::Stop() {
@@ -70,19 +93,21 @@ size_t Recorder::open_files() const {
 }
 
 void Recorder::WriterLoop() {
+  const std::chrono::nanoseconds idle = std::chrono::milliseconds(200);
+  std::chrono::nanoseconds wait = idle;
   for (;;) {
     std::deque<bus::CdrSample> batch;
     bool stop;
     {
       std::unique_lock lock(mu_);
-      cv_.wait_for(lock, std::chrono::milliseconds(200),
-                   [&] { return !queue_.empty() || stopping_; });
+      cv_.wait_for(lock, wait, [&] { return !queue_.empty() || stopping_; });
       batch.swap(queue_);
       queued_bytes_ = 0;
       stop = stopping_;
     }
     for (const bus::CdrSample& s : batch) Write(s);
     CloseDue(WallNowNs());
+    wait = FlushDue(SteadyNowNs(), idle);
     if (stop) {
       std::unique_lock lock(mu_);
       if (!queue_.empty()) continue;  // drain what arrived meanwhile
@@ -94,8 +119,28 @@ void Recorder::WriterLoop() {
   for (const std::string& id : ids) Close(id);
 }
 
+std::chrono::nanoseconds Recorder::FlushDue(int64_t now_ns, std::chrono::nanoseconds idle) {
+  const auto after = static_cast<int64_t>(config_.flush_after_s * 1e9);
+  int64_t next = idle.count();
+  for (auto& [id, ep] : episodes_) {
+    if (ep->unflushed_since_ns == 0) continue;
+    const int64_t age = now_ns - ep->unflushed_since_ns;
+    if (age >= after) {
+      if (!ep->writer->Flush().ok()) {
+        std::lock_guard lock(mu_);
+        ++totals_.errors;
+      }
+      ep->unflushed_since_ns = 0;
+    } else {
+      next = std::min(next, after - age);
+    }
+  }
+  return std::chrono::nanoseconds(std::max<int64_t>(next, 1'000'000));
+}
+
 Recorder::Episode* Recorder::Open(const std::string& episode_id) {
   if (auto it = episodes_.find(episode_id); it != episodes_.end()) return it->second.get();
+  if (closed_.contains(episode_id)) return nullptr;
   // Episode ids become file names: refuse anything that could leave the directory.
   for (char c : episode_id) {
     if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' || c == '.')) {
@@ -119,6 +164,7 @@ Recorder::Episode* Recorder::Open(const std::string& episode_id) {
   Episode* raw = ep.get();
   {
     std::lock_guard lock(mu_);
+    ep->shared_drops_at_open = shared_drops_;
     episodes_[episode_id] = std::move(ep);
     ++totals_.files;
   }
@@ -135,7 +181,7 @@ void Recorder::Write(const bus::CdrSample& s) {
     Episode* ep = id.empty() ? nullptr : Open(id);
     if (!ep) {
       std::lock_guard lock(mu_);
-      ++totals_.unroutable;
+      ++(closed_.contains(id) ? totals_.late : totals_.unroutable);
       return;
     }
     targets.push_back(ep);
@@ -164,6 +210,7 @@ void Recorder::Write(const bus::CdrSample& s) {
     }
     ++totals_.messages;
     ++ep->messages;
+    if (ep->unflushed_since_ns == 0) ep->unflushed_since_ns = SteadyNowNs();
   }
   if (heartbeat) return;
   // Episode metadata, from the messages that carry it.
@@ -204,16 +251,30 @@ void Recorder::Close(const std::string& episode_id) {
   if (it == episodes_.end()) return;
   Episode& ep = *it->second;
   if (!ep.metadata.contains("model_version")) ep.metadata["model_version"] = "none";
-  mcap::KeyValueMap drops;
+  // This episode's drops: every topic of the file (zeros included), the episode's own drops,
+  // and drops of episode-less messages (heartbeats) while the file was open.
+  std::map<std::string, uint64_t> counts;
+  for (const auto& [topic, channel] : ep.channels) counts[std::string(topic->name)] = 0;
   {
     std::lock_guard lock(mu_);
-    for (const auto& [topic, n] : totals_.dropped_by_topic) drops[topic] = std::to_string(n);
+    if (auto d = episode_drops_.find(episode_id); d != episode_drops_.end()) {
+      for (const auto& [topic, n] : d->second) counts[topic] += n;
+      episode_drops_.erase(d);
+    }
+    for (const auto& [topic, n] : shared_drops_) {
+      const auto before = ep.shared_drops_at_open.find(topic);
+      const uint64_t since = n - (before == ep.shared_drops_at_open.end() ? 0 : before->second);
+      if (since > 0) counts[topic] += since;
+    }
   }
+  mcap::KeyValueMap drops;
+  for (const auto& [topic, n] : counts) drops[topic] = std::to_string(n);
   bool ok = ep.writer->WriteMetadata("h2r.episode", ep.metadata).ok();
   ok = ep.writer->WriteMetadata("h2r.drops", drops).ok() && ok;
   ok = ep.writer->Close().ok() && ok;
   std::lock_guard lock(mu_);
   if (!ok) ++totals_.errors;
+  closed_.insert(episode_id);
   episodes_.erase(it);
 }
 

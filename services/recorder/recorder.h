@@ -2,9 +2,16 @@
 //
 // The DDS side only copies bytes into a bounded queue (Push); one writer thread owns the
 // files. Drop policy: when the queue holds `queue_bytes`, a new message is dropped and counted
-// against its topic; drops are written into each file (Metadata "h2r.drops") and reported.
+// against its episode and topic; each file gets its own episode's counts (Metadata "h2r.drops":
+// one entry per topic of the file, zeros included, plus drops of messages without an episode,
+// i.e. heartbeats, while the file was open), and the totals are reported on exit.
 // A file closes `close_after_s` after its episode's outcome (the last trust report and the
-// estimate come after it), or at Stop().
+// estimate come after it), or at Stop(). A message of an episode whose file is already closed
+// is counted `late` and not written (reopening would truncate the file).
+//
+// Crash safety: the open chunk of a file is written out (Writer::Flush) once its oldest message
+// is `flush_after_s` old, so a SIGKILL loses at most the messages of the last `flush_after_s`
+// (plus what was still in the queue); `h2r recover` restores everything before.
 //
 // Reads:  every h2r topic, as raw CDR (no decode-encode round trip).
 // Writes: MCAP files: schema encoding omgidl (the IDL text), message encoding cdr, log time
@@ -12,11 +19,13 @@
 //         go into every open episode's file.
 #pragma once
 
+#include <chrono>
 #include <condition_variable>
 #include <deque>
 #include <map>
 #include <memory>
 #include <mutex>
+#include <set>
 #include <string>
 #include <thread>
 
@@ -29,6 +38,7 @@ struct Config {
   std::string out_dir;                 // files go to out_dir/<episode_id>.mcap
   size_t queue_bytes = 512ull << 20;   // bound of the DDS -> writer queue
   double close_after_s = 3.0;          // wall seconds after the outcome
+  double flush_after_s = 0.05;         // longest a message waits in memory for its chunk
   mcap::WriterOptions writer;          // zstd chunks by default
   std::string software_version;
 };
@@ -38,6 +48,7 @@ struct Totals {
   uint64_t files = 0;
   uint64_t dropped = 0;  // queue full
   uint64_t unroutable = 0;  // no episode id could be read from the bytes
+  uint64_t late = 0;     // arrived after their episode's file was closed (not written)
   uint64_t errors = 0;   // file write errors
   std::map<std::string, uint64_t> dropped_by_topic;
 };
@@ -68,6 +79,9 @@ class Recorder final {
   Episode* Open(const std::string& episode_id);
   void Close(const std::string& episode_id);
   void CloseDue(int64_t now_wall_ns);
+  // Flushes every file whose open chunk holds a message older than flush_after_s; returns the
+  // time until the next such deadline (at most `idle`).
+  std::chrono::nanoseconds FlushDue(int64_t now_ns, std::chrono::nanoseconds idle);
 
   Config config_;
   mutable std::mutex mu_;
@@ -76,7 +90,12 @@ class Recorder final {
   size_t queued_bytes_ = 0;
   bool stopping_ = false;
   Totals totals_;
+  // Drops by episode id, then topic (under mu_); taken into the file when it closes.
+  std::map<std::string, std::map<std::string, uint64_t>> episode_drops_;
+  // Drops of messages that belong to no episode (heartbeats), by topic, since the start.
+  std::map<std::string, uint64_t> shared_drops_;
   std::map<std::string, std::unique_ptr<Episode>> episodes_;  // writer thread only
+  std::set<std::string> closed_;                              // writer thread only
   std::thread writer_;
 };
 
