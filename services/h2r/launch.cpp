@@ -288,8 +288,10 @@ int RunLaunch(const LaunchOptions& o) {
     }
     if (!cyclone_xml.empty()) {
       const std::string xml_path = run_dir + "/" + tag + "cyclonedds-" + o.host + ".xml";
-      std::ofstream(xml_path) << cyclone_xml;
-      if (o.log_dir.empty()) temp_files.push_back(xml_path);
+      if (!o.dry_run) {
+        std::ofstream(xml_path) << cyclone_xml;
+        if (o.log_dir.empty()) temp_files.push_back(xml_path);
+      }
       cyclone_uri = "file://" + xml_path;
     }
     int index = 0;
@@ -308,8 +310,10 @@ int RunLaunch(const LaunchOptions& o) {
       spec.argv = {bin + "/" + s.service, "--domain", std::to_string(domain)};
       if (!s.config_yaml.empty()) {
         const std::string config_path = run_dir + "/" + tag + spec.name + ".yaml";
-        std::ofstream(config_path) << s.config_yaml << "\n";
-        if (o.log_dir.empty()) temp_files.push_back(config_path);
+        if (!o.dry_run) {
+          std::ofstream(config_path) << s.config_yaml << "\n";
+          if (o.log_dir.empty()) temp_files.push_back(config_path);
+        }
         spec.argv.insert(spec.argv.end(), {"--config", config_path});
       } else if (!s.config_path.empty()) {
         spec.argv.insert(spec.argv.end(), {"--config", s.config_path});
@@ -349,7 +353,9 @@ int RunLaunch(const LaunchOptions& o) {
   if (!uri_from_env) setenv("CYCLONEDDS_URI", cyclone_uri.c_str(), 1);
 
   if (o.dry_run) {
-    std::cout << "CYCLONEDDS_URI=" << std::getenv("CYCLONEDDS_URI") << "\n";
+    std::cout << "CYCLONEDDS_URI=" << std::getenv("CYCLONEDDS_URI")
+              << (cyclone_xml.empty() ? "" : "  (generated at launch; --print-cyclonedds shows it)")
+              << "\n";
     for (const ChildSpec& s : specs) {
       for (size_t i = 0; i < s.argv.size(); ++i) std::cout << (i ? " " : "") << s.argv[i];
       std::cout << "\n";

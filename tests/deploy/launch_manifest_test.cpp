@@ -134,6 +134,20 @@ TEST(Launch, StartsOnlyTheGroupsServices) {
   EXPECT_NE(out.find("/h2r-corrector"), std::string::npos) << out;
   EXPECT_EQ(out.find("/h2r-attention-fusion"), std::string::npos) << out;
 
+  // Arguments follow --domain and the configuration file written from an inline map.
+  const fs::path custom = Write("custom.yaml",
+                                "hosts:\n  a: {address: 127.0.0.1}\nservices:\n"
+                                "  - service: simulator\n    host: a\n    args: [--id, sim-a]\n"
+                                "    config: {max_concurrent_episodes: 2}\n"
+                                "  - {service: recorder, host: a, args: [--out, /tmp/rec]}\n");
+  std::tie(code, out) = RunCommand(h2r + " launch --manifest " + custom.string() + " --host a --dry-run");
+  fs::remove(custom);
+  ASSERT_EQ(code, 0) << out;
+  EXPECT_NE(out.find("/h2r-simulator --domain 0 --config "), std::string::npos) << out;
+  EXPECT_NE(out.find("h2r-simulator.yaml --id sim-a\n"), std::string::npos) << out;
+  EXPECT_NE(out.find("/h2r-recorder --domain 0 --out /tmp/rec\n"), std::string::npos)
+      << "the manifest's --out wins: " << out;
+
   std::tie(code, out) = RunCommand(h2r + " launch --manifest " + kManifests + "three-hosts.yaml --host study "
                             "--print-cyclonedds");
   ASSERT_EQ(code, 0) << out;
