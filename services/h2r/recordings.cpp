@@ -47,8 +47,9 @@ int RunRecover(const std::string& in, const std::string& out) {
   std::cout << "h2r recover: kept " << r.messages_kept << " messages in " << r.chunks_kept
             << " chunks; lost " << (r.lost_exact ? "" : "about ") << r.messages_lost_estimate
             << " (" << r.chunks_bad << " bad chunks, " << r.bytes_discarded
-            << " bytes discarded); input " << (r.input_was_complete ? "was complete" : "was cut: ")
-            << r.tail << "\n  wrote " << out << "\n";
+            << " bytes discarded); input "
+            << (r.input_was_complete ? "was complete (" + r.tail + ")" : "was cut: " + r.tail)
+            << "\n  wrote " << out << "\n";
   return bus::kExitOk;
 }
 

@@ -51,3 +51,12 @@ if(H2R_FUZZ)
                           nlohmann_json::nlohmann_json)
   endforeach()
 endif()
+
+# Real processes on private DDS domains (201..230): the recorder killed with SIGKILL and
+# recovered; a whole study's recordings read by the reference readers and replayed.
+h2r_add_test(recorder_kill_test SOURCES recorder_kill_test.cpp
+  LIBS h2r_bus h2r_mcap nlohmann_json::nlohmann_json)
+set_tests_properties(recorder_kill_test PROPERTIES LABELS integration TIMEOUT 120)
+h2r_add_test(study_recordings_test SOURCES study_recordings_test.cpp
+  LIBS h2r_bus h2r_mcap nlohmann_json::nlohmann_json)
+set_tests_properties(study_recordings_test PROPERTIES LABELS integration TIMEOUT 900)
