@@ -93,7 +93,7 @@ int RunDataset(const DatasetOptions& o) {
     return bus::kExitUsage;
   }
   std::string error;
-  auto writer = model::DatasetWriter::Open(o.out_dir, {}, &error);
+  auto writer = model::DatasetWriter::Open(o.out_dir, {o.frame_size, o.frame_size}, &error);
   if (!writer) {
     std::cerr << "h2r dataset: " << error << "\n";
     return bus::kExitUsage;

@@ -17,6 +17,7 @@ struct DatasetOptions {
   int samples_per_episode = 4;   // alerts at different reaction times in one episode
   int threads = 2;               // simulation threads (rendering is one more)
   int width = 320, height = 240; // robot camera
+  int frame_size = 128;          // frames are stored resized (box filter) to this square size
   bool progress = true;
 };
 

@@ -116,6 +116,9 @@ int main(int argc, char** argv) {
   dataset_cmd->add_option("--out", dataset.out_dir, "output directory")->required();
   dataset_cmd->add_option("--threads", dataset.threads, "simulation threads")
       ->check(CLI::Range(1, 64));
+  dataset_cmd->add_option("--frame-size", dataset.frame_size,
+                          "stored frame size in pixels (square; the model resizes to its input)")
+      ->check(CLI::Range(8, 1024));
   std::string train_data, train_out;
   model::TrainOptions train;
   CLI::App* train_cmd = app.add_subcommand("train", "train the H2R-AT model from scratch");
