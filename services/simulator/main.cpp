@@ -1,6 +1,7 @@
 // h2r-simulator: the ODE world on the bus, or one episode offline (--offline).
 #include <chrono>
 #include <iostream>
+#include <map>
 #include <nlohmann/json.hpp>
 
 #include "bus/cli.h"
@@ -74,8 +75,19 @@ int main(int argc, char** argv) {
       !file->Get("max_sim_time_s", &config.max_sim_time_s, &error) ||
       !file->Get("max_real_time_factor", &config.max_real_time_factor, &error) ||
       !file->Get("max_concurrent_episodes", &config.max_concurrent_episodes, &error) ||
-      !file->Finish(&error)) {
+      !file->Get("sync_with_renderer", &config.sync_with_renderer, &error) ||
+      !file->Get("camera_rate_hz", &config.camera_rate_hz, &error) ||
+      !file->Get("camera_frames_ahead", &config.camera_frames_ahead, &error) ||
+      !file->Get("frame_wait_s", &config.frame_wait_s, &error) || !file->Finish(&error)) {
     std::cerr << "h2r-simulator: " << error << "\n";
+    return bus::kExitUsage;
+  }
+  if (!(config.camera_rate_hz > 0) || !(config.frame_wait_s >= 0) ||
+      config.camera_frames_ahead < 1 ||
+      config.camera_frames_ahead * config.world_rate_hz / config.camera_rate_hz > 32) {
+    std::cerr << "h2r-simulator: camera_rate_hz must be > 0, frame_wait_s >= 0 and "
+                 "camera_frames_ahead >= 1, with at most 32 world states in flight "
+                 "(camera_frames_ahead * world_rate_hz / camera_rate_hz)\n";
     return bus::kExitUsage;
   }
   auto host = bus::ServiceHost::Create("h2r-simulator", flags.domain, &error);
@@ -110,14 +122,40 @@ int main(int argc, char** argv) {
     flush();
   });
 
-  // Pacing: sim time may run at most max_real_time_factor times faster than the wall.
+  // Flow control: the renderer's robot-camera frames say how far it has got; its heartbeats
+  // (once a second) say whether one is alive at all. A renderer not heard from for
+  // kRendererSilence, or one that said it stops, is not waited for.
   using Clock = std::chrono::steady_clock;
+  constexpr auto kRendererSilence = std::chrono::milliseconds(2500);
+  std::map<std::string, Clock::time_point> renderers;  // alive instances, last heard
+  if (config.sync_with_renderer) {
+    bus.Subscribe<ServiceHeartbeat>([&](const ServiceHeartbeat& hb) {
+      if (hb.service != "h2r-renderer") return;
+      if (hb.stopping) {
+        renderers.erase(hb.instance);
+      } else {
+        renderers[hb.instance] = Clock::now();
+      }
+    });
+    bus.Subscribe<CameraImage>([&](const CameraImage& m) {
+      if (m.camera == "robot") core.OnFrame(m.episode_id, m.sim_time_ns);
+    });
+  }
+  uint64_t reported_waits = 0;
+
+  // Pacing: sim time may run at most max_real_time_factor times faster than the wall.
   auto last = Clock::now();
   const double slice_s = 0.02;  // sim seconds per advance when unpaced
-  return host->Run(std::chrono::milliseconds(1), [&] {
+  const int code = host->Run(std::chrono::milliseconds(1), [&] {
     const auto now = Clock::now();
     const double wall_dt = std::chrono::duration<double>(now - last).count();
     last = now;
+    std::erase_if(renderers, [&](const auto& r) { return now - r.second > kRendererSilence; });
+    core.SetRendererAlive(!renderers.empty());
+    if (core.frames_waited_out() > reported_waits) {
+      host->CountLate(core.frames_waited_out() - reported_waits);
+      reported_waits = core.frames_waited_out();
+    }
     if (core.idle()) return;
     const double budget = config.max_real_time_factor > 0
                               ? std::min(wall_dt * config.max_real_time_factor, 0.1)
@@ -126,4 +164,8 @@ int main(int argc, char** argv) {
     flush();
     host->set_busy_episode(core.busy_episode());
   });
+  std::cerr << "h2r-simulator: waited " << core.frame_wait_total_s()
+            << " s (wall) for the renderer's frames; " << core.frames_waited_out()
+            << " frames waited out\n";
+  return code;
 }

@@ -26,6 +26,12 @@ struct SimulatorCore::Running {
   std::vector<std::string> served_by;
   std::string note;            // why the robot did what it did after the pause
   bool held = false;           // the corrector asked for a safe stop
+  // Flow control with the renderer.
+  int64_t frame_ns = -1;       // sim time of the newest frame delivered, -1: none yet
+  int64_t sync_base_ns = -1;   // sim time from which frames were first awaited, -1: not yet
+  bool frame_waited_out = false;  // went on without a frame; waits again once one comes
+  bool waiting_for_frame = false;  // held at the limit since waiting_since_wall_ns
+  int64_t waiting_since_wall_ns = 0;
 };
 
 SimulatorCore::SimulatorCore(Config config) : config_(std::move(config)) {}
@@ -118,8 +124,25 @@ void SimulatorCore::OnCorrection(const CorrectionCommand& command, int64_t wall_
   PublishStatus(r, r.note, out);
 }
 
+void SimulatorCore::OnFrame(const std::string& episode_id, int64_t sim_time_ns) {
+  auto it = running_.find(episode_id);
+  if (it == running_.end()) return;
+  Running& r = *it->second;
+  if (sim_time_ns <= r.frame_ns) return;  // an older frame, or the same one again
+  r.frame_ns = sim_time_ns;
+  r.frame_waited_out = false;  // the renderer delivers again: keep in step with it
+}
+
+bool SimulatorCore::WaitingForFrame(const std::string& episode_id) const {
+  auto it = running_.find(episode_id);
+  return it != running_.end() && it->second->waiting_for_frame;
+}
+
 void SimulatorCore::Advance(double sim_budget_s, int64_t wall_ns, Outputs& out) {
   const int64_t world_period_ns = static_cast<int64_t>(std::llround(1e9 / config_.world_rate_hz));
+  // The renderer's frame period, computed as the renderer computes it.
+  const int64_t camera_period_ns =
+      static_cast<int64_t>(std::llround(1e9 / std::max(config_.camera_rate_hz, 1e-3)));
   std::vector<std::string> done;
   for (auto& [id, rp] : running_) {
     Running& r = *rp;
@@ -135,7 +158,34 @@ void SimulatorCore::Advance(double sim_budget_s, int64_t wall_ns, Outputs& out) 
         continue;  // the arm holds while the human waits for the robot's answer
       }
     }
-    const int64_t end_ns = ep.sim_time_ns() + static_cast<int64_t>(sim_budget_s * 1e9);
+    int64_t end_ns = ep.sim_time_ns() + static_cast<int64_t>(sim_budget_s * 1e9);
+    // Flow control: no further than camera_frames_ahead camera periods (and one world-state
+    // period) beyond the newest frame delivered, or beyond where waiting for frames began.
+    if (config_.sync_with_renderer && renderer_alive_ && !r.frame_waited_out) {
+      if (r.frame_ns < 0 && r.sync_base_ns < 0) r.sync_base_ns = ep.sim_time_ns();
+      const int64_t base = std::max(r.frame_ns, r.sync_base_ns);
+      const int64_t limit_ns =
+          base + std::max(config_.camera_frames_ahead, 1) * camera_period_ns + world_period_ns;
+      if (ep.sim_time_ns() >= limit_ns) {
+        if (!r.waiting_for_frame) {
+          r.waiting_for_frame = true;
+          r.waiting_since_wall_ns = wall_ns;
+        }
+        if (wall_ns - r.waiting_since_wall_ns < static_cast<int64_t>(config_.frame_wait_s * 1e9)) {
+          continue;  // the renderer is behind: hold the world where it is
+        }
+        // The renderer is alive but delivers nothing: go on without it, and say so.
+        r.frame_waited_out = true;
+        ++frames_waited_out_;
+      } else {
+        end_ns = std::min(end_ns, limit_ns);
+      }
+    }
+    if (r.waiting_for_frame) {
+      frame_wait_total_ns_ += wall_ns - r.waiting_since_wall_ns;
+      r.waiting_for_frame = false;
+      if (!renderer_alive_) ++frames_waited_out_;  // the renderer went away meanwhile
+    }
     while (!ep.done() && ep.sim_time_ns() < end_ns && !r.waiting_for_correction) {
       ep.Step();
       if (ep.sim_time_ns() >= r.next_world_ns) {

@@ -2,7 +2,8 @@
 // per input, no DDS and no clock (wall times come in as arguments).
 //
 // Reads:  EpisodeRequest (start an episode), Reminder (the human interrupts: pause),
-//         CorrectionCommand (apply the fix, resume).
+//         CorrectionCommand (apply the fix, resume), CameraImage (flow control: which world
+//         state the renderer has shown), ServiceHeartbeat (whether a renderer is alive).
 // Writes: WorldState (at world_rate_hz of sim time), EpisodeStatus (every phase change),
 //         EpisodeOutcome (once per episode).
 #pragma once
@@ -24,6 +25,20 @@ struct Config {
   double max_sim_time_s = 30.0;    // an episode longer than this fails with "timeout"
   double max_real_time_factor = 5; // pacing (sim s per wall s); 0: as fast as possible
   int max_concurrent_episodes = 1; // more requests wait in a queue
+  // Flow control with the renderer (lockstep, as sensor-synced simulators do): while a renderer
+  // is alive an episode runs at most camera_frames_ahead camera periods (plus one world-state
+  // period, so that the state the next frame shows gets published) beyond the newest
+  // robot-camera frame delivered for it, so the renderer never falls behind and drops frames.
+  // With 1 the simulator and the renderer take turns; with a few the renderer draws one frame
+  // while the physics runs on to the next (the renderer's WorldState reader keeps 64 states,
+  // so the world states in flight, frames_ahead * world_rate_hz / camera_rate_hz, must stay
+  // well below that). camera_rate_hz must be the renderer's rate_hz. When no frame comes for
+  // frame_wait_s of wall time the episode goes on without (counted in frames_waited_out())
+  // until the renderer delivers again.
+  bool sync_with_renderer = true;
+  double camera_rate_hz = 15.0;    // the renderer's frame rate, sim time
+  int camera_frames_ahead = 2;     // camera periods the physics may run past the newest frame
+  double frame_wait_s = 0.5;       // longest wall wait for one frame
 };
 
 // What one call produced, to publish in this order.
@@ -44,9 +59,23 @@ class SimulatorCore final {
   void OnReminder(const Reminder& reminder, int64_t wall_ns, Outputs& out);
   // Applies the correction (or holds, or resumes) and measures the promptness.
   void OnCorrection(const CorrectionCommand& command, int64_t wall_ns, Outputs& out);
-  // Advances every running, unpaused episode by up to `sim_budget_s`; checks deadlines of
-  // paused ones against wall_ns; finishes episodes that are done.
+  // Advances every running, unpaused episode by up to `sim_budget_s` (less where it waits for
+  // the renderer's frames); checks deadlines of paused ones against wall_ns; finishes episodes
+  // that are done.
   void Advance(double sim_budget_s, int64_t wall_ns, Outputs& out);
+
+  // Flow control. A robot-camera frame of the episode, showing the world at sim_time_ns, has
+  // been delivered.
+  void OnFrame(const std::string& episode_id, int64_t sim_time_ns);
+  // Whether some renderer is alive now (heartbeats); without one nothing waits for frames.
+  void SetRendererAlive(bool alive) { renderer_alive_ = alive; }
+  bool renderer_alive() const { return renderer_alive_; }
+  // True when Advance left the episode where it is to wait for a frame (not paused, not done).
+  bool WaitingForFrame(const std::string& episode_id) const;
+  // Frames waited for in vain (frame_wait_s passed): the episode went on without them.
+  uint64_t frames_waited_out() const { return frames_waited_out_; }
+  // Wall time spent waiting for frames, all episodes, seconds.
+  double frame_wait_total_s() const { return static_cast<double>(frame_wait_total_ns_) * 1e-9; }
 
   bool idle() const { return running_.empty() && queue_.empty(); }
   // The episode being served (first running one), empty when idle.
@@ -65,6 +94,9 @@ class SimulatorCore final {
   std::map<std::string, std::unique_ptr<Running>> running_;
   std::vector<EpisodeRequest> queue_;
   std::vector<std::string> finished_;  // ids already served, so a duplicate is ignored
+  bool renderer_alive_ = false;
+  uint64_t frames_waited_out_ = 0;
+  int64_t frame_wait_total_ns_ = 0;
 };
 
 }  // namespace h2r::simulator

@@ -344,6 +344,7 @@ struct Renderer::Gpu {
   // Meshes by name; a null entry remembers a file that could not be read, with its reason.
   std::map<std::string, std::unique_ptr<GpuMesh>> meshes;
   std::map<std::string, std::string> mesh_errors;
+  std::vector<uint8_t> rgba;  // read-back buffer of the colour target
 };
 
 namespace {
@@ -775,9 +776,23 @@ void Renderer::RenderInto(const WorldState& world, const Camera& camera,
   frame->height = height;
   frame->rgb.resize(static_cast<size_t>(width) * height * 3);
   frame->labels.resize(static_cast<size_t>(width) * height);
-  glPixelStorei(GL_PACK_ALIGNMENT, 1);
+  // RGBA, the colour buffer's own layout, is a plain copy in llvmpipe (GL_RGB is converted
+  // pixel by pixel there); dropping alpha here costs less.
+  glPixelStorei(GL_PACK_ALIGNMENT, 4);
   glReadBuffer(GL_COLOR_ATTACHMENT0);
-  glReadPixels(0, 0, width, height, GL_RGB, GL_UNSIGNED_BYTE, frame->rgb.data());
+  const size_t pixels = static_cast<size_t>(width) * height;
+  gpu.rgba.resize(4 * pixels);
+  glReadPixels(0, 0, width, height, GL_RGBA, GL_UNSIGNED_BYTE, gpu.rgba.data());
+  {
+    const uint8_t* in = gpu.rgba.data();
+    uint8_t* out = frame->rgb.data();
+    for (size_t i = 0; i < pixels; ++i, in += 4, out += 3) {
+      out[0] = in[0];
+      out[1] = in[1];
+      out[2] = in[2];
+    }
+  }
+  glPixelStorei(GL_PACK_ALIGNMENT, 1);
   glReadBuffer(GL_COLOR_ATTACHMENT1);
   glReadPixels(0, 0, width, height, GL_RED_INTEGER, GL_UNSIGNED_SHORT, frame->labels.data());
   glBindFramebuffer(GL_FRAMEBUFFER, 0);

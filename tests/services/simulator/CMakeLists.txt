@@ -1,0 +1,1 @@
+h2r_add_test(simulator_core_test SOURCES simulator_core_test.cpp LIBS h2r_simulator_core)
