@@ -60,3 +60,6 @@ set_tests_properties(recorder_kill_test PROPERTIES LABELS integration TIMEOUT 12
 h2r_add_test(study_recordings_test SOURCES study_recordings_test.cpp
   LIBS h2r_bus h2r_mcap nlohmann_json::nlohmann_json)
 set_tests_properties(study_recordings_test PROPERTIES LABELS integration TIMEOUT 900)
+# The recorder core's drop accounting (no DDS traffic).
+h2r_add_test(test_recorder_drops SOURCES test_recorder_drops.cpp
+  LIBS h2r_recorder_core h2r_recording_tools)

@@ -32,6 +32,7 @@ struct Recorded {
   std::string topic;
   std::vector<uint8_t> data;
   int64_t log_time = 0;
+  int64_t publish_time = 0;
 };
 
 // Every message of `path` in log-time order.
@@ -43,7 +44,8 @@ std::vector<Recorded> ReadAll(const fs::path& path) {
   const mcap::Status st = reader.value()->ForEachMessage(
       [&](const mcap::MessageView& v) {
         out.push_back({v.channel.topic, {v.message.data.begin(), v.message.data.end()},
-                       static_cast<int64_t>(v.message.log_time)});
+                       static_cast<int64_t>(v.message.log_time),
+                       static_cast<int64_t>(v.message.publish_time)});
       },
       mcap::ReadOrder::kLogTime);
   EXPECT_TRUE(st.ok()) << path << ": " << st.ToString();
@@ -177,7 +179,7 @@ TEST_F(StudyRecordings, ReplayOntoAnotherDomainRecordsTheSamePayloadsInOrder) {
   const std::vector<std::string> files = Files();
   ASSERT_GE(files.size(), 2u);
   // One kitchen and one factory episode (the grid runs kitchen first).
-  std::vector<double> errors_ms;
+  std::vector<double> errors_ms, publish_errors_ms;
   for (const std::string& original : {files.front(), files.back()}) {
     const fs::path out = testing::FreshTempDir("replay-" + fs::path(original).stem().string());
     const fs::path config = out / "recorder.yaml";
@@ -221,19 +223,31 @@ TEST_F(StudyRecordings, ReplayOntoAnotherDomainRecordsTheSamePayloadsInOrder) {
     // Timing: the k-th message of the original (log-time order) is matched to its copy by
     // (topic, index); the error is the difference between consecutive gaps.
     std::map<std::string, size_t> index;
-    std::vector<int64_t> b_time;
-    for (const Recorded& m : a) b_time.push_back(per_topic_b[m.topic][index[m.topic]++]->log_time);
+    // Also, apart: the replay's own precision, from the copies' publish times (the replay's
+    // write moments, as DDS source timestamps), without the new recorder's reception jitter.
+    std::vector<int64_t> b_time, b_published;
+    for (const Recorded& m : a) {
+      const Recorded* copy = per_topic_b[m.topic][index[m.topic]++];
+      b_time.push_back(copy->log_time);
+      b_published.push_back(copy->publish_time);
+    }
     for (size_t k = 1; k < a.size(); ++k) {
       const int64_t gap_a = a[k].log_time - a[k - 1].log_time;
       const int64_t gap_b = b_time[k] - b_time[k - 1];
       errors_ms.push_back(std::abs(static_cast<double>(gap_b - gap_a)) * 1e-6);
+      const int64_t gap_p = b_published[k] - b_published[k - 1];
+      publish_errors_ms.push_back(std::abs(static_cast<double>(gap_p - gap_a)) * 1e-6);
     }
     if (!HasFailure()) fs::remove_all(out);
   }
   const double p50 = Percentile(errors_ms, 0.50), p99 = Percentile(errors_ms, 0.99);
   const double max = Percentile(errors_ms, 1.0);
   std::cout << "replay timing error between consecutive messages over " << errors_ms.size()
-            << " gaps: p50 " << p50 << " ms, p99 " << p99 << " ms, max " << max << " ms\n";
+            << " gaps (re-recorded log times vs original log times): p50 " << p50 << " ms, p99 "
+            << p99 << " ms, max " << max << " ms\n"
+            << "replay publish moments vs original log times: p50 "
+            << Percentile(publish_errors_ms, 0.5) << " ms, p99 "
+            << Percentile(publish_errors_ms, 0.99) << " ms\n";
   // The target is p99 <= 1 ms; a loaded CI machine gets a generous bound.
   EXPECT_LE(p99, 20.0);
 }
