@@ -219,6 +219,9 @@ nlohmann::json Side(const EpisodeRecord& r) {
                                                       ? Describe(r.correction->choice)
                                                       : "hold: " + r.correction->reason)
                                  : nlohmann::json();
+  j["correction_kind"] = r.correction && r.correction->status == Status::kOk
+                            ? nlohmann::json(Name(r.correction->choice.kind))
+                            : nlohmann::json();
   const auto as_expected = CorrectionAsExpected(r);
   j["correction_as_expected"] = as_expected ? nlohmann::json(*as_expected) : nlohmann::json();
   j["correction_probability"] = r.correction ? nlohmann::json(r.correction->probability)

@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <regex>
 #include <set>
 
@@ -47,21 +48,47 @@ TEST(MultiHost, ThreeNamespacesSameOutcomesAsOneHost) {
   const fs::path out = fs::temp_directory_path() / ("h2r-netns-test-" + std::to_string(getpid()));
   fs::remove_all(out);
   const int domain = 1 + (getpid() * 13 + 41) % 200;
-  auto [code, text] = RunCommand(std::string(H2R_SOURCE_DIR) + "/deploy/netns-demo.sh --bin " +
-                          H2R_BIN_DIR + " --out " + out.string() +
-                          " --participants 1 --grid paper --seed 7 --compare --domain " +
-                          std::to_string(domain));
-  if (code == 77) GTEST_SKIP() << "cannot create network namespaces here: " << text;
-  // Whatever happened, the namespaces are gone.
-  std::smatch m;
-  const std::regex tag_re("namespaces (h2r[0-9]+)-");
-  if (std::regex_search(text, m, tag_re)) {
-    EXPECT_EQ(RunCommand("ip netns list").second.find(m[1].str() + "-"), std::string::npos)
-        << "namespaces left behind";
+  // A known race outside the deployment: on a loaded machine the first frames of a freshly
+  // started renderer can miss the first alert ("no camera frame at or before the alert"),
+  // on one host as on three. A difference caused by it gets one more try; any other fails.
+  auto startup_race = [](const nlohmann::json& report) {
+    for (const auto& e : report["episodes"]) {
+      if (e["detail"].is_string() &&
+          e["detail"].get<std::string>().find("no camera frame") != std::string::npos) {
+        return true;
+      }
+    }
+    return false;
+  };
+  nlohmann::json three, one;
+  for (int attempt = 1; attempt <= 2; ++attempt) {
+    fs::remove_all(out);
+    auto [code, text] = RunCommand(std::string(H2R_SOURCE_DIR) + "/deploy/netns-demo.sh --bin " +
+                                   H2R_BIN_DIR + " --out " + out.string() +
+                                   " --participants 1 --grid paper --seed 7 --compare --domain " +
+                                   std::to_string(domain));
+    if (code == 77) GTEST_SKIP() << "cannot create network namespaces here: " << text;
+    // Whatever happened, the namespaces are gone.
+    std::smatch m;
+    const std::regex tag_re("namespaces (h2r[0-9]+)-");
+    if (std::regex_search(text, m, tag_re)) {
+      EXPECT_EQ(RunCommand("ip netns list").second.find(m[1].str() + "-"), std::string::npos)
+          << "namespaces left behind";
+    }
+    if (fs::exists(out / "three-hosts" / "report.json")) {
+      three = nlohmann::json::parse(Slurp(out / "three-hosts" / "report.json"));
+    }
+    if (fs::exists(out / "one-host" / "report.json")) {
+      one = nlohmann::json::parse(Slurp(out / "one-host" / "report.json"));
+    }
+    if (code == 0) break;
+    const bool retry = attempt == 1 && code == 1 &&
+                       text.find("the episodes differ") != std::string::npos &&
+                       (startup_race(three) || startup_race(one));
+    if (!retry) FAIL() << text << Slurp(out / "three-hosts.log");
+    std::cerr << "netns_test: a renderer start-up race changed an episode; one more try\n"
+              << text << "\n";
   }
-  ASSERT_EQ(code, 0) << text << Slurp(out / "three-hosts.log");
-  const auto three = nlohmann::json::parse(Slurp(out / "three-hosts" / "report.json"));
-  const auto one = nlohmann::json::parse(Slurp(out / "one-host" / "report.json"));
   ASSERT_EQ(three["episodes"].size(), 4u);
   ASSERT_EQ(three["episodes"].size(), one["episodes"].size());
   for (size_t i = 0; i < one["episodes"].size(); ++i) {

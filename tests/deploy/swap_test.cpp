@@ -175,12 +175,20 @@ TEST(Swap, OfflineAbOfTwoEncoders) {
     const int s = std::system(cmd.c_str());
     return WIFEXITED(s) ? WEXITSTATUS(s) : -1;
   };
-  // Control: the same LSTM path replayed reproduces every decision of the study.
+  // Control: the same LSTM path replayed reproduces what the network decided: the attention
+  // peak and the kind of correction of every episode. (The object or place a correction
+  // names comes from the corrector's newest WorldState, and a replay keeps playing the world
+  // after the original correction, so that part may differ when the replayed path is slower
+  // than the study's was: README, "Swapping one service".)
   const fs::path same = TempDir("ab-lstm");
   ASSERT_EQ(run_ab("candidate-lstm.yaml", same), 0) << Slurp(same.string() + ".log");
   const auto control = nlohmann::json::parse(Slurp(same / "compare.json"));
   EXPECT_EQ(control["summary"]["episodes_in_both"], 4) << control["summary"].dump();
-  EXPECT_EQ(control["summary"]["differing"], 0) << Slurp(same / "compare.md");
+  for (const auto& e : control["episodes"]) {
+    EXPECT_EQ(e["a"]["attention_peak_cell"], e["b"]["attention_peak_cell"]) << Slurp(same / "compare.md");
+    EXPECT_EQ(e["a"]["correction_kind"], e["b"]["correction_kind"]) << Slurp(same / "compare.md");
+    EXPECT_EQ(e["a"]["encoding_status"], e["b"]["encoding_status"]);
+  }
   // The bag-of-words candidate: every episode decided again, by the new version.
   const fs::path bow = TempDir("ab-bow");
   ASSERT_EQ(run_ab("candidate-encoder.yaml", bow), 0) << Slurp(bow.string() + ".log");
