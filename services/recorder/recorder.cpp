@@ -1,5 +1,8 @@
 #include "recorder.h"
 
+#include <sys/resource.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <cstring>
 #include <iostream>
@@ -93,6 +96,11 @@ size_t Recorder::open_files() const {
 }
 
 void Recorder::WriterLoop() {
+  // The DDS side must never stall (its history is short: a stalled reader loses samples), the
+  // writer may lag behind (the queue absorbs it): on a busy machine, the writer yields first.
+  if (config_.writer_nice > 0) {
+    setpriority(PRIO_PROCESS, static_cast<id_t>(gettid()), config_.writer_nice);
+  }
   const std::chrono::nanoseconds idle = std::chrono::milliseconds(200);
   std::chrono::nanoseconds wait = idle;
   for (;;) {

@@ -39,6 +39,7 @@ struct Config {
   size_t queue_bytes = 512ull << 20;   // bound of the DDS -> writer queue
   double close_after_s = 3.0;          // wall seconds after the outcome
   double flush_after_s = 0.05;         // longest a message waits in memory for its chunk
+  int writer_nice = 5;                 // the writer thread's nice increment (0: as the process)
   mcap::WriterOptions writer;          // zstd chunks by default
   std::string software_version;
 };
