@@ -3,12 +3,14 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <iomanip>
 #include <map>
 #include <sstream>
 
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
 
+#include "sim/render/mesh.h"
 #include "tests/sim/render/fixtures.h"
 
 namespace h2r::render {
@@ -292,6 +294,110 @@ TEST_F(RendererTest, InsideOutMeshRendersLikeTheRightOne) {
   ASSERT_TRUE(flipped.problems.empty());
   EXPECT_EQ(right.labels, flipped.labels);
   EXPECT_EQ(right.rgb, flipped.rgb);
+}
+
+// Writes an OBJ of two unit cubes (edge 1), one centred on the origin and one on `offset`.
+void WriteTwoCubes(const std::filesystem::path& path, const Eigen::Vector3d& offset) {
+  std::ofstream out(path);
+  out << std::setprecision(10);
+  for (int c = 0; c < 2; ++c) {
+    const Eigen::Vector3d o = c == 0 ? Eigen::Vector3d::Zero() : offset;
+    for (int i = 0; i < 8; ++i) {
+      out << "v " << o.x() + ((i & 1) ? 0.5 : -0.5) << " " << o.y() + ((i & 2) ? 0.5 : -0.5)
+          << " " << o.z() + ((i & 4) ? 0.5 : -0.5) << "\n";
+    }
+  }
+  for (int c = 0; c < 2; ++c) {
+    const int b = 8 * c;
+    const int faces[6][4] = {{1, 3, 4, 2}, {5, 6, 8, 7}, {1, 2, 6, 5},
+                             {3, 7, 8, 4}, {1, 5, 7, 3}, {2, 4, 8, 6}};
+    for (const auto& f : faces) {
+      out << "f " << b + f[0] << " " << b + f[1] << " " << b + f[2] << " " << b + f[3] << "\n";
+    }
+  }
+}
+
+TEST(MeshChunksTest, ChunksCoverEachPartInOrderWithTheirBounds) {
+  TempAssets assets("h2r-chunk-test");
+  WriteTwoCubes(assets.mesh_dir() / "two.obj", {10, 0, 0});
+  std::string error;
+  std::optional<MeshData> mesh = LoadMesh((assets.mesh_dir() / "two.obj").string(), &error);
+  ASSERT_TRUE(mesh) << error;
+  ASSERT_EQ(mesh->parts.size(), 1u);
+  const auto check_cover = [&](const MeshPart& part) {
+    uint32_t next = part.first_index;
+    for (const MeshChunk& c : part.chunks) {
+      EXPECT_EQ(c.first_index, next);
+      EXPECT_EQ(c.index_count % 3, 0u);
+      EXPECT_GT(c.index_count, 0u);
+      for (uint32_t i = c.first_index; i < c.first_index + c.index_count; ++i) {
+        const float* p = &mesh->vertices[6 * static_cast<size_t>(mesh->indices[i])];
+        for (int k = 0; k < 3; ++k) {
+          EXPECT_GE(p[k], c.min[k]);
+          EXPECT_LE(p[k], c.max[k]);
+        }
+      }
+      next += c.index_count;
+    }
+    EXPECT_EQ(next, part.first_index + part.index_count);
+  };
+  // By default the two small cubes (12 triangles each) share one chunk...
+  check_cover(mesh->parts[0]);
+  EXPECT_EQ(mesh->parts[0].chunks.size(), 1u);
+  // ...split where one piece ends when chunks may be small, and at max_triangles.
+  SplitIntoChunks(&*mesh, 1, 1024);
+  check_cover(mesh->parts[0]);
+  ASSERT_EQ(mesh->parts[0].chunks.size(), 2u);
+  EXPECT_NEAR(mesh->parts[0].chunks[0].max[0], 0.5f, 1e-6f);
+  EXPECT_NEAR(mesh->parts[0].chunks[1].min[0], 9.5f, 1e-6f);
+  SplitIntoChunks(&*mesh, 1, 5);
+  check_cover(mesh->parts[0]);
+  EXPECT_EQ(mesh->parts[0].chunks.size(), 6u);  // 12 = 5 + 5 + 2 per cube
+}
+
+// Pieces of a mesh outside the view are skipped: that changes no pixel, and a piece that
+// reaches into the image from outside it is still drawn.
+TEST_F(RendererTest, SkippingPiecesOutsideTheViewChangesNoPixel) {
+  const Camera camera = LookAt({0.5, -0.6, 1.7}, {0.5, 0.0, 0.75}, IntrinsicsFromFov(320, 240, 1.0));
+  // Where the ray through the left edge of the image (row 120) meets z = 0.80.
+  const Eigen::Isometry3d world_from_camera = WorldFromCamera(camera);
+  const CameraIntrinsics& k = camera.intrinsics;
+  const Eigen::Vector3d ray =
+      world_from_camera.linear() * Eigen::Vector3d((0.0 - k.cx) / k.fx, (120.0 - k.cy) / k.fy, 1);
+  const Eigen::Vector3d eye = world_from_camera.translation();
+  const Eigen::Vector3d edge = eye + ray * ((0.80 - eye.z()) / ray.z());
+  const Eigen::Vector3d centre(0.5, 0.0, 0.80);
+  constexpr double kSize = 0.1;
+  WriteTwoCubes(assets_.mesh_dir() / "edge_pair.obj", (edge - centre) / kSize);
+  WriteTwoCubes(assets_.mesh_dir() / "far_pair.obj", {1000, 0, 0});
+  const Rgba color{0.3f, 0.6f, 0.2f, 1.0f};
+  WorldState separate, one_mesh, far_piece;
+  for (WorldState* w : {&separate, &one_mesh, &far_piece}) w->bodies.push_back(Table(1));
+  separate.bodies.push_back(Body("a", "cube.obj", {kSize, kSize, kSize},
+                                 {centre.x(), centre.y(), centre.z()}, 4, color));
+  separate.bodies.push_back(Body("b", "cube.obj", {kSize, kSize, kSize},
+                                 {edge.x(), edge.y(), edge.z()}, 4, color));
+  one_mesh.bodies.push_back(Body("ab", "edge_pair.obj", {kSize, kSize, kSize},
+                                 {centre.x(), centre.y(), centre.z()}, 4, color));
+  far_piece.bodies.push_back(Body("a", "far_pair.obj", {kSize, kSize, kSize},
+                                  {centre.x(), centre.y(), centre.z()}, 4, color));
+  const Frame a = renderer_->Render(separate, camera);
+  const Frame b = renderer_->Render(one_mesh, camera);
+  ASSERT_FALSE(a.empty());
+  ASSERT_TRUE(b.problems.empty());
+  // The second cube straddles the left edge: some of it is in column 0.
+  int in_first_column = 0;
+  for (int v = 0; v < a.height; ++v) in_first_column += a.labels[static_cast<size_t>(v) * a.width] == 4;
+  EXPECT_GT(in_first_column, 3);
+  EXPECT_EQ(a.labels, b.labels);
+  EXPECT_EQ(a.rgb, b.rgb);
+  // A piece far outside every view: the same pixels as the cube alone.
+  separate.bodies.pop_back();
+  const Frame alone = renderer_->Render(separate, camera);
+  const Frame with_far = renderer_->Render(far_piece, camera);
+  ASSERT_TRUE(with_far.problems.empty());
+  EXPECT_EQ(alone.labels, with_far.labels);
+  EXPECT_EQ(alone.rgb, with_far.rgb);
 }
 
 TEST_F(RendererTest, FrameTakesTheCameraSize) {
