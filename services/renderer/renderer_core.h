@@ -4,6 +4,9 @@
 // Reads:  WorldState, EpisodeOutcome (forget a finished episode).
 // Writes: CameraImage (robot camera, and the observer camera when asked),
 //         SegmentationImage (per-pixel labels of the robot camera: scoring and training only).
+// The simulator reads the robot camera's CameraImage stamps to stay at most a couple of frames
+// ahead of this renderer (SimulatorCore flow control), so at the default rate no frame time
+// passes without a world state and skipped() stays 0; it counts what is skipped regardless.
 #pragma once
 
 #include <map>

@@ -48,7 +48,8 @@ int RunOffline(const std::string& scenario, const std::string& mistake, uint64_t
 
 int main(int argc, char** argv) {
   CLI::App app{"h2r-simulator: the ODE world, the arm, the task and its mistakes.\n"
-               "Reads EpisodeRequest, Reminder, CorrectionCommand; writes WorldState, "
+               "Reads EpisodeRequest, Reminder, CorrectionCommand, and CameraImage and "
+               "ServiceHeartbeat (to keep in step with a live renderer); writes WorldState, "
                "EpisodeStatus, EpisodeOutcome."};
   bus::CommonFlags flags;
   bus::AddCommonFlags(app, flags);
