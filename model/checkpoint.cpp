@@ -20,7 +20,8 @@ std::vector<std::pair<const char*, int Architecture::*>> ArchFields() {
           {"input_height", &Architecture::input_height},
           {"input_width", &Architecture::input_width},
           {"conv1_channels", &Architecture::conv1_channels},
-          {"conv2_channels", &Architecture::conv2_channels}};
+          {"conv2_channels", &Architecture::conv2_channels},
+          {"conv1_stride", &Architecture::conv1_stride}};
 }
 
 class Writer {
@@ -141,8 +142,8 @@ bool ParseCheckpoint(const std::string& b, const std::string& source, Checkpoint
   uint64_t payload_size = 0;
   head.Get(&version);
   head.Get(&payload_size);
-  if (version != kCheckpointVersion) {
-    return fail("field \"format_version\": expected " + std::to_string(kCheckpointVersion) +
+  if (version != kCheckpointVersion && version != 1) {
+    return fail("field \"format_version\": expected 1 or " + std::to_string(kCheckpointVersion) +
                 ", found " + std::to_string(version));
   }
   if (payload_size != b.size() - 28) {
@@ -166,7 +167,8 @@ bool ParseCheckpoint(const std::string& b, const std::string& source, Checkpoint
   Checkpoint c;
   uint32_t n = 0;
   if (!r.Get(&n)) return truncated("hyper-parameters");
-  const auto fields = ArchFields();
+  auto fields = ArchFields();
+  if (version == 1) fields.pop_back();  // version 1 had no conv1_stride (always 1)
   if (n != fields.size()) {
     return fail("field \"hyper_parameter_count\": expected " + std::to_string(fields.size()) +
                 ", found " + std::to_string(n));

@@ -21,7 +21,8 @@
 
 namespace h2r::model {
 
-inline constexpr uint32_t kCheckpointVersion = 1;
+// Written: 2 (added conv1_stride). Read: 1 and 2 (a version 1 file has conv1_stride 1).
+inline constexpr uint32_t kCheckpointVersion = 2;
 
 struct Checkpoint {
   Architecture arch;

@@ -49,11 +49,13 @@ std::string Architecture::Validate() const {
   if (embed_dim < 1 || embed_dim > 4096) return "embed_dim must be in [1, 4096]";
   if (hidden_dim < 1 || hidden_dim > 4096) return "hidden_dim must be in [1, 4096]";
   if (attention_dim < 1 || attention_dim > 4096) return "attention_dim must be in [1, 4096]";
-  if (input_height < 8 || input_height % 8 != 0 || input_height > 1024) {
-    return "input_height must be a positive multiple of 8 up to 1024";
+  if (conv1_stride != 1 && conv1_stride != 2) return "conv1_stride must be 1 or 2";
+  const int cell = 8 * conv1_stride;
+  if (input_height < cell || input_height % cell != 0 || input_height > 1024) {
+    return "input_height must be a positive multiple of " + std::to_string(cell) + " up to 1024";
   }
-  if (input_width < 8 || input_width % 8 != 0 || input_width > 1024) {
-    return "input_width must be a positive multiple of 8 up to 1024";
+  if (input_width < cell || input_width % cell != 0 || input_width > 1024) {
+    return "input_width must be a positive multiple of " + std::to_string(cell) + " up to 1024";
   }
   if (conv1_channels < 1 || conv1_channels > 1024) return "conv1_channels must be in [1, 1024]";
   if (conv2_channels < 1 || conv2_channels > 1024) return "conv2_channels must be in [1, 1024]";
@@ -61,13 +63,16 @@ std::string Architecture::Validate() const {
 }
 
 static ConvShape Conv1Shape(const Architecture& a) {
-  return {a.input_height, a.input_width, 3, 3, 1, a.conv1_channels};
+  return {a.input_height, a.input_width, 3, 3, a.conv1_stride, a.conv1_channels};
 }
+// conv1's output size, the pooling input.
+static int Conv1OutH(const Architecture& a) { return a.input_height / a.conv1_stride; }
+static int Conv1OutW(const Architecture& a) { return a.input_width / a.conv1_stride; }
 static ConvShape Conv2Shape(const Architecture& a) {
-  return {a.input_height / 2, a.input_width / 2, a.conv1_channels, 3, 2, a.conv2_channels};
+  return {Conv1OutH(a) / 2, Conv1OutW(a) / 2, a.conv1_channels, 3, 2, a.conv2_channels};
 }
 static ConvShape Conv3Shape(const Architecture& a) {
-  return {a.input_height / 4, a.input_width / 4, a.conv2_channels, 3, 2, a.hidden_dim};
+  return {Conv1OutH(a) / 4, Conv1OutW(a) / 4, a.conv2_channels, 3, 2, a.hidden_dim};
 }
 
 // ---- Params -------------------------------------------------------------------------------------
@@ -237,7 +242,7 @@ void ImageForward(const Architecture& arch, const Params<T>& p, const Mat<T>& im
   c->x0 = image;
   ConvForward(Conv1Shape(arch), c->x0, p.conv1_w, p.conv1_b, &c->col1, &c->y1);
   ReluForward(&c->y1);
-  MaxPoolForward(arch.input_height, arch.input_width, c->y1, &c->p1, &c->am1);
+  MaxPoolForward(Conv1OutH(arch), Conv1OutW(arch), c->y1, &c->p1, &c->am1);
   ConvForward(Conv2Shape(arch), c->p1, p.conv2_w, p.conv2_b, &c->col2, &c->y2);
   ReluForward(&c->y2);
   ConvForward(Conv3Shape(arch), c->y2, p.conv3_w, p.conv3_b, &c->col3, &c->y3);
@@ -351,7 +356,7 @@ double Backward(const Architecture& arch, const Params<T>& p, const TextCache<T>
   ConvBackward(Conv3Shape(arch), image.col3, p.conv3_w, dy3, &g->conv3_w, &g->conv3_b, &dy2);
   ReluBackward(image.y2, &dy2);
   ConvBackward(Conv2Shape(arch), image.col2, p.conv2_w, dy2, &g->conv2_w, &g->conv2_b, &dp1);
-  MaxPoolBackward(arch.input_height, arch.input_width, image.am1, dp1, &dy1);
+  MaxPoolBackward(Conv1OutH(arch), Conv1OutW(arch), image.am1, dp1, &dy1);
   ReluBackward(image.y1, &dy1);
   ConvBackward<T>(Conv1Shape(arch), image.col1, p.conv1_w, dy1, &g->conv1_w, &g->conv1_b,
                   nullptr);

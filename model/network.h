@@ -37,8 +37,9 @@ std::string ArgumentName(int arg);
 
 // ---- Architecture --------------------------------------------------------------------------
 // Hyper-parameters; stored in every checkpoint. The CNN is fixed in shape:
-//   conv1 3x3/1 (3 -> conv1_channels) ReLU, maxpool 2x2 -> conv2 3x3/2 (-> conv2_channels) ReLU
-//   -> conv3 3x3/2 (-> hidden_dim) ReLU, so the grid is (input_height/8) x (input_width/8).
+//   conv1 3x3/s (3 -> conv1_channels) ReLU, maxpool 2x2 -> conv2 3x3/2 (-> conv2_channels) ReLU
+//   -> conv3 3x3/2 (-> hidden_dim) ReLU, so the grid is (input_height/8s) x (input_width/8s)
+//   for conv1 stride s (1 or 2: a stride of 2 reads a twice finer image at the same cost).
 struct Architecture {
   int vocab_size = 0;
   int embed_dim = 32;
@@ -48,9 +49,10 @@ struct Architecture {
   int input_width = 64;
   int conv1_channels = 16;
   int conv2_channels = 32;
+  int conv1_stride = 1;
 
-  int GridRows() const { return input_height / 8; }
-  int GridCols() const { return input_width / 8; }
+  int GridRows() const { return input_height / (8 * conv1_stride); }
+  int GridCols() const { return input_width / (8 * conv1_stride); }
   int GridCells() const { return GridRows() * GridCols(); }
   // Empty when valid, else the first problem ("input_height must be a positive multiple of 8").
   std::string Validate() const;

@@ -142,7 +142,7 @@ TEST(Checkpoint, RefusesCorruptionWithTheField) {
   bad = bytes;
   bad[8] = 7;
   EXPECT_FALSE(ParseCheckpoint(bad, "m.h2r", &out, nullptr, &error));
-  EXPECT_NE(error.find("field \"format_version\": expected 1, found 7"), std::string::npos)
+  EXPECT_NE(error.find("field \"format_version\": expected 1 or 2, found 7"), std::string::npos)
       << error;
   // Not a model at all, and a truncated one.
   EXPECT_FALSE(ParseCheckpoint("hello world, this is text", "x", &out, nullptr, &error));
@@ -200,7 +200,7 @@ TEST(ModelApi, EncodeFeaturesFuseShapesAndStatuses) {
   RegionFeatures wrong = f;
   wrong.dim = 3;
   EXPECT_EQ(model->Fuse(e, wrong).status, Status::kUpstreamError);
-  EXPECT_EQ(model->Version().rfind("h2r-at-v1-", 0), 0u);
+  EXPECT_EQ(model->Version().rfind("h2r-at-v" + std::to_string(kCheckpointVersion) + "-", 0), 0u);
 }
 
 std::vector<LabelledFrame> Frames(const std::vector<Sample>& samples, const std::string& split) {

@@ -51,8 +51,8 @@ double FullLoss(const Architecture& a, const Params<T>& p, const std::vector<int
   return Loss(fc, y, w);
 }
 
-TEST(NetworkGradient, EndToEndTinyModel) {
-  const Architecture a = Tiny();
+// Every tensor's analytic gradient against central differences, end to end.
+void ExpectEndToEndGradients(const Architecture& a) {
   ASSERT_EQ(a.Validate(), "");
   Params<double> p;
   p.Init(a, 11);
@@ -70,6 +70,7 @@ TEST(NetworkGradient, EndToEndTinyModel) {
   y.mistake = 3;
   y.kind = 4;
   y.argument = 7;
+  ASSERT_EQ(a.GridCells(), 4);
   y.focus = {0.5f, 0.0f, 0.5f, 0.0f};  // 2x2 grid
   const LossWeights w;
   // Analytic gradients.
@@ -91,6 +92,17 @@ TEST(NetworkGradient, EndToEndTinyModel) {
     testing::ExpectGradientMatches(std::string("network.") + name, &m, *grads[i++].second,
                                    [&] { return FullLoss(a, p, ids, image, y, w); });
   });
+}
+
+TEST(NetworkGradient, EndToEndTinyModel) { ExpectEndToEndGradients(Tiny()); }
+
+// conv1 with stride 2 on a twice larger image: the same 2x2 grid.
+TEST(NetworkGradient, EndToEndTinyModelConv1Stride2) {
+  Architecture a = Tiny();
+  a.conv1_stride = 2;
+  a.input_height = 32;
+  a.input_width = 32;
+  ExpectEndToEndGradients(a);
 }
 
 TEST(NetworkGradient, DropoutMaskIsPartOfTheGradient) {
@@ -202,6 +214,13 @@ TEST(Network, ValidateRejectsBadArchitecture) {
   Architecture a = Tiny();
   a.input_height = 20;
   EXPECT_NE(a.Validate().find("input_height"), std::string::npos);
+  a = Tiny();
+  a.conv1_stride = 3;
+  EXPECT_NE(a.Validate().find("conv1_stride"), std::string::npos);
+  a = Tiny();
+  a.conv1_stride = 2;  // cells of 16 pixels
+  a.input_height = 24;
+  EXPECT_NE(a.Validate().find("multiple of 16"), std::string::npos);
 }
 
 }  // namespace
