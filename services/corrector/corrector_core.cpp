@@ -28,6 +28,28 @@ double AttentionMass(const std::vector<float>& attention, uint32_t cols, uint32_
   return mass;
 }
 
+void CorrectorCore::OnWorld(const WorldState& world) {
+  auto& states = worlds_[world.episode_id];
+  // A state older than the newest starts the episode's history afresh (a restarted episode).
+  if (!states.empty() && world.sim_time_ns < states.back().sim_time_ns) states.clear();
+  states.push_back(world);
+  while (states.size() > 1 && states.front().sim_time_ns < world.sim_time_ns - kHistoryNs) {
+    states.pop_front();
+  }
+}
+
+const WorldState* CorrectorCore::WorldAt(const std::string& episode_id,
+                                         int64_t sim_time_ns) const {
+  const auto it = worlds_.find(episode_id);
+  if (it == worlds_.end() || it->second.empty()) return nullptr;
+  const auto& states = it->second;
+  const WorldState* best = &states.front();
+  for (const WorldState& w : states) {
+    if (w.sim_time_ns <= sim_time_ns) best = &w;
+  }
+  return best;
+}
+
 CorrectionCommand CorrectorCore::Decide(const AttentionMap& m) const {
   CorrectionCommand cmd;
   cmd.episode_id = m.episode_id;
@@ -46,9 +68,9 @@ CorrectionCommand CorrectorCore::Decide(const AttentionMap& m) const {
   if (m.status != Status::kOk) {
     return hold(m.status, m.status_detail.empty() ? std::string(Name(m.status)) : m.status_detail);
   }
-  const auto wit = worlds_.find(m.episode_id);
-  if (wit == worlds_.end()) return hold(Status::kUpstreamError, "no world state for the episode");
-  const WorldState& world = wit->second;
+  const WorldState* seen = WorldAt(m.episode_id, m.image_sim_time_ns);
+  if (seen == nullptr) return hold(Status::kUpstreamError, "no world state for the episode");
+  const WorldState& world = *seen;
 
   // What the robot perceives, and where each thing lies under the attention.
   std::string current_category;

@@ -4,10 +4,13 @@
 // P(target | attention); the arg max is chosen. A reminder the robot could not use, or an
 // answer it is not sure of, gives a safe hold instead: nothing risky moves the robot.
 //
-// Reads:  AttentionMap, WorldState (the newest per episode), EpisodeOutcome (forget it).
+// Reads:  AttentionMap, WorldState (the last seconds per episode: the candidates come from the
+//         state at the attended frame's time, so that a replay, which plays the world on past
+//         the original correction, names the same objects), EpisodeOutcome (forget it).
 // Writes: CorrectionCommand (the choice, its probability, the ranked alternatives).
 #pragma once
 
+#include <deque>
 #include <map>
 #include <string>
 
@@ -25,14 +28,21 @@ class CorrectorCore final {
   explicit CorrectorCore(std::string served_by, Config config = {})
       : served_by_(std::move(served_by)), config_(config) {}
 
-  void OnWorld(const WorldState& world) { worlds_[world.episode_id] = world; }
+  // Keeps the states of the last kHistoryNs of sim time per episode.
+  void OnWorld(const WorldState& world);
   void Forget(const std::string& episode_id) { worlds_.erase(episode_id); }
   CorrectionCommand Decide(const AttentionMap& attention) const;
 
+  static constexpr int64_t kHistoryNs = 2'000'000'000;
+
  private:
+  // The newest state at or before `sim_time_ns` (the oldest kept if all are later); null if
+  // the episode has none.
+  const WorldState* WorldAt(const std::string& episode_id, int64_t sim_time_ns) const;
+
   std::string served_by_;
   Config config_;
-  std::map<std::string, WorldState> worlds_;
+  std::map<std::string, std::deque<WorldState>> worlds_;  // by episode, in sim-time order
 };
 
 // The share of `attention` (row-major grid over the frame of `camera`) that falls on the
