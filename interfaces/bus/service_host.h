@@ -62,6 +62,8 @@ class ServiceHost final {
   Bus& bus() { return *bus_; }
   CycloneBus& cyclone() { return *bus_; }
   const std::string& instance() const { return instance_; }
+  // Names this instance in its heartbeats (default "<service>@<host>:<pid>"); call before Run.
+  void set_instance(std::string instance) { instance_ = std::move(instance); }
   const std::string& service() const { return service_; }
   bool stopping() const { return shutdown_.requested(); }
 

@@ -96,7 +96,9 @@ int main(int argc, char** argv) {
     std::cerr << "h2r-simulator: " << error << "\n";
     return bus::kExitFailure;
   }
-  config.simulator_id = id.empty() ? host->instance() : id;
+  // The study hands episodes to simulators by the instance name their heartbeats carry.
+  if (!id.empty()) host->set_instance(id);
+  config.simulator_id = host->instance();
   simulator::SimulatorCore core(config);
   bus::Bus& bus = host->bus();
   bus.Advertise<WorldState>();
