@@ -48,6 +48,18 @@ Encoding Model::Encode(std::string_view text) const {
   e.tokens = std::move(mapped.tokens);
   e.ids = std::move(mapped.ids);
   e.unknown_words = std::move(mapped.unknown);
+  // A thing the robot has no word for: the reminder is about something it cannot find, and
+  // guessing would move it on a misunderstanding.
+  if (lexicon_ != nullptr) {
+    for (const TokenMapping& u : e.unknown_words) {
+      if (u.mapped_to == checkpoint_.vocab.Words()[Vocabulary::kUnk] &&
+          lexicon_->NamesAnArtifact(u.word)) {
+        e.status = Status::kLowConfidence;
+        e.detail = "the reminder names \"" + u.word + "\", a thing I have no word for";
+        return e;
+      }
+    }
+  }
   TextCache<float> cache;
   TextForward(checkpoint_.arch, checkpoint_.params, e.ids, &cache);
   e.question.assign(cache.question.data(), cache.question.data() + cache.question.size());

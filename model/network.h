@@ -45,11 +45,11 @@ struct Architecture {
   int embed_dim = 32;
   int hidden_dim = 64;  // LSTM state size = region feature size D
   int attention_dim = 64;
-  int input_height = 64;
-  int input_width = 64;
+  int input_height = 128;  // the frame is box-filtered to this size (320x240 -> 128x128)
+  int input_width = 128;
   int conv1_channels = 16;
   int conv2_channels = 32;
-  int conv1_stride = 1;
+  int conv1_stride = 2;
 
   int GridRows() const { return input_height / (8 * conv1_stride); }
   int GridCols() const { return input_width / (8 * conv1_stride); }

@@ -444,6 +444,41 @@ std::vector<std::string> Lexicon::Hypernyms(std::string_view word) const {
   return out;
 }
 
+bool Lexicon::NamesAnArtifact(std::string_view word) const {
+  const Part* nouns = nullptr;
+  for (const Part& p : parts_) {
+    if (p.pos == 'n') nouns = &p;
+  }
+  if (nouns == nullptr) return false;
+  // The most frequent noun sense of the word or of its first base form ("teapots" -> teapot),
+  // then up its hypernym synsets, breadth first.
+  std::vector<std::string> forms = {std::string(word)};
+  for (auto& b : BaseForms(word)) forms.push_back(std::move(b));
+  std::vector<uint64_t> level;
+  for (const std::string& f : forms) {
+    const auto senses = SynsetOffsets(*nouns, f);
+    if (!senses.empty()) {
+      level.push_back(senses.front());
+      break;
+    }
+  }
+  std::unordered_set<uint64_t> seen(level.begin(), level.end());
+  for (int depth = 0; depth < 16 && !level.empty(); ++depth) {
+    std::vector<uint64_t> next;
+    for (uint64_t off : level) {
+      const SynsetRecord r = ParseSynset(SynsetLine(*nouns, off));
+      for (const std::string& w : r.words) {
+        if (w == "artifact" || w == "artefact") return true;
+      }
+      for (const auto& [pos, hoff] : r.hypernyms) {
+        if (pos == 'n' && seen.insert(hoff).second) next.push_back(hoff);
+      }
+    }
+    level = std::move(next);
+  }
+  return false;
+}
+
 bool Lexicon::InWordNet(std::string_view word) const {
   for (const Part& p : parts_) {
     if (!SynsetOffsets(p, word).empty()) return true;

@@ -75,6 +75,9 @@ class Lexicon final {
   std::vector<std::string> Synonyms(std::string_view word) const;
   // Members of the direct hypernym synsets of the word's senses ("tumbler" -> "glass").
   std::vector<std::string> Hypernyms(std::string_view word) const;
+  // True when the most frequent noun sense of the word (or of a base form) lies under
+  // WordNet's "artifact": a man-made thing ("teapot" -> pot -> vessel -> ... -> artifact).
+  bool NamesAnArtifact(std::string_view word) const;
   // True when WordNet has the exact lemma (content words; not "and", "the").
   bool InWordNet(std::string_view word) const;
   bool HasDictionary() const { return !dictionary_.empty(); }

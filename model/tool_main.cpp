@@ -37,8 +37,8 @@ int main(int argc, char** argv) {
   train->add_option("--attention-dim", to.arch.attention_dim, "attention layer size");
   train->add_option("--conv1", to.arch.conv1_channels, "conv1 channels");
   train->add_option("--conv2", to.arch.conv2_channels, "conv2 channels");
-  train->add_option("--input", to.arch.input_height, "network input size (square)")
-      ->each([&](const std::string&) { to.arch.input_width = to.arch.input_height; });
+  int input_size = to.arch.input_height;
+  train->add_option("--input", input_size, "network input size (square)");
   train->add_option("--conv1-stride", to.arch.conv1_stride, "conv1 stride (1 or 2)");
   auto* eval = app.add_subcommand("eval", "score a model on a dataset split");
   eval->add_option("--model", model_path, "model file")->required();
@@ -69,6 +69,9 @@ int main(int argc, char** argv) {
     std::cerr << "wrote " << w->Count() << " samples to " << out_dir << "\n";
     return 0;
   }
-  if (train->parsed()) return TrainMain(data, model_path, to, std::cout, std::cerr);
+  if (train->parsed()) {
+    to.arch.input_height = to.arch.input_width = input_size;
+    return TrainMain(data, model_path, to, std::cout, std::cerr);
+  }
   return EvalMain(model_path, data, split, std::cout, std::cerr);
 }

@@ -98,6 +98,7 @@ Checkpoint TinyCheckpoint() {
   c.arch.attention_dim = 6;
   c.arch.input_height = 16;
   c.arch.input_width = 24;
+  c.arch.conv1_stride = 1;
   c.arch.conv1_channels = 3;
   c.arch.conv2_channels = 4;
   c.params.Init(c.arch, 3);

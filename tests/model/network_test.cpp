@@ -20,6 +20,7 @@ Architecture Tiny() {
   a.attention_dim = 5;
   a.input_height = 16;
   a.input_width = 16;
+  a.conv1_stride = 1;
   a.conv1_channels = 2;
   a.conv2_channels = 3;
   return a;
