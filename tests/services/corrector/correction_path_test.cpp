@@ -1,0 +1,179 @@
+// The correction path on the default model, in process: encoder core -> fusion core ->
+// corrector core, on a real simulated and rendered kitchen scene at its alert moment.
+// A reminder the robot cannot use must never move it: every bad kind ends in a hold whose
+// status and reason say why; a good reminder must end in a correction (so the holds below are
+// not what the path always does).
+#include <gtest/gtest.h>
+
+#include <memory>
+#include <string>
+
+#include "corrector_core.h"
+#include "encoder_core.h"
+#include "fusion_core.h"
+#include "model/model.h"
+#include "renderer_core.h"
+#include "sim/assets.h"
+#include "sim/episode.h"
+#include "sim/render/camera.h"
+#include "sim/render/renderer.h"
+
+namespace h2r {
+namespace {
+
+struct Scene {
+  WorldState world;
+  CameraImage image;
+};
+
+// The world and robot-camera frame 0.5 s after the mistake shows.
+Scene AlertScene(Scenario scenario, Mistake mistake, uint64_t seed) {
+  sim::EpisodeConfig cfg;
+  cfg.scenario = scenario;
+  cfg.mistake = mistake;
+  cfg.seed = seed;
+  sim::Episode ep(cfg);
+  double visible = -1;
+  int steps = 0;
+  while (!ep.done()) {
+    ep.Step();
+    if (++steps % 10) continue;
+    const WorldState w = ep.State();
+    if (visible < 0 && sim::MistakeVisible(ep.layout(), w)) visible = ep.sim_time_s();
+    if (visible >= 0 && ep.sim_time_s() >= visible + 0.5) {
+      std::string error;
+      auto renderer = render::Renderer::Create(320, 240, sim::AssetDir(), &error);
+      EXPECT_NE(renderer, nullptr) << error;
+      if (!renderer) return {};
+      const render::Frame frame = renderer->Render(w, render::RobotCamera(scenario, seed));
+      Scene s;
+      s.world = w;
+      s.image = renderer::RendererCore(renderer::Config{}).MakeImage(w, frame, "robot");
+      return s;
+    }
+  }
+  ADD_FAILURE() << "the mistake never showed";
+  return {};
+}
+
+class CorrectionPath : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    std::string error;
+    model_ = model::Model::Load(std::string(H2R_SOURCE_DIR) + "/model/default/h2r-at.ckpt",
+                                &error)
+                 .release();
+    ASSERT_NE(model_, nullptr) << error;
+    scene_ = new Scene(AlertScene(Scenario::kKitchen, Mistake::kWrongRegion, 11));
+  }
+  static void TearDownTestSuite() {
+    delete model_;
+    delete scene_;
+  }
+
+  struct Result {
+    ReminderEncoding encoding;
+    AttentionMap attention;
+    CorrectionCommand command;
+  };
+
+  // One reminder through the three cores, as the services chain them.
+  Result Run(const std::string& text) {
+    encoder::EncoderCore enc(model_, "h2r-language-encoder@test");
+    fusion::FusionCore fus(model_, "h2r-attention-fusion@test");
+    corrector::CorrectorCore cor("h2r-corrector@test");
+    const std::string id = "path-" + std::to_string(++episodes_);
+    WorldState w = scene_->world;
+    w.episode_id = id;
+    CameraImage img = scene_->image;
+    img.episode_id = id;
+    cor.OnWorld(w);
+    fus.OnImage(img);
+    Reminder r;
+    r.episode_id = id;
+    r.sim_time_ns = w.sim_time_ns;
+    r.participant = "p001";
+    r.text = text;
+    r.published_wall_ns = WallNowNs();
+    Result out;
+    out.encoding = enc.Encode(r);
+    auto map = fus.OnEncoding(out.encoding, WallNowNs());
+    EXPECT_TRUE(map.has_value()) << "the alert's frame is there, so fusion answers at once";
+    if (!map) return out;
+    out.attention = *map;
+    out.command = cor.Decide(out.attention);
+    return out;
+  }
+
+  // The reminder is refused with `status`, and nothing downstream moves the robot.
+  void ExpectRefused(const std::string& text, Status status) {
+    SCOPED_TRACE(text.size() > 60 ? text.substr(0, 60) + "..." : text);
+    const Result r = Run(text);
+    EXPECT_EQ(r.encoding.status, status) << Name(r.encoding.status) << ": " << r.encoding.status_detail;
+    EXPECT_FALSE(r.encoding.status_detail.empty());
+    EXPECT_TRUE(r.encoding.question.empty());
+    EXPECT_EQ(r.attention.status, status);
+    EXPECT_EQ(r.command.status, status);
+    EXPECT_EQ(r.command.choice.kind, CorrectionKind::kHold);
+    EXPECT_FALSE(r.command.reason.empty());
+    EXPECT_EQ(r.command.probability, 0.0);
+  }
+
+  static inline model::Model* model_ = nullptr;
+  static inline Scene* scene_ = nullptr;
+  int episodes_ = 0;
+};
+
+TEST_F(CorrectionPath, GoodReminderCorrectsTheRobot) {
+  const Result r = Run("not that cup, take the other one");
+  EXPECT_EQ(r.encoding.status, Status::kOk);
+  EXPECT_EQ(r.attention.status, Status::kOk);
+  EXPECT_EQ(r.command.status, Status::kOk) << r.command.reason;
+  EXPECT_NE(r.command.choice.kind, CorrectionKind::kHold);
+  EXPECT_GT(r.command.probability, 0.25);
+}
+
+TEST_F(CorrectionPath, EmptyReminderHolds) {
+  ExpectRefused("", Status::kEmpty);
+  ExpectRefused(" \t\n  ", Status::kEmpty);
+}
+
+TEST_F(CorrectionPath, NoiseHolds) {
+  ExpectRefused("!!! ??? 123 ...", Status::kNoise);
+  ExpectRefused("asdfgh qwrtzp xkcdvb jjjkkl", Status::kNoise);
+}
+
+TEST_F(CorrectionPath, MegabyteReminderHolds) {
+  ExpectRefused(std::string(1 << 20, 'a'), Status::kTooLong);
+  std::string words;
+  while (words.size() < (1u << 20)) words += "no no the other cup ";
+  ExpectRefused(words, Status::kTooLong);
+}
+
+TEST_F(CorrectionPath, InvalidUtf8Holds) {
+  ExpectRefused("take the \xff\xfe cup", Status::kInvalidUtf8);
+  ExpectRefused("the other one \xc3", Status::kInvalidUtf8);  // truncated sequence
+}
+
+TEST_F(CorrectionPath, AnotherLanguageHolds) {
+  ExpectRefused("Нет, возьми другую чашку", Status::kForeignLanguage);
+  ExpectRefused("nein, nimm bitte die andere Tasse dort", Status::kForeignLanguage);
+}
+
+// An object the scene does not hold (and the robot has no word for): the robot must not act
+// on a guess; it holds and says which words it did not know.
+TEST_F(CorrectionPath, ObjectNotInTheSceneHolds) {
+  const Result r = Run("no, bring me the teapot instead");
+  EXPECT_EQ(r.encoding.status, Status::kLowConfidence) << r.encoding.status_detail;
+  bool listed = false;
+  for (const auto& u : r.encoding.unknown_words) listed = listed || u.word == "teapot";
+  EXPECT_TRUE(listed) << "the unknown word is reported with what it was mapped to";
+  EXPECT_EQ(r.command.choice.kind, CorrectionKind::kHold) << Describe(r.command.choice);
+  EXPECT_NE(r.command.reason.find("teapot"), std::string::npos) << r.command.reason;
+  // A thing the model was not trained on but that is no object (a verb) is not refused.
+  const Result v = Run("no no, don't shove it, lift the cup");
+  EXPECT_EQ(v.encoding.status, Status::kOk) << v.encoding.status_detail;
+}
+
+}  // namespace
+}  // namespace h2r
