@@ -126,7 +126,7 @@ struct SampleLabels {
 
 struct LossWeights {
   double mistake = 1.0, kind = 1.0, argument = 1.0;
-  double attention2 = 1.0, attention1 = 0.3;
+  double attention2 = 3.0, attention1 = 0.3;  // attention2 1 -> 3: held-out attention 0.929 -> 0.945
 };
 
 template <typename T>
