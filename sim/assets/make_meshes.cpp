@@ -136,7 +136,6 @@ Mesh Capsule(const Vector3d& a, const Vector3d& b, double r, int n = 20, int rin
   return m;
 }
 
-Mesh Sphere(const Vector3d& c, double r) { return Capsule(c, c, r); }
 
 // A spur gear: tips at `radius`, roots at radius - depth, `teeth` teeth of which
 // `missing` consecutive ones are ground off; thickness along z, centred.
