@@ -1,6 +1,7 @@
 #include "sim/offline.h"
 
 #include <chrono>
+#include <algorithm>
 #include <cmath>
 
 namespace h2r::sim {
@@ -41,6 +42,22 @@ OfflineResult RunOffline(const EpisodeConfig& config, bool oracle_correction,
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   r.real_time_factor = r.wall_time_s > 0 ? r.sim_time_s / r.wall_time_s : 0;
   return r;
+}
+
+std::optional<WorldState> StateAfterMistake(const EpisodeConfig& config, double reaction_s,
+                                            double check_period_s) {
+  Episode episode(config);
+  const int64_t check_every =
+      std::max<int64_t>(1, std::llround(check_period_s / config.physics_dt_s));
+  double visible = -1;
+  for (int64_t tick = 1; !episode.done(); ++tick) {
+    episode.Step();
+    if (tick % check_every) continue;
+    WorldState w = episode.State();
+    if (visible < 0 && MistakeVisible(episode.layout(), w)) visible = episode.sim_time_s();
+    if (visible >= 0 && episode.sim_time_s() >= visible + reaction_s) return w;
+  }
+  return std::nullopt;
 }
 
 }  // namespace h2r::sim

@@ -2,6 +2,7 @@
 // --offline mode and the benchmark.
 #pragma once
 
+#include <optional>
 #include <string>
 
 #include "sim/episode.h"
@@ -30,5 +31,11 @@ inline constexpr double kOracleReactionTimeS = 0.5;
 // MistakeVisible is polled every `check_period_s` of sim time.
 OfflineResult RunOffline(const EpisodeConfig& config, bool oracle_correction,
                          double check_period_s = 0.01);
+
+// The world `reaction_s` of sim time after the mistake of `config` first shows (polled every
+// `check_period_s`, as a person watching), with the arm still under its own plan; nullopt if
+// the episode ends before that (the mistake never showed).
+std::optional<WorldState> StateAfterMistake(const EpisodeConfig& config, double reaction_s,
+                                            double check_period_s = 0.01);
 
 }  // namespace h2r::sim

@@ -39,6 +39,7 @@
 #include "renderer_core.h"
 #include "sim/assets.h"
 #include "sim/episode.h"
+#include "sim/offline.h"
 #include "sim/render/camera.h"
 #include "sim/render/renderer.h"
 #include "supervisor.h"
@@ -84,26 +85,17 @@ std::optional<Scene> MakeScene(Scenario scenario, Mistake mistake, uint64_t seed
   cfg.scenario = scenario;
   cfg.mistake = mistake;
   cfg.seed = seed;
-  sim::Episode ep(cfg);
-  double visible = -1;
-  int steps = 0;
-  while (!ep.done()) {
-    ep.Step();
-    if (++steps % 10) continue;
-    const WorldState w = ep.State();
-    if (visible < 0 && sim::MistakeVisible(ep.layout(), w)) visible = ep.sim_time_s();
-    if (visible >= 0 && ep.sim_time_s() >= visible + 0.5) {
-      Scene s;
-      s.world = w;
-      s.text = text;
-      const render::Camera cam = render::RobotCamera(scenario, seed);
-      const render::Frame frame = renderer.Render(w, cam);
-      s.image = renderer::RendererCore(renderer::Config{}).MakeImage(w, frame, "robot");
-      return s;
-    }
+  const auto w = sim::StateAfterMistake(cfg, 0.5);
+  if (!w) {
+    *error = "the mistake never showed in episode seed " + std::to_string(seed);
+    return std::nullopt;
   }
-  *error = "the mistake never showed in episode seed " + std::to_string(seed);
-  return std::nullopt;
+  Scene s;
+  s.world = *w;
+  s.text = text;
+  const render::Frame frame = renderer.Render(*w, render::RobotCamera(scenario, seed));
+  s.image = renderer::RendererCore(renderer::Config{}).MakeImage(*w, frame, "robot");
+  return s;
 }
 
 // Runs `ddsperf ping` against `ddsperf pong` for `seconds` at `size` bytes; the round-trip

@@ -15,6 +15,7 @@
 #include "renderer_core.h"
 #include "sim/assets.h"
 #include "sim/episode.h"
+#include "sim/offline.h"
 #include "sim/render/camera.h"
 #include "sim/render/renderer.h"
 
@@ -32,28 +33,17 @@ Scene AlertScene(Scenario scenario, Mistake mistake, uint64_t seed) {
   cfg.scenario = scenario;
   cfg.mistake = mistake;
   cfg.seed = seed;
-  sim::Episode ep(cfg);
-  double visible = -1;
-  int steps = 0;
-  while (!ep.done()) {
-    ep.Step();
-    if (++steps % 10) continue;
-    const WorldState w = ep.State();
-    if (visible < 0 && sim::MistakeVisible(ep.layout(), w)) visible = ep.sim_time_s();
-    if (visible >= 0 && ep.sim_time_s() >= visible + 0.5) {
-      std::string error;
-      auto renderer = render::Renderer::Create(320, 240, sim::AssetDir(), &error);
-      EXPECT_NE(renderer, nullptr) << error;
-      if (!renderer) return {};
-      const render::Frame frame = renderer->Render(w, render::RobotCamera(scenario, seed));
-      Scene s;
-      s.world = w;
-      s.image = renderer::RendererCore(renderer::Config{}).MakeImage(w, frame, "robot");
-      return s;
-    }
-  }
-  ADD_FAILURE() << "the mistake never showed";
-  return {};
+  const auto w = sim::StateAfterMistake(cfg, 0.5);
+  EXPECT_TRUE(w.has_value()) << "the mistake never showed";
+  std::string error;
+  auto renderer = render::Renderer::Create(320, 240, sim::AssetDir(), &error);
+  EXPECT_NE(renderer, nullptr) << error;
+  if (!w || !renderer) return {};
+  const render::Frame frame = renderer->Render(*w, render::RobotCamera(scenario, seed));
+  Scene s;
+  s.world = *w;
+  s.image = renderer::RendererCore(renderer::Config{}).MakeImage(*w, frame, "robot");
+  return s;
 }
 
 class CorrectionPath : public ::testing::Test {
