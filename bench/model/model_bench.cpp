@@ -54,7 +54,7 @@ int main(int argc, char** argv) {
   } else {
     Checkpoint c;
     c.vocab = Vocabulary::Build({"no the blue cup on the left", "grasp the red box from the top",
-                                 "put it behind the green cone", "don't push it"});
+                                 "put it behind the plate", "don't push it"});
     c.arch.vocab_size = c.vocab.Size();
     c.params.Init(c.arch, 1);
     model = Model::FromCheckpoint(std::move(c), std::make_unique<Lexicon>(Lexicon::Paths{}));
@@ -63,7 +63,7 @@ int main(int argc, char** argv) {
   std::mt19937_64 rng(1);
   for (auto& b : frame) b = static_cast<uint8_t>(rng());
   const std::string texts[] = {"no, the blue cup on the left", "you're holding it wrong, grab it "
-                               "from the top", "put it behind the grene cone"};
+                               "from the top", "put it behind the plaet"};
   std::vector<double> enc, feat, fuse, alert, alert_cpu, feat_cpu;
   const RegionFeatures f = model->Features(frame.data(), width, height);
   for (int i = 0; i < iterations; ++i) {
@@ -77,7 +77,10 @@ int main(int argc, char** argv) {
     const auto ranked = RankCorrections(fu, 3);
     auto t3 = Clock::now();
     alert_cpu.push_back(ThreadCpuMs() - c0);
-    if (ranked.empty()) return 1;
+    if (ranked.empty()) {
+      std::cerr << "h2r-bench-model: \"" << t << "\" gave no correction: " << fu.detail << "\n";
+      return 1;
+    }
     enc.push_back(Ms(t1 - t0));
     fuse.push_back(Ms(t2 - t1));
     alert.push_back(Ms(t3 - t0));
