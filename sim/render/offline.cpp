@@ -49,6 +49,22 @@ double ProcessCpuMs() {
   return static_cast<double>(t.tv_sec) * 1e3 + static_cast<double>(t.tv_nsec) * 1e-6;
 }
 
+// A renderer for the size, shadow map and assets of snapshot or bench `options`; null with
+// *error prefixed by `what` ("snapshot", "bench").
+template <typename Options>
+std::unique_ptr<Renderer> MakeRenderer(const Options& options, const char* what,
+                                       std::string* error) {
+  RendererOptions renderer_options;
+  renderer_options.width = options.width;
+  renderer_options.height = options.height;
+  renderer_options.shadow_map_size = options.shadow_map_size;
+  renderer_options.asset_dir = options.asset_dir.empty() ? sim::AssetDir() : options.asset_dir;
+  std::string why;
+  auto renderer = Renderer::Create(renderer_options, &why);
+  if (!renderer) *error = std::string(what) + ": " + why;
+  return renderer;
+}
+
 }  // namespace
 
 SnapshotResult Snapshot(const SnapshotOptions& options) {
@@ -72,17 +88,8 @@ SnapshotResult Snapshot(const SnapshotOptions& options) {
     return result;
   }
   // Renderer first: a missing GL fails fast, before the physics runs.
-  RendererOptions renderer_options;
-  renderer_options.width = options.width;
-  renderer_options.height = options.height;
-  renderer_options.shadow_map_size = options.shadow_map_size;
-  renderer_options.asset_dir = options.asset_dir.empty() ? sim::AssetDir() : options.asset_dir;
-  std::string error;
-  auto renderer = Renderer::Create(renderer_options, &error);
-  if (!renderer) {
-    result.error = "snapshot: " + error;
-    return result;
-  }
+  auto renderer = MakeRenderer(options, "snapshot", &result.error);
+  if (!renderer) return result;
   // Run the episode to the requested time.
   sim::EpisodeConfig config;
   config.scenario = options.scenario;
@@ -103,6 +110,7 @@ SnapshotResult Snapshot(const SnapshotOptions& options) {
                                                           : frame.problems.back());
     return result;
   }
+  std::string error;
   if (!WriteImage(frame, options.out_png, &error)) {
     result.error = "snapshot: " + error;
     return result;
@@ -134,17 +142,8 @@ BenchResult Bench(const BenchOptions& options) {
     result.error = "bench: unknown camera '" + options.camera + "' (robot or observer)";
     return result;
   }
-  RendererOptions renderer_options;
-  renderer_options.width = options.width;
-  renderer_options.height = options.height;
-  renderer_options.shadow_map_size = options.shadow_map_size;
-  renderer_options.asset_dir = options.asset_dir.empty() ? sim::AssetDir() : options.asset_dir;
-  std::string error;
-  auto renderer = Renderer::Create(renderer_options, &error);
-  if (!renderer) {
-    result.error = "bench: " + error;
-    return result;
-  }
+  auto renderer = MakeRenderer(options, "bench", &result.error);
+  if (!renderer) return result;
   result.gl_renderer = renderer->gl_renderer();
 
   // The world states to draw: one per frame period, from when the arm starts moving.
