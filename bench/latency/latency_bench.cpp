@@ -159,6 +159,31 @@ std::optional<Percentiles> DdsperfRoundTrip(int domain, size_t size, int seconds
   return best;
 }
 
+// `--load` busy-looping child processes, standing in for the simulator and the renderer.
+class Burners {
+ public:
+  explicit Burners(int n) { Start(n); }
+  ~Burners() { Stop(); }
+  void Start(int n) {
+    for (int i = 0; i < n; ++i) {
+      const pid_t pid = fork();
+      if (pid == 0) {
+        volatile uint64_t x = 0;
+        for (;;) x = x + 1;
+      }
+      if (pid > 0) pids_.push_back(pid);
+    }
+  }
+  void Stop() {
+    for (pid_t pid : pids_) kill(pid, SIGKILL);
+    for (pid_t pid : pids_) waitpid(pid, nullptr, 0);
+    pids_.clear();
+  }
+
+ private:
+  std::vector<pid_t> pids_;
+};
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -224,15 +249,7 @@ int main(int argc, char** argv) {
       return 1;
     }
   }
-  std::vector<pid_t> burners;
-  for (int i = 0; i < load; ++i) {
-    const pid_t pid = fork();
-    if (pid == 0) {
-      volatile uint64_t x = 0;
-      for (;;) x = x + 1;
-    }
-    burners.push_back(pid);
-  }
+  Burners burners(load);
   auto bus = bus::CycloneBus::Create(static_cast<uint32_t>(domain), &error);
   if (!bus) {
     std::fprintf(stderr, "h2r-bench-latency: %s\n", error.c_str());
@@ -300,8 +317,7 @@ int main(int argc, char** argv) {
     if (i % 20 == 0) std::fprintf(stderr, ".");
   }
   std::fprintf(stderr, "\n");
-  for (pid_t pid : burners) kill(pid, SIGKILL);
-  for (pid_t pid : burners) waitpid(pid, nullptr, 0);
+  burners.Stop();
   sup.StopAll();
   bus.reset();
 
@@ -332,20 +348,12 @@ int main(int argc, char** argv) {
   std::vector<std::optional<Percentiles>> rtt;
   double one_way_p50_sum_ms = 0;
   if (ddsperf_s > 0) {
-    for (int i = 0; i < load; ++i) {
-      const pid_t pid = fork();
-      if (pid == 0) {
-        volatile uint64_t x = 0;
-        for (;;) x = x + 1;
-      }
-      burners.push_back(pid);
-    }
+    burners.Start(load);
     for (const Hop& h : hops) {
       rtt.push_back(DdsperfRoundTrip(domain + 1, h.bytes, ddsperf_s));
       if (rtt.back()) one_way_p50_sum_ms += rtt.back()->p50 / 2 * 1e-3;
     }
-    for (pid_t pid : burners) kill(pid, SIGKILL);
-    for (pid_t pid : burners) waitpid(pid, nullptr, 0);
+    burners.Stop();
   }
 
   const Percentiles l = Summarize(latency_ms);
