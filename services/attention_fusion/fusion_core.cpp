@@ -38,9 +38,9 @@ const FusionCore::Frame* FusionCore::FrameFor(const std::string& episode, int64_
     if (f.sim_time_ns <= alert_ns && (!best || f.sim_time_ns > best->sim_time_ns)) best = &f;
     if (f.sim_time_ns > alert_ns) *may_improve = false;  // a later frame came: best is final
   }
-  // A frame within one period of the alert is the alert's own frame.
-  const auto period_ns = static_cast<int64_t>(config_.frame_period_s * 1e9);
-  if (best && alert_ns - best->sim_time_ns < period_ns) *may_improve = false;
+  // A frame within frames_behind periods of the alert is the alert's own frame.
+  const auto behind_ns = static_cast<int64_t>(config_.frames_behind * config_.frame_period_s * 1e9);
+  if (best && alert_ns - best->sim_time_ns <= behind_ns) *may_improve = false;
   return best;
 }
 

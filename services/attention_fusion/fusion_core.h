@@ -22,6 +22,11 @@ struct Config {
   size_t frames_kept = 24;          // per episode: the newest frames, with their features
   double frame_wait_s = 0.25;       // wall time to wait for the alert's frame to arrive
   double frame_period_s = 1.0 / 15; // the renderer's frame period (sim time)
+  // A frame at most this many periods before the alert is the alert's frame: what was on the
+  // screen when the person typed (the simulator runs at most camera_frames_ahead = 2 periods
+  // past the newest frame, so the renderer is never further behind than that). Only an older
+  // newest frame makes the fusion wait, up to frame_wait_s, for a newer one.
+  double frames_behind = 2;
 };
 
 class FusionCore final {

@@ -21,8 +21,14 @@ int main(int argc, char** argv) {
   if (!file || !file->Get("model", &model_path, &error) ||
       !file->Get("frames_kept", &config.frames_kept, &error) ||
       !file->Get("frame_wait_s", &config.frame_wait_s, &error) ||
-      !file->Get("frame_period_s", &config.frame_period_s, &error) || !file->Finish(&error)) {
+      !file->Get("frame_period_s", &config.frame_period_s, &error) ||
+      !file->Get("frames_behind", &config.frames_behind, &error) || !file->Finish(&error)) {
     std::cerr << "h2r-attention-fusion: " << error << "\n";
+    return bus::kExitUsage;
+  }
+  if (!(config.frame_wait_s >= 0) || !(config.frame_period_s > 0) || !(config.frames_behind >= 0)) {
+    std::cerr << "h2r-attention-fusion: frame_wait_s >= 0, frame_period_s > 0 and "
+                 "frames_behind >= 0 are required\n";
     return bus::kExitUsage;
   }
   std::unique_ptr<model::Model> model;

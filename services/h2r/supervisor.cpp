@@ -3,14 +3,18 @@
 #include <fcntl.h>
 #include <signal.h>
 #include <sys/prctl.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <cstring>
 #include <filesystem>
+#include <map>
 #include <thread>
 
 namespace h2r::front {
+
+namespace fs = std::filesystem;
 
 std::string ChildExit::Describe() const {
   std::string s = name + " (pid " + std::to_string(pid) + ")";
@@ -20,6 +24,14 @@ std::string ChildExit::Describe() const {
            strsignal(WTERMSIG(status)) + ")";
   }
   return s + " ended (status " + std::to_string(status) + ")";
+}
+
+int ServiceNice(const std::string& program_name) {
+  static const std::map<std::string, int> kNice = {
+      {"h2r-simulator", -5},        {"h2r-language-encoder", -5}, {"h2r-attention-fusion", -5},
+      {"h2r-corrector", -5},        {"h2r-renderer", 5},          {"h2r-recorder", 5}};
+  const auto it = kNice.find(program_name);
+  return it == kNice.end() ? 0 : it->second;
 }
 
 Supervisor::~Supervisor() { StopAll(); }
@@ -54,6 +66,11 @@ bool Supervisor::Start(const ChildSpec& spec, std::string* error) {
         dup2(fd, STDERR_FILENO);
         close(fd);
       }
+    }
+    const int nice = ServiceNice(fs::path(spec.argv[0]).filename().string());
+    if (nice != 0 && setpriority(PRIO_PROCESS, 0, nice) != 0) {
+      dprintf(STDERR_FILENO, "%s: nice %d not permitted (%s); running at nice 0\n",
+              spec.name.c_str(), nice, strerror(errno));
     }
     std::vector<char*> argv;
     for (const std::string& a : spec.argv) argv.push_back(const_cast<char*>(a.c_str()));

@@ -29,8 +29,8 @@ class Supervisor final {
   Supervisor(const Supervisor&) = delete;
   Supervisor& operator=(const Supervisor&) = delete;
 
-  // Starts a child; it dies with us (PR_SET_PDEATHSIG) even if we are killed. Returns false
-  // with *error when it cannot be started.
+  // Starts a child; it dies with us (PR_SET_PDEATHSIG) even if we are killed, and runs at
+  // ServiceNice(its program's name). Returns false with *error when it cannot be started.
   bool Start(const ChildSpec& spec, std::string* error);
   // Children that exited since the last call (reaped, not restarted).
   std::vector<ChildExit> Reap();
@@ -49,6 +49,13 @@ class Supervisor final {
   };
   std::vector<Child> children_;
 };
+
+// The scheduling priority (nice value) a service runs at: the alert path (simulator, language
+// encoder, attention fusion, corrector) at -5, so that a reminder's few hundred microseconds of
+// work never queue behind a frame; the bulk work (renderer, recorder) at +5, which on a busy
+// machine costs them throughput, not frames (the simulator waits for the renderer); the rest at
+// 0. A child that may not raise its priority (no CAP_SYS_NICE) runs at 0 and says so in its log.
+int ServiceNice(const std::string& program_name);
 
 // The directory of the running executable (build/bin), where the service binaries are.
 std::string BinDir();
