@@ -24,6 +24,9 @@ int main(int argc, char** argv) {
   train->add_option("--data", data, "dataset directory")->required();
   train->add_option("--out", model_path, "model file")->required();
   train->add_option("--seed", to.seed, "seed");
+  std::string val_dir;
+  train->add_option("--val", val_dir, "validation dataset, scored after every epoch");
+  train->add_option("--val-limit", to.val_limit, "validation samples scored per epoch");
   train->add_option("--epochs", to.epochs, "epochs");
   train->add_option("--threads", to.threads, "threads");
   train->add_option("--batch", to.batch_size, "minibatch size");
@@ -32,6 +35,7 @@ int main(int argc, char** argv) {
   train->add_option("--attention2-weight", to.loss.attention2, "attention-2 supervision weight");
   train->add_option("--word-dropout", to.word_dropout, "token -> <unk> probability");
   train->add_option("--dropout", to.dropout, "dropout on the fused vector");
+  train->add_option("--mirror", to.mirror, "probability of a left-right mirrored sample");
   train->add_option("--embed", to.arch.embed_dim, "word embedding size");
   train->add_option("--hidden", to.arch.hidden_dim, "LSTM state = region feature size");
   train->add_option("--attention-dim", to.arch.attention_dim, "attention layer size");
@@ -71,7 +75,7 @@ int main(int argc, char** argv) {
   }
   if (train->parsed()) {
     to.arch.input_height = to.arch.input_width = input_size;
-    return TrainMain(data, model_path, to, std::cout, std::cerr);
+    return TrainMain(data, model_path, to, std::cout, std::cerr, val_dir);
   }
   return EvalMain(model_path, data, split, std::cout, std::cerr);
 }

@@ -1,6 +1,7 @@
 #include "model/train.h"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -36,7 +37,53 @@ struct Example {
   std::vector<int> ids;
   const LabelledFrame* frame = nullptr;
   SampleLabels labels;
+  std::vector<int> mirrored_ids;  // the same sample seen in a mirror (see Mirror*)
+  SampleLabels mirrored_labels;
 };
+
+// A left-right mirror of a sample is another true sample: the image flipped, the focus cells
+// flipped, "left" and "right" swapped in the words and in a placement's relation. "right" in
+// the sense of correct ("the right one", "not the right cup") stays: after "the", unless "of"
+// or "side" follows ("to the right of the plate", "on the right side of").
+std::vector<int> MirrorWords(const std::vector<int>& ids, const Vocabulary& v) {
+  const int left = v.Find("left"), right = v.Find("right"), the = v.Find("the");
+  const int of = v.Find("of"), side = v.Find("side");
+  std::vector<int> out = ids;
+  for (size_t i = 0; i < ids.size(); ++i) {
+    if (ids[i] < 0) continue;
+    if (ids[i] == left && right >= 0) out[i] = right;
+    if (ids[i] == right && left >= 0) {
+      const bool after_the = i > 0 && ids[i - 1] == the;
+      const bool spatial_next = i + 1 < ids.size() && (ids[i + 1] == of || ids[i + 1] == side);
+      if (!after_the || spatial_next) out[i] = left;
+    }
+  }
+  return out;
+}
+
+SampleLabels MirrorLabels(const SampleLabels& l, const Architecture& a) {
+  SampleLabels m = l;
+  const int right_of = 6 + static_cast<int>(Relation::kRightOf);
+  const int left_of = 6 + static_cast<int>(Relation::kLeftOf);
+  if (l.argument == right_of) m.argument = left_of;
+  if (l.argument == left_of) m.argument = right_of;
+  if (!l.focus.empty()) {
+    const int cols = a.GridCols(), rows = a.GridRows();
+    for (int r = 0; r < rows; ++r) {
+      for (int c = 0; c < cols; ++c) m.focus[r * cols + c] = l.focus[r * cols + (cols - 1 - c)];
+    }
+  }
+  return m;
+}
+
+// Flips a PrepareImage result, (height * width, 3) in row-major pixel order, left to right.
+void MirrorImage(int height, int width, Mat<float>* image) {
+  for (int y = 0; y < height; ++y) {
+    for (int x = 0; x < width / 2; ++x) {
+      image->row(y * width + x).swap(image->row(y * width + (width - 1 - x)));
+    }
+  }
+}
 
 // Runs `work(shard)` for shards 0..kShards-1 on up to `threads` threads.
 template <typename F>
@@ -74,6 +121,17 @@ std::string Metrics::ToJson(const std::string& extra) const {
                 samples, attention_accuracy, mistake_type_accuracy, correction_accuracy,
                 mean_top_probability, expected_calibration_error, rejected_fraction);
   std::string s = buf;
+  s += ",\"by_case\":{";
+  bool first = true;
+  for (const auto& [name, c] : by_case) {
+    std::snprintf(buf, sizeof buf,
+                  "%s\"%s\":{\"samples\":%d,\"attention_accuracy\":%.4f,\"correction_accuracy\":%.4f}",
+                  first ? "" : ",", name.c_str(), c.samples, c.attention_accuracy,
+                  c.correction_accuracy);
+    s += buf;
+    first = false;
+  }
+  s += "}";
   if (!extra.empty()) s += "," + extra;
   return s + "}";
 }
@@ -129,7 +187,16 @@ Metrics Evaluate(const Model& model, const std::vector<LabelledFrame>& frames, i
   double conf = 0;
   double bin_conf[10] = {0}, bin_acc[10] = {0};
   int bin_n[10] = {0};
-  for (const Score& sc : scores) {
+  std::map<std::string, std::array<int, 3>> cases;  // samples, with focus, attention right
+  for (size_t i = 0; i < scores.size(); ++i) {
+    const Score& sc = scores[i];
+    const std::string key = std::string(Name(frames[i].sample->scenario)) + "/" +
+                            std::string(Name(frames[i].sample->mistake));
+    auto& c = cases[key];
+    ++c[0];
+    c[1] += sc.has_focus;
+    c[2] += sc.has_focus ? sc.attention_ok : 0;
+    m.by_case[key].correction_accuracy += sc.correction_ok;
     focus += sc.has_focus;
     att += sc.has_focus ? sc.attention_ok : 0;
     mis += sc.mistake_ok;
@@ -149,6 +216,12 @@ Metrics Evaluate(const Model& model, const std::vector<LabelledFrame>& frames, i
   m.rejected_fraction = rej / total;
   for (int b = 0; b < 10; ++b) {
     if (bin_n[b] > 0) m.expected_calibration_error += std::abs(bin_acc[b] - bin_conf[b]) / total;
+  }
+  for (auto& [name, c] : m.by_case) {
+    const auto& n = cases[name];
+    c.samples = n[0];
+    c.correction_accuracy /= n[0];
+    c.attention_accuracy = n[1] > 0 ? static_cast<double>(n[2]) / n[1] : 0.0;
   }
   return m;
 }
@@ -176,6 +249,8 @@ Checkpoint Train(const std::vector<LabelledFrame>& train, const std::vector<Labe
     ex.labels.kind = static_cast<int>(s.correction.kind);
     ex.labels.argument = ArgumentClass(s.correction);
     ex.labels.focus = FocusMask(s, a);
+    ex.mirrored_ids = MirrorWords(ex.ids, ck.vocab);
+    ex.mirrored_labels = MirrorLabels(ex.labels, a);
   }
   std::vector<LabelledFrame> val_subset(val.begin(),
                                         val.begin() + std::min<size_t>(val.size(), o.val_limit));
@@ -219,9 +294,12 @@ Checkpoint Train(const std::vector<LabelledFrame>& train, const std::vector<Labe
           const Example& ex = examples[static_cast<size_t>(order[static_cast<size_t>(k)])];
           PrepareImage(ex.frame->rgb, ex.frame->width, ex.frame->height, a.input_height,
                        a.input_width, &image);
-          // Word dropout with a seeded per-sample draw (deterministic).
+          // Word dropout and mirroring with seeded per-sample draws (deterministic).
           const uint64_t sample_key = Mix(o.seed, uint64_t(step) * 4096 + uint64_t(k - begin));
-          ids = ex.ids;
+          const bool mirror =
+              o.mirror > 0 && double(Mix(sample_key, 0x3177) >> 11) * (1.0 / 9007199254740992.0) < o.mirror;
+          if (mirror) MirrorImage(a.input_height, a.input_width, &image);
+          ids = mirror ? ex.mirrored_ids : ex.ids;
           if (o.word_dropout > 0) {
             std::mt19937_64 wrng(sample_key ^ 0x3D0D);
             for (int& id : ids) {
@@ -233,7 +311,8 @@ Checkpoint Train(const std::vector<LabelledFrame>& train, const std::vector<Labe
           TextForward(a, ck.params, ids, &tc);
           ImageForward(a, ck.params, image, &ic);
           FuseForward(ck.params, tc.question, ic.regions, o.dropout, sample_key, &fc);
-          loss += Backward(a, ck.params, tc, ic, fc, ex.labels, o.loss, &g);
+          loss += Backward(a, ck.params, tc, ic, fc, mirror ? ex.mirrored_labels : ex.labels,
+                           o.loss, &g);
         }
         shard_loss[static_cast<size_t>(shard)] = loss;
       });
@@ -329,7 +408,8 @@ bool LoadData(const std::string& dir, LoadedData* d, std::string* error) {
 }  // namespace
 
 int TrainMain(const std::string& data_dir, const std::string& out_path, const TrainOptions& o,
-              std::ostream& out, std::ostream& err) {
+              std::ostream& out, std::ostream& err,
+              const std::string& val_dir) {
   if (const std::string why = [&] {
         Architecture a = o.arch;
         a.vocab_size = 2;
@@ -345,7 +425,16 @@ int TrainMain(const std::string& data_dir, const std::string& out_path, const Tr
     err << "h2r train: " << error << "\n";
     return 2;
   }
-  const auto train = data.Split("train"), val = data.Split("val"), test = data.Split("test");
+  const auto train = data.Split("train"), test = data.Split("test");
+  auto val = data.Split("val");
+  LoadedData val_data;
+  if (!val_dir.empty()) {
+    if (!LoadData(val_dir, &val_data, &error)) {
+      err << "h2r train: " << error << "\n";
+      return 2;
+    }
+    val = val_data.Split("all");
+  }
   if (train.empty()) {
     err << "h2r train: " << data_dir << ": no samples with split \"train\"\n";
     return 2;

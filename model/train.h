@@ -7,6 +7,7 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
 #include <ostream>
 #include <string>
 #include <vector>
@@ -32,6 +33,7 @@ struct TrainOptions {
   double word_dropout = 0.1;  // each training token becomes <unk> with this probability: the
                               // held-out paraphrase families use words training never saw
                               // (12000 samples, 20 epochs: test attention 0.928 -> 0.963)
+  double mirror = 0;          // probability that a training sample is seen left-right mirrored
   uint64_t seed = 1;
   int threads = 2;            // worker threads over the shards of a minibatch
   int min_word_count = 1;     // vocabulary threshold
@@ -57,6 +59,13 @@ struct LabelledFrame {
 //                        i.e. the right correction applied to the right object or place;
 //   mean_top_probability mean probability of that top-1 choice (P(kind) P(argument | kind));
 //   expected_calibration_error  10 equal-width bins of that probability vs correctness.
+// Attention and correction accuracy over the samples of one scenario and mistake type.
+struct CaseMetrics {
+  int samples = 0;
+  double attention_accuracy = 0;
+  double correction_accuracy = 0;
+};
+
 struct Metrics {
   int samples = 0;
   double attention_accuracy = 0;
@@ -65,6 +74,7 @@ struct Metrics {
   double mean_top_probability = 0;
   double expected_calibration_error = 0;
   double rejected_fraction = 0;  // inputs the encoder refused (their predictions count wrong)
+  std::map<std::string, CaseMetrics> by_case;  // "kitchen/wrong_region" -> its figures
   // One JSON object on one line; `extra` fields are merged in (e.g. {"split":"test"}).
   std::string ToJson(const std::string& extra_fields = "") const;
 };
@@ -78,9 +88,12 @@ Checkpoint Train(const std::vector<LabelledFrame>& train, const std::vector<Labe
 
 // `h2r train --data DIR --out MODEL [--seed S]`: trains on split "train", reports "val" on
 // the progress bar, saves the model, prints one JSON line with the scores on "val" and "test"
-// to `out`. Returns the exit code (0 ok, 2 bad input, 1 other failure).
+// to `out`. With `val_dir`, every sample of that dataset is the "val" set instead (a
+// validation set of its own seed, to tune on without touching the test set). Returns the exit
+// code (0 ok, 2 bad input, 1 other failure).
 int TrainMain(const std::string& data_dir, const std::string& out_path,
-              const TrainOptions& options, std::ostream& out, std::ostream& err);
+              const TrainOptions& options, std::ostream& out, std::ostream& err,
+              const std::string& val_dir = "");
 // `h2r eval --model M --data DIR --json`: scores split `split` ("all" for every sample) and
 // prints Metrics::ToJson to `out`. Returns the exit code.
 int EvalMain(const std::string& model_path, const std::string& data_dir,
