@@ -91,8 +91,9 @@ int32_t CycloneBus::EnsureWriter(const TopicInfo& topic) {
   return ep.writer;
 }
 
-int32_t CycloneBus::MakeReader(const TopicInfo& topic, Endpoint& ep) {
+int32_t CycloneBus::MakeReader(const TopicInfo& topic, Endpoint& ep, bool keep_all) {
   QosPtr qos = MakeQos(topic.qos);
+  if (keep_all) dds_qset_history(qos.get(), DDS_HISTORY_KEEP_ALL, 0);
   const dds_entity_t reader = dds_create_reader(participant_, ep.topic, qos.get(), nullptr);
   if (reader < 0) {
     fprintf(stderr, "fatal: %s\n", Err("dds_create_reader", reader).c_str());
@@ -144,7 +145,10 @@ void CycloneBus::SubscribeErased(const TopicInfo& topic, std::function<void(cons
 void CycloneBus::SubscribeCdr(const TopicInfo& topic,
                               std::function<void(const CdrSample&)> handler) {
   Endpoint& ep = Ensure(topic);
-  if (ep.cdr_reader == 0) ep.cdr_reader = MakeReader(topic, ep);
+  // Raw bytes are taken to be kept (the recorder): such a reader holds every sample until it
+  // is taken, whatever the topic's history depth, so a burst that a live consumer may skip
+  // (keep-last camera frames) is recorded whole.
+  if (ep.cdr_reader == 0) ep.cdr_reader = MakeReader(topic, ep, /*keep_all=*/true);
   ep.cdr_handlers.push_back(std::move(handler));
 }
 

@@ -49,7 +49,7 @@ class CycloneBus final : public Bus {
   CycloneBus(uint32_t domain, int32_t participant, int32_t waitset, int32_t guard);
   Endpoint& Ensure(const TopicInfo& topic);
   int32_t EnsureWriter(const TopicInfo& topic);
-  int32_t MakeReader(const TopicInfo& topic, Endpoint& ep);
+  int32_t MakeReader(const TopicInfo& topic, Endpoint& ep, bool keep_all = false);
   int DrainTyped(const TopicInfo& topic, Endpoint& ep);
   int DrainCdr(const TopicInfo& topic, Endpoint& ep);
 

@@ -1,5 +1,7 @@
 #include "recordings.h"
 
+#include <pthread.h>
+#include <sched.h>
 #include <time.h>
 
 #include <algorithm>
@@ -163,18 +165,34 @@ int64_t MonotonicNs() {
 }
 
 // Sleeps until the CLOCK_MONOTONIC instant `deadline_ns` (absolute, so no drift accumulates
-// over a file), in slices of at most 100 ms so that a shutdown request is noticed. False when
-// shutdown was requested.
+// over a file): in slices of at most 100 ms so that a shutdown request is noticed, and the last
+// kSpinNs spinning, since a sleeping thread wakes up to tens of microseconds late (timer slack,
+// scheduling) and the replay's target is sub-millisecond. False when shutdown was requested.
 bool SleepUntil(int64_t deadline_ns, const bus::ShutdownSignal& shutdown) {
+  constexpr int64_t kSpinNs = 200'000;
   for (;;) {
     if (shutdown.requested()) return false;
     const int64_t now = MonotonicNs();
     if (now >= deadline_ns) return true;
-    const int64_t until = std::min(deadline_ns, now + 100'000'000);
+    if (deadline_ns - now <= kSpinNs) continue;
+    const int64_t until = std::min(deadline_ns - kSpinNs, now + 100'000'000);
     const timespec ts{static_cast<time_t>(until / 1'000'000'000),
                       static_cast<long>(until % 1'000'000'000)};
     while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
     }
+  }
+}
+
+// Paced replay runs its publishing thread at a real-time priority when the system lets it
+// (CAP_SYS_NICE): on a busy machine a normal thread's wake-up can be milliseconds late. Says
+// which it got.
+void RequestRealTimePriority() {
+  sched_param param{};
+  param.sched_priority = 10;
+  if (pthread_setschedparam(pthread_self(), SCHED_FIFO, &param) == 0) {
+    std::cerr << "h2r replay: publishing at real-time priority (SCHED_FIFO 10)\n";
+  } else {
+    std::cerr << "h2r replay: real-time priority not permitted; timing is the scheduler's\n";
   }
 }
 
@@ -228,6 +246,10 @@ class ReadAhead final {
 
   void Run(const std::string& file, const std::function<bool(const std::string&)>& wanted,
            const bus::ShutdownSignal& shutdown) {
+    // Reading and decompressing is background work, never at the publisher's real-time
+    // priority (a thread inherits its creator's).
+    sched_param normal{};
+    pthread_setschedparam(pthread_self(), SCHED_OTHER, &normal);
     std::string error;
     auto reader = mcap::Reader::Open(file);
     if (!reader.ok()) {
@@ -326,6 +348,7 @@ int RunReplay(const ReplayOptions& o) {
   // Give the readers' side a moment to complete the match too.
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
   const auto offset_ns = static_cast<int64_t>(o.start_offset_s * 1e9);
+  if (o.rate > 0) RequestRealTimePriority();
   uint64_t published = 0, skipped = 0, failed = 0;
   do {
     for (const std::string& file : o.files) {

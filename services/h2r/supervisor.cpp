@@ -29,7 +29,7 @@ std::string ChildExit::Describe() const {
 int ServiceNice(const std::string& program_name) {
   static const std::map<std::string, int> kNice = {
       {"h2r-simulator", -5},        {"h2r-language-encoder", -5}, {"h2r-attention-fusion", -5},
-      {"h2r-corrector", -5},        {"h2r-renderer", 5},          {"h2r-recorder", 5}};
+      {"h2r-corrector", -5},        {"h2r-renderer", 5}};
   const auto it = kNice.find(program_name);
   return it == kNice.end() ? 0 : it->second;
 }

@@ -52,9 +52,9 @@ class Supervisor final {
 
 // The scheduling priority (nice value) a service runs at: the alert path (simulator, language
 // encoder, attention fusion, corrector) at -5, so that a reminder's few hundred microseconds of
-// work never queue behind a frame; the bulk work (renderer, recorder) at +5, which on a busy
-// machine costs them throughput, not frames (the simulator waits for the renderer); the rest at
-// 0. A child that may not raise its priority (no CAP_SYS_NICE) runs at 0 and says so in its log.
+// work never queue behind a frame; the renderer at +5, which on a busy machine costs it
+// throughput, not frames (the simulator waits for it); the rest at 0 (the recorder's writer
+// thread lowers itself: its DDS side stamps the log times and must be prompt). A child that may not raise its priority (no CAP_SYS_NICE) runs at 0 and says so in its log.
 int ServiceNice(const std::string& program_name);
 
 // The directory of the running executable (build/bin), where the service binaries are.
