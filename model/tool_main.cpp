@@ -35,7 +35,6 @@ int main(int argc, char** argv) {
   train->add_option("--attention2-weight", to.loss.attention2, "attention-2 supervision weight");
   train->add_option("--word-dropout", to.word_dropout, "token -> <unk> probability");
   train->add_option("--dropout", to.dropout, "dropout on the fused vector");
-  train->add_option("--mirror", to.mirror, "probability of a left-right mirrored sample");
   train->add_option("--embed", to.arch.embed_dim, "word embedding size");
   train->add_option("--hidden", to.arch.hidden_dim, "LSTM state = region feature size");
   train->add_option("--attention-dim", to.arch.attention_dim, "attention layer size");

@@ -37,53 +37,7 @@ struct Example {
   std::vector<int> ids;
   const LabelledFrame* frame = nullptr;
   SampleLabels labels;
-  std::vector<int> mirrored_ids;  // the same sample seen in a mirror (see Mirror*)
-  SampleLabels mirrored_labels;
 };
-
-// A left-right mirror of a sample is another true sample: the image flipped, the focus cells
-// flipped, "left" and "right" swapped in the words and in a placement's relation. "right" in
-// the sense of correct ("the right one", "not the right cup") stays: after "the", unless "of"
-// or "side" follows ("to the right of the plate", "on the right side of").
-std::vector<int> MirrorWords(const std::vector<int>& ids, const Vocabulary& v) {
-  const int left = v.Find("left"), right = v.Find("right"), the = v.Find("the");
-  const int of = v.Find("of"), side = v.Find("side");
-  std::vector<int> out = ids;
-  for (size_t i = 0; i < ids.size(); ++i) {
-    if (ids[i] < 0) continue;
-    if (ids[i] == left && right >= 0) out[i] = right;
-    if (ids[i] == right && left >= 0) {
-      const bool after_the = i > 0 && ids[i - 1] == the;
-      const bool spatial_next = i + 1 < ids.size() && (ids[i + 1] == of || ids[i + 1] == side);
-      if (!after_the || spatial_next) out[i] = left;
-    }
-  }
-  return out;
-}
-
-SampleLabels MirrorLabels(const SampleLabels& l, const Architecture& a) {
-  SampleLabels m = l;
-  const int right_of = 6 + static_cast<int>(Relation::kRightOf);
-  const int left_of = 6 + static_cast<int>(Relation::kLeftOf);
-  if (l.argument == right_of) m.argument = left_of;
-  if (l.argument == left_of) m.argument = right_of;
-  if (!l.focus.empty()) {
-    const int cols = a.GridCols(), rows = a.GridRows();
-    for (int r = 0; r < rows; ++r) {
-      for (int c = 0; c < cols; ++c) m.focus[r * cols + c] = l.focus[r * cols + (cols - 1 - c)];
-    }
-  }
-  return m;
-}
-
-// Flips a PrepareImage result, (height * width, 3) in row-major pixel order, left to right.
-void MirrorImage(int height, int width, Mat<float>* image) {
-  for (int y = 0; y < height; ++y) {
-    for (int x = 0; x < width / 2; ++x) {
-      image->row(y * width + x).swap(image->row(y * width + (width - 1 - x)));
-    }
-  }
-}
 
 // Runs `work(shard)` for shards 0..kShards-1 on up to `threads` threads.
 template <typename F>
@@ -249,8 +203,6 @@ Checkpoint Train(const std::vector<LabelledFrame>& train, const std::vector<Labe
     ex.labels.kind = static_cast<int>(s.correction.kind);
     ex.labels.argument = ArgumentClass(s.correction);
     ex.labels.focus = FocusMask(s, a);
-    ex.mirrored_ids = MirrorWords(ex.ids, ck.vocab);
-    ex.mirrored_labels = MirrorLabels(ex.labels, a);
   }
   std::vector<LabelledFrame> val_subset(val.begin(),
                                         val.begin() + std::min<size_t>(val.size(), o.val_limit));
@@ -294,12 +246,9 @@ Checkpoint Train(const std::vector<LabelledFrame>& train, const std::vector<Labe
           const Example& ex = examples[static_cast<size_t>(order[static_cast<size_t>(k)])];
           PrepareImage(ex.frame->rgb, ex.frame->width, ex.frame->height, a.input_height,
                        a.input_width, &image);
-          // Word dropout and mirroring with seeded per-sample draws (deterministic).
+          // Word dropout with a seeded per-sample draw (deterministic).
           const uint64_t sample_key = Mix(o.seed, uint64_t(step) * 4096 + uint64_t(k - begin));
-          const bool mirror =
-              o.mirror > 0 && double(Mix(sample_key, 0x3177) >> 11) * (1.0 / 9007199254740992.0) < o.mirror;
-          if (mirror) MirrorImage(a.input_height, a.input_width, &image);
-          ids = mirror ? ex.mirrored_ids : ex.ids;
+          ids = ex.ids;
           if (o.word_dropout > 0) {
             std::mt19937_64 wrng(sample_key ^ 0x3D0D);
             for (int& id : ids) {
@@ -311,8 +260,7 @@ Checkpoint Train(const std::vector<LabelledFrame>& train, const std::vector<Labe
           TextForward(a, ck.params, ids, &tc);
           ImageForward(a, ck.params, image, &ic);
           FuseForward(ck.params, tc.question, ic.regions, o.dropout, sample_key, &fc);
-          loss += Backward(a, ck.params, tc, ic, fc, mirror ? ex.mirrored_labels : ex.labels,
-                           o.loss, &g);
+          loss += Backward(a, ck.params, tc, ic, fc, ex.labels, o.loss, &g);
         }
         shard_loss[static_cast<size_t>(shard)] = loss;
       });

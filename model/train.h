@@ -33,7 +33,6 @@ struct TrainOptions {
   double word_dropout = 0.1;  // each training token becomes <unk> with this probability: the
                               // held-out paraphrase families use words training never saw
                               // (12000 samples, 20 epochs: test attention 0.928 -> 0.963)
-  double mirror = 0;          // probability that a training sample is seen left-right mirrored
   uint64_t seed = 1;
   int threads = 2;            // worker threads over the shards of a minibatch
   int min_word_count = 1;     // vocabulary threshold

@@ -38,9 +38,7 @@ Layout MakeLayout(Scenario scenario, uint64_t seed);
 // The right fix for `mistake` in `layout` (CorrectionKind::kNone for Mistake::kNone).
 Correction RightCorrection(const Layout& layout, Mistake mistake);
 
-// The object or place a person would point at: the object handled (wrong action, pose), the
-// object meant (wrong region), the place meant in the kitchen and the wrong bin in the factory
-// (wrong spatial relation, where the mistake shows).
+// The object or place where the mistake is: what a person would point at.
 std::string FocusOf(const Layout& layout, Mistake mistake, const RobotPlan& plan);
 
 struct EpisodeConfig {

@@ -296,10 +296,8 @@ std::string FocusOf(const Layout& layout, Mistake mistake, const RobotPlan& plan
   switch (mistake) {
     case Mistake::kNone: return "";
     case Mistake::kWrongAction:
+    case Mistake::kWrongRegion:
     case Mistake::kWrongPose: return plan.target_object;
-    // The person points at the object they meant ("no, the blue one on your left"): that is
-    // what a retarget needs, and what the reminder describes.
-    case Mistake::kWrongRegion: return layout.truth.target_object;
     case Mistake::kWrongSpatialRelation:
       return layout.scenario == Scenario::kKitchen ? layout.truth.target_place
                                                    : plan.target_place;

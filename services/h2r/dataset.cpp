@@ -1,6 +1,5 @@
 #include "dataset.h"
 
-#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -43,76 +42,6 @@ uint64_t Mix(uint64_t a, uint64_t b) {
   x ^= x >> 31;
   x *= 0xBF58476D1CE4E5B9ull;
   return x ^ (x >> 29);
-}
-
-// Another true scene from the same alert moment: the objects of the target's category that
-// rest where the layout put them and that the robot is not handling trade places (x and y; each
-// keeps its own height and turn), so that one simulated episode gives samples whose pixels,
-// reminders ("the blue cup on your left") and focus cells all differ. A shuffle that would make
-// two objects overlap, or put one under the hand, is not made (up to 8 tries). Returns whether
-// the scene changed.
-bool ShuffleRestingObjects(sim::Layout* layout, WorldState* world, std::mt19937_64& rng) {
-  std::string category;
-  for (const ObjectInfo& o : layout->objects) {
-    if (o.id == layout->truth.target_object) category = o.category;
-  }
-  auto at_rest = [&](const ObjectInfo& o) {
-    for (const ObjectInfo& l : layout->objects) {
-      if (l.id != o.id) continue;
-      return std::hypot(l.pose.position.x - o.pose.position.x,
-                        l.pose.position.y - o.pose.position.y) < 0.002 &&
-             std::abs(l.pose.position.z - o.pose.position.z) < 0.002;
-    }
-    return false;
-  };
-  std::vector<size_t> movable;  // indices into world->objects
-  for (size_t i = 0; i < world->objects.size(); ++i) {
-    const ObjectInfo& o = world->objects[i];
-    if (o.category == category && o.id != world->plan.target_object &&
-        o.id != world->gripper.held_object && at_rest(o)) {
-      movable.push_back(i);
-    }
-  }
-  if (movable.size() < 2) return false;
-  auto radius = [](const ObjectInfo& o) { return 0.5 * std::max(o.extents.x, o.extents.y); };
-  const Vec3 hand = world->end_effector.position;
-  for (int attempt = 0; attempt < 8; ++attempt) {
-    std::vector<size_t> to = movable;
-    std::shuffle(to.begin(), to.end(), rng);
-    std::vector<Vec3> xy(world->objects.size());
-    for (size_t i = 0; i < world->objects.size(); ++i) xy[i] = world->objects[i].pose.position;
-    for (size_t k = 0; k < movable.size(); ++k) {
-      xy[movable[k]].x = world->objects[to[k]].pose.position.x;
-      xy[movable[k]].y = world->objects[to[k]].pose.position.y;
-    }
-    bool ok = to != movable;
-    for (size_t i = 0; ok && i < xy.size(); ++i) {
-      for (size_t j = i + 1; ok && j < xy.size(); ++j) {
-        ok = std::hypot(xy[i].x - xy[j].x, xy[i].y - xy[j].y) >=
-             radius(world->objects[i]) + radius(world->objects[j]) + 0.01;
-      }
-    }
-    for (size_t k = 0; ok && k < movable.size(); ++k) {
-      ok = std::hypot(xy[movable[k]].x - hand.x, xy[movable[k]].y - hand.y) >= 0.08;
-    }
-    if (!ok) continue;
-    for (size_t i : movable) {
-      ObjectInfo& o = world->objects[i];
-      const double dx = xy[i].x - o.pose.position.x, dy = xy[i].y - o.pose.position.y;
-      o.pose.position.x = xy[i].x;
-      o.pose.position.y = xy[i].y;
-      for (BodyState& b : world->bodies) {
-        if (b.name != o.id) continue;
-        b.pose.position.x += dx;
-        b.pose.position.y += dy;
-      }
-      for (ObjectInfo& l : layout->objects) {
-        if (l.id == o.id) l.pose.position = o.pose.position;
-      }
-    }
-    return true;
-  }
-  return false;
 }
 
 // Runs episode `index` until the mistake shows, then takes the world at `k` alert moments
@@ -219,17 +148,11 @@ int RunDataset(const DatasetOptions& o) {
     }
     const render::Camera cam = render::RobotCamera(a.scenario, a.seed, o.width, o.height);
     for (size_t j = 0; j < a.worlds.size() && written < o.samples; ++j) {
-      // The first alert as simulated; the others with the resting objects shuffled.
-      WorldState w = a.worlds[j];
-      sim::Layout layout = a.layout;
-      if (j > 0) {
-        std::mt19937_64 shuffle_rng(Mix(a.styles[j], 0x5A11));
-        ShuffleRestingObjects(&layout, &w, shuffle_rng);
-      }
+      const WorldState& w = a.worlds[j];
       std::mt19937_64 rng(a.styles[j]);
       const instructor::WritingStyle style = instructor::WritingStyle::FromSeed(rng());
       const instructor::GeneratedReminder text =
-          instructor::GenerateReminder({layout, a.mistake, w.plan}, style, split, rng);
+          instructor::GenerateReminder({a.layout, a.mistake, w.plan}, style, split, rng);
       if (text.text.empty()) {
         ++skipped;
         continue;
@@ -242,8 +165,8 @@ int RunDataset(const DatasetOptions& o) {
       s.mistake = a.mistake;
       s.family = text.family;
       s.split = o.split;
-      s.correction = sim::RightCorrection(layout, a.mistake);
-      const std::string focus = sim::FocusOf(layout, a.mistake, w.plan);
+      s.correction = sim::RightCorrection(a.layout, a.mistake);
+      const std::string focus = sim::FocusOf(a.layout, a.mistake, w.plan);
       for (const ObjectInfo& obj : w.objects) {
         if (obj.id == focus) {
           s.focus_cells = instructor::FocusCells(a.scenario, a.seed, obj.pose, obj.extents, 8, 8);

@@ -92,7 +92,7 @@ struct GeneratedReminder {
   std::string clean_text;  // the same reminder before typos and deliberate misspellings
   // Id of the object or place the reminder is about: the object handled (wrong action, pose),
   // the meant object (wrong region), the place it should go (wrong spatial relation; note that
-  // sim::FocusOf names the wrong bin in the factory, where the mistake shows).
+  // sim::FocusOf names the wrong bin there, where the mistake shows).
   std::string focus;
   int words = 0;           // words in clean_text
   int typos = 0;           // words altered by random typos

@@ -210,9 +210,6 @@ TEST(Episode, RightCorrectionNamesTheTruth) {
   EXPECT_EQ(RightCorrection(l, Mistake::kWrongRegion).target_object, l.truth.target_object);
   EXPECT_EQ(RightCorrection(l, Mistake::kWrongPose).grasp, GraspPose::kTop);
   EXPECT_EQ(RightCorrection(l, Mistake::kWrongSpatialRelation).target_place, "reject_bin");
-  EXPECT_EQ(FocusOf(l, Mistake::kWrongRegion, InitialPlan(l, Mistake::kWrongRegion)),
-            l.truth.target_object);
-  EXPECT_NE(InitialPlan(l, Mistake::kWrongRegion).target_object, l.truth.target_object);
   EXPECT_EQ(FocusOf(l, Mistake::kWrongSpatialRelation, InitialPlan(l, Mistake::kWrongSpatialRelation)),
             "good_bin");
 }

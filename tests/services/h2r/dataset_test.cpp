@@ -4,7 +4,6 @@
 
 #include <cstdlib>
 #include <filesystem>
-#include <map>
 #include <set>
 
 #include "model/dataset.h"
@@ -49,42 +48,6 @@ TEST(Dataset, MakesLabelledFramesFromTheSimulator) {
   }
   std::filesystem::remove_all(dir);
   std::filesystem::remove_all(dir2);
-}
-
-// The alerts of one episode after the first show the resting objects shuffled: a wrong-region
-// reminder's meant object moves between them (so its focus cells differ), which is what
-// keeps the network from remembering a layout's answer instead of reading the words.
-TEST(Dataset, LaterAlertsOfAnEpisodeShuffleTheRestingObjects) {
-  const std::string dir = std::filesystem::temp_directory_path() /
-                          ("h2r-dataset-shuffle-" + std::to_string(getpid()));
-  std::filesystem::remove_all(dir);
-  const std::string cmd = std::string(H2R_BIN_DIR) + "/h2r dataset --samples 64 --seed 5 --out " +
-                          dir + " 2>/dev/null";
-  ASSERT_EQ(std::system(cmd.c_str()), 0);
-  std::string error;
-  auto reader = h2r::model::DatasetReader::Open(dir, &error);
-  ASSERT_TRUE(reader) << error;
-  // Samples "train-5-<episode>-<alert>", grouped by episode.
-  std::map<std::string, std::vector<const h2r::model::Sample*>> episodes;
-  for (const auto& s : reader->Samples()) {
-    episodes[s.id.substr(0, s.id.rfind('-'))].push_back(&s);
-  }
-  int region_episodes = 0, moved = 0;
-  for (const auto& [id, samples] : episodes) {
-    if (samples.front()->mistake != h2r::Mistake::kWrongRegion || samples.size() < 2) continue;
-    ++region_episodes;
-    bool differs = false;
-    for (size_t k = 1; k < samples.size(); ++k) {
-      differs = differs || samples[k]->focus_cells != samples.front()->focus_cells;
-      EXPECT_EQ(samples[k]->correction.target_object, samples.front()->correction.target_object)
-          << "the meant object is the same object, wherever it now stands";
-    }
-    moved += differs ? 1 : 0;
-  }
-  ASSERT_GE(region_episodes, 2) << "seed 5 should give wrong-region episodes";
-  EXPECT_GE(moved * 2, region_episodes) << moved << " of " << region_episodes
-                                        << " wrong-region episodes moved the meant object";
-  std::filesystem::remove_all(dir);
 }
 
 }  // namespace
