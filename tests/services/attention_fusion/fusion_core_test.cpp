@@ -8,6 +8,7 @@
 
 #include "encoder_core.h"
 #include "fusion_core.h"
+#include "../default_model.h"
 #include "model/model.h"
 
 namespace h2r {
@@ -19,11 +20,8 @@ constexpr int64_t kAlertNs = 10'000'000'000;
 class FrameChoice : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    std::string error;
-    model_ = model::Model::Load(std::string(H2R_SOURCE_DIR) + "/model/default/h2r-at.ckpt",
-                                &error)
-                 .release();
-    ASSERT_NE(model_, nullptr) << error;
+    model_ = test_support::LoadDefaultModel().release();
+    ASSERT_NE(model_, nullptr);
     encoder::EncoderCore enc(model_, "h2r-language-encoder@test");
     Reminder r;
     r.episode_id = "e1";

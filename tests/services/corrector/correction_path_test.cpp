@@ -11,6 +11,7 @@
 #include "corrector_core.h"
 #include "encoder_core.h"
 #include "fusion_core.h"
+#include "../default_model.h"
 #include "model/model.h"
 #include "renderer_core.h"
 #include "sim/assets.h"
@@ -49,11 +50,8 @@ Scene AlertScene(Scenario scenario, Mistake mistake, uint64_t seed) {
 class CorrectionPath : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    std::string error;
-    model_ = model::Model::Load(std::string(H2R_SOURCE_DIR) + "/model/default/h2r-at.ckpt",
-                                &error)
-                 .release();
-    ASSERT_NE(model_, nullptr) << error;
+    model_ = test_support::LoadDefaultModel().release();
+    ASSERT_NE(model_, nullptr);
     scene_ = new Scene(AlertScene(Scenario::kKitchen, Mistake::kWrongRegion, 11));
   }
   static void TearDownTestSuite() {
