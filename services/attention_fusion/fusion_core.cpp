@@ -33,15 +33,22 @@ const FusionCore::Frame* FusionCore::FrameFor(const std::string& episode, int64_
   *may_improve = true;
   auto it = frames_.find(episode);
   if (it == frames_.end()) return nullptr;
-  const Frame* best = nullptr;
+  const auto period_ns = static_cast<int64_t>(config_.frame_period_s * 1e9);
+  const int64_t seen_ns =
+      alert_ns - static_cast<int64_t>(config_.frames_behind * config_.frame_period_s * 1e9);
+  const Frame* best = nullptr;   // the newest at or before seen_ns
+  const Frame* early = nullptr;  // else the oldest in (seen_ns, alert_ns]: an alert this early
   for (const Frame& f : it->second) {
-    if (f.sim_time_ns <= alert_ns && (!best || f.sim_time_ns > best->sim_time_ns)) best = &f;
-    if (f.sim_time_ns > alert_ns) *may_improve = false;  // a later frame came: best is final
+    if (f.sim_time_ns <= seen_ns && (!best || f.sim_time_ns > best->sim_time_ns)) best = &f;
+    if (f.sim_time_ns > seen_ns) *may_improve = false;  // a later frame came: best is final
+    if (f.sim_time_ns > seen_ns && f.sim_time_ns <= alert_ns &&
+        (!early || f.sim_time_ns < early->sim_time_ns)) {
+      early = &f;
+    }
   }
-  // A frame within frames_behind periods of the alert is the alert's own frame.
-  const auto behind_ns = static_cast<int64_t>(config_.frames_behind * config_.frame_period_s * 1e9);
-  if (best && alert_ns - best->sim_time_ns <= behind_ns) *may_improve = false;
-  return best;
+  // A frame within one period of that moment is that moment's own frame.
+  if (best && seen_ns - best->sim_time_ns < period_ns) *may_improve = false;
+  return best ? best : early;
 }
 
 std::optional<AttentionMap> FusionCore::OnEncoding(const ReminderEncoding& encoding,

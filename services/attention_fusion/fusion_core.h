@@ -22,10 +22,11 @@ struct Config {
   size_t frames_kept = 24;          // per episode: the newest frames, with their features
   double frame_wait_s = 0.25;       // wall time to wait for the alert's frame to arrive
   double frame_period_s = 1.0 / 15; // the renderer's frame period (sim time)
-  // A frame at most this many periods before the alert is the alert's frame: what was on the
-  // screen when the person typed (the simulator runs at most camera_frames_ahead = 2 periods
-  // past the newest frame, so the renderer is never further behind than that). Only an older
-  // newest frame makes the fusion wait, up to frame_wait_s, for a newer one.
+  // The alert's frame is the one the person saw when typing: the newest frame at or before
+  // frames_behind periods before the alert (a display lag as long as the renderer may trail
+  // the simulator, camera_frames_ahead = 2), so it has almost always arrived and the choice
+  // does not depend on delivery timing. Only when it has not does the fusion wait, up to
+  // frame_wait_s, for it.
   double frames_behind = 2;
 };
 
@@ -53,7 +54,7 @@ class FusionCore final {
     ReminderEncoding encoding;
     int64_t give_up_wall_ns;
   };
-  // The newest frame at or before the alert, and whether a newer one may still come.
+  // The alert's frame (see Config::frames_behind), and whether a better one may still come.
   const Frame* FrameFor(const std::string& episode, int64_t alert_ns, bool* may_improve) const;
   AttentionMap Fuse(const ReminderEncoding& encoding, const Frame* frame) const;
 

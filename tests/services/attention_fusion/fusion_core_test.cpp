@@ -1,6 +1,7 @@
-// Which camera frame the fusion lays a reminder over: the newest frame at or before the alert,
-// at once when it is at most frames_behind periods old (what was on the screen), otherwise
-// after waiting for a newer one, never a frame after the alert, and never waiting forever.
+// Which camera frame the fusion lays a reminder over: the frame the person saw, the newest at
+// or before frames_behind (2) periods before the alert, the same whether or not newer frames
+// have arrived (so one host and three give the same decisions); waited for when missing,
+// never a frame after the alert, and never waiting forever.
 #include <gtest/gtest.h>
 
 #include <memory>
@@ -54,32 +55,32 @@ class FrameChoice : public ::testing::Test {
   fusion::FusionCore fusion_{model_, "h2r-attention-fusion@test"};
 };
 
-TEST_F(FrameChoice, RecentFrameAnswersAtOnce) {
-  fusion_.OnImage(Frame(kAlertNs - 3 * kPeriodNs));
+TEST_F(FrameChoice, TheFrameThePersonSawAnswersAtOnce) {
+  for (int k = 4; k >= 1; --k) fusion_.OnImage(Frame(kAlertNs - k * kPeriodNs));
+  const auto m = fusion_.OnEncoding(*encoding_, 0);
+  ASSERT_TRUE(m.has_value()) << "the frame two periods before the alert is there";
+  EXPECT_EQ(m->status, Status::kOk) << m->status_detail;
+  EXPECT_EQ(m->image_sim_time_ns, kAlertNs - 2 * kPeriodNs)
+      << "the same frame whether or not the newer ones have arrived yet";
+}
+
+TEST_F(FrameChoice, NeverANewerFrameThanThePersonSaw) {
+  fusion_.OnImage(Frame(kAlertNs - 5 * kPeriodNs / 2));
   fusion_.OnImage(Frame(kAlertNs - 3 * kPeriodNs / 2));
   const auto m = fusion_.OnEncoding(*encoding_, 0);
-  ASSERT_TRUE(m.has_value()) << "a frame 1.5 periods old is the alert's frame";
-  EXPECT_EQ(m->status, Status::kOk) << m->status_detail;
-  EXPECT_EQ(m->image_sim_time_ns, kAlertNs - 3 * kPeriodNs / 2);
+  ASSERT_TRUE(m.has_value()) << "a later frame came, so the earlier one is final";
+  EXPECT_EQ(m->image_sim_time_ns, kAlertNs - 5 * kPeriodNs / 2);
 }
 
-TEST_F(FrameChoice, NeverAFrameAfterTheAlert) {
-  fusion_.OnImage(Frame(kAlertNs - kPeriodNs / 2));
-  fusion_.OnImage(Frame(kAlertNs + kPeriodNs / 2));
-  const auto m = fusion_.OnEncoding(*encoding_, 0);
-  ASSERT_TRUE(m.has_value());
-  EXPECT_EQ(m->image_sim_time_ns, kAlertNs - kPeriodNs / 2);
-}
-
-TEST_F(FrameChoice, OldFrameWaitsForTheAlertsFrame) {
-  fusion_.OnImage(Frame(kAlertNs - 3 * kPeriodNs));
+TEST_F(FrameChoice, AMissingFrameIsWaitedFor) {
+  fusion_.OnImage(Frame(kAlertNs - 4 * kPeriodNs));
   EXPECT_FALSE(fusion_.OnEncoding(*encoding_, 0).has_value())
-      << "the newest frame is 3 periods old: the alert's frame is still due";
+      << "the newest frame is 4 periods old: the frame of 2 periods before is still due";
   EXPECT_TRUE(fusion_.Poll(1'000'000).empty());
-  fusion_.OnImage(Frame(kAlertNs - kPeriodNs / 3));
+  fusion_.OnImage(Frame(kAlertNs - 2 * kPeriodNs));
   const auto ready = fusion_.Poll(2'000'000);
   ASSERT_EQ(ready.size(), 1u);
-  EXPECT_EQ(ready[0].image_sim_time_ns, kAlertNs - kPeriodNs / 3);
+  EXPECT_EQ(ready[0].image_sim_time_ns, kAlertNs - 2 * kPeriodNs);
   EXPECT_TRUE(fusion_.Poll(3'000'000).empty()) << "answered once";
 }
 
@@ -92,6 +93,14 @@ TEST_F(FrameChoice, WaitEndsWithTheNewestFrame) {
   ASSERT_EQ(ready.size(), 1u);
   EXPECT_EQ(ready[0].status, Status::kOk);
   EXPECT_EQ(ready[0].image_sim_time_ns, kAlertNs - 4 * kPeriodNs);
+}
+
+TEST_F(FrameChoice, AnEarlyAlertTakesItsFirstFrame) {
+  fusion_.OnImage(Frame(kAlertNs - kPeriodNs));
+  fusion_.OnImage(Frame(kAlertNs));
+  const auto m = fusion_.OnEncoding(*encoding_, 0);
+  ASSERT_TRUE(m.has_value());
+  EXPECT_EQ(m->image_sim_time_ns, kAlertNs - kPeriodNs);
 }
 
 TEST_F(FrameChoice, NoFrameAtAllSaysSo) {
