@@ -1,7 +1,6 @@
 #include "model/train.h"
 
 #include <algorithm>
-#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -141,16 +140,18 @@ Metrics Evaluate(const Model& model, const std::vector<LabelledFrame>& frames, i
   double conf = 0;
   double bin_conf[10] = {0}, bin_acc[10] = {0};
   int bin_n[10] = {0};
-  std::map<std::string, std::array<int, 3>> cases;  // samples, with focus, attention right
+  struct CaseCounts {
+    int samples = 0, focus = 0, attention_ok = 0, correction_ok = 0;
+  };
+  std::map<std::string, CaseCounts> cases;  // "kitchen/wrong_region" -> counts
   for (size_t i = 0; i < scores.size(); ++i) {
     const Score& sc = scores[i];
-    const std::string key = std::string(Name(frames[i].sample->scenario)) + "/" +
-                            std::string(Name(frames[i].sample->mistake));
-    auto& c = cases[key];
-    ++c[0];
-    c[1] += sc.has_focus;
-    c[2] += sc.has_focus ? sc.attention_ok : 0;
-    m.by_case[key].correction_accuracy += sc.correction_ok;
+    CaseCounts& c = cases[std::string(Name(frames[i].sample->scenario)) + "/" +
+                          std::string(Name(frames[i].sample->mistake))];
+    ++c.samples;
+    c.focus += sc.has_focus;
+    c.attention_ok += sc.has_focus ? sc.attention_ok : 0;
+    c.correction_ok += sc.correction_ok;
     focus += sc.has_focus;
     att += sc.has_focus ? sc.attention_ok : 0;
     mis += sc.mistake_ok;
@@ -171,11 +172,9 @@ Metrics Evaluate(const Model& model, const std::vector<LabelledFrame>& frames, i
   for (int b = 0; b < 10; ++b) {
     if (bin_n[b] > 0) m.expected_calibration_error += std::abs(bin_acc[b] - bin_conf[b]) / total;
   }
-  for (auto& [name, c] : m.by_case) {
-    const auto& n = cases[name];
-    c.samples = n[0];
-    c.correction_accuracy /= n[0];
-    c.attention_accuracy = n[1] > 0 ? static_cast<double>(n[2]) / n[1] : 0.0;
+  for (const auto& [name, c] : cases) {
+    m.by_case[name] = {c.samples, c.focus > 0 ? double(c.attention_ok) / c.focus : 0.0,
+                       double(c.correction_ok) / c.samples};
   }
   return m;
 }

@@ -48,6 +48,13 @@ struct LabelledFrame {
   int width = 0, height = 0;
 };
 
+// Attention and correction accuracy over the samples of one scenario and mistake type.
+struct CaseMetrics {
+  int samples = 0;
+  double attention_accuracy = 0;
+  double correction_accuracy = 0;
+};
+
 // Held-out scores. Definitions (over samples with the relevant label):
 //   attention_accuracy   the peak of attention map 2 lies in the sample's focus cells
 //                        (remapped to the model grid); samples without focus cells skipped;
@@ -58,13 +65,6 @@ struct LabelledFrame {
 //                        i.e. the right correction applied to the right object or place;
 //   mean_top_probability mean probability of that top-1 choice (P(kind) P(argument | kind));
 //   expected_calibration_error  10 equal-width bins of that probability vs correctness.
-// Attention and correction accuracy over the samples of one scenario and mistake type.
-struct CaseMetrics {
-  int samples = 0;
-  double attention_accuracy = 0;
-  double correction_accuracy = 0;
-};
-
 struct Metrics {
   int samples = 0;
   double attention_accuracy = 0;

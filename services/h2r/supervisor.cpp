@@ -45,6 +45,7 @@ bool Supervisor::Start(const ChildSpec& spec, std::string* error) {
     *error = spec.name + ": cannot execute " + spec.argv[0] + ": " + strerror(errno);
     return false;
   }
+  const int nice = ServiceNice(fs::path(spec.argv[0]).filename().string());
   const pid_t parent = getpid();
   const pid_t pid = fork();
   if (pid < 0) {
@@ -67,7 +68,6 @@ bool Supervisor::Start(const ChildSpec& spec, std::string* error) {
         close(fd);
       }
     }
-    const int nice = ServiceNice(fs::path(spec.argv[0]).filename().string());
     if (nice != 0 && setpriority(PRIO_PROCESS, 0, nice) != 0) {
       dprintf(STDERR_FILENO, "%s: nice %d not permitted (%s); running at nice 0\n",
               spec.name.c_str(), nice, strerror(errno));

@@ -54,7 +54,8 @@ class Supervisor final {
 // encoder, attention fusion, corrector) at -5, so that a reminder's few hundred microseconds of
 // work never queue behind a frame; the renderer at +5, which on a busy machine costs it
 // throughput, not frames (the simulator waits for it); the rest at 0 (the recorder's writer
-// thread lowers itself: its DDS side stamps the log times and must be prompt). A child that may not raise its priority (no CAP_SYS_NICE) runs at 0 and says so in its log.
+// thread lowers itself: its DDS side stamps the log times and must be prompt). A child that
+// may not raise its priority (no CAP_SYS_NICE) runs at 0 and says so in its log.
 int ServiceNice(const std::string& program_name);
 
 // The directory of the running executable (build/bin), where the service binaries are.
