@@ -1,6 +1,8 @@
 #include "bus/cyclone_bus.h"
 
+#include <algorithm>
 #include <cstring>
+#include <vector>
 
 #include "dds/dds.h"
 #include "dds/ddsi/ddsi_serdata.h"
@@ -40,7 +42,8 @@ std::string Err(const char* what, dds_return_t rc) {
 
 }  // namespace
 
-std::unique_ptr<CycloneBus> CycloneBus::Create(uint32_t domain, std::string* error) {
+std::unique_ptr<CycloneBus> CycloneBus::Create(uint32_t domain, std::string* error,
+                                               Writers writers) {
   const dds_entity_t pp = dds_create_participant(domain, nullptr, nullptr);
   if (pp < 0) {
     if (error) *error = Err(("cannot join DDS domain " + std::to_string(domain)).c_str(), pp);
@@ -53,11 +56,13 @@ std::unique_ptr<CycloneBus> CycloneBus::Create(uint32_t domain, std::string* err
     dds_delete(pp);
     return nullptr;
   }
-  return std::unique_ptr<CycloneBus>(new CycloneBus(domain, pp, ws, guard));
+  return std::unique_ptr<CycloneBus>(new CycloneBus(domain, pp, ws, guard, writers));
 }
 
-CycloneBus::CycloneBus(uint32_t domain, int32_t participant, int32_t waitset, int32_t guard)
-    : domain_(domain), participant_(participant), waitset_(waitset), guard_(guard) {}
+CycloneBus::CycloneBus(uint32_t domain, int32_t participant, int32_t waitset, int32_t guard,
+                       Writers writers)
+    : domain_(domain), participant_(participant), waitset_(waitset), guard_(guard),
+      writers_(writers) {}
 
 CycloneBus::~CycloneBus() { dds_delete(participant_); }
 
@@ -82,6 +87,7 @@ int32_t CycloneBus::EnsureWriter(const TopicInfo& topic) {
   std::lock_guard lock(mu_);
   if (ep.writer == 0) {
     QosPtr qos = MakeQos(topic.qos);
+    if (writers_ == Writers::kKeepAll) dds_qset_history(qos.get(), DDS_HISTORY_KEEP_ALL, 0);
     ep.writer = dds_create_writer(participant_, ep.topic, qos.get(), nullptr);
     if (ep.writer < 0) {
       fprintf(stderr, "fatal: %s\n", Err("dds_create_writer", ep.writer).c_str());
@@ -242,6 +248,22 @@ uint32_t CycloneBus::MatchedReaders(const TopicInfo& topic) {
   dds_publication_matched_status_t status;
   if (dds_get_publication_matched_status(EnsureWriter(topic), &status) < 0) return 0;
   return status.current_count;
+}
+
+bool CycloneBus::WaitForAcks(std::chrono::milliseconds timeout) {
+  std::vector<dds_entity_t> writers;
+  {
+    std::lock_guard lock(mu_);
+    for (const auto& [topic, ep] : endpoints_) {
+      if (ep.writer != 0) writers.push_back(ep.writer);
+    }
+  }
+  const int64_t end = dds_time() + DDS_MSECS(timeout.count());
+  bool all = true;
+  for (dds_entity_t w : writers) {
+    all = dds_wait_for_acks(w, std::max<int64_t>(0, end - dds_time())) == DDS_RETCODE_OK && all;
+  }
+  return all;
 }
 
 BusCounters CycloneBus::counters() const {

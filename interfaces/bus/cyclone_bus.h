@@ -14,9 +14,14 @@ namespace h2r::bus {
 
 class CycloneBus final : public Bus {
  public:
+  // What a writer keeps for readers that are behind: the topic's history (keep-last for
+  // sensors, so a live system sheds stale frames), or every sample until it is acknowledged
+  // (replay: a recording is re-published whole, the writer blocks instead of dropping).
+  enum class Writers { kTopicHistory, kKeepAll };
   // Joins `domain`. The Cyclone configuration comes from CYCLONEDDS_URI, as for any Cyclone
   // program (deploy/cyclonedds/ holds the project's). Returns nullptr with *error on failure.
-  static std::unique_ptr<CycloneBus> Create(uint32_t domain, std::string* error);
+  static std::unique_ptr<CycloneBus> Create(uint32_t domain, std::string* error,
+                                            Writers writers = Writers::kTopicHistory);
   ~CycloneBus() override;
   CycloneBus(const CycloneBus&) = delete;
   CycloneBus& operator=(const CycloneBus&) = delete;
@@ -31,6 +36,9 @@ class CycloneBus final : public Bus {
   uint32_t domain() const { return domain_; }
   // Number of remote readers matched by this process's writer of `topic` (0 if none yet).
   uint32_t MatchedReaders(const TopicInfo& topic);
+  // Waits until every matched reader has acknowledged everything written so far, at most
+  // `timeout` in all. Returns false if some writer still had unacknowledged samples.
+  bool WaitForAcks(std::chrono::milliseconds timeout);
 
  protected:
   void PublishErased(const TopicInfo& topic, const void* msg) override;
@@ -46,7 +54,8 @@ class CycloneBus final : public Bus {
     std::vector<std::function<void(const void*)>> handlers;
     std::vector<std::function<void(const CdrSample&)>> cdr_handlers;
   };
-  CycloneBus(uint32_t domain, int32_t participant, int32_t waitset, int32_t guard);
+  CycloneBus(uint32_t domain, int32_t participant, int32_t waitset, int32_t guard,
+             Writers writers);
   Endpoint& Ensure(const TopicInfo& topic);
   int32_t EnsureWriter(const TopicInfo& topic);
   int32_t MakeReader(const TopicInfo& topic, Endpoint& ep, bool keep_all = false);
@@ -57,6 +66,7 @@ class CycloneBus final : public Bus {
   int32_t participant_;
   int32_t waitset_;
   int32_t guard_;
+  Writers writers_;
   mutable std::mutex mu_;  // guards endpoints_ (the map, not the handlers) and counters_
   std::unordered_map<const TopicInfo*, Endpoint> endpoints_;
   BusCounters counters_;

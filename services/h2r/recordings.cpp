@@ -330,7 +330,9 @@ int RunReplay(const ReplayOptions& o) {
   setenv("CYCLONEDDS_URI", ("file://" + std::string(H2R_SOURCE_DIR) +
                             "/deploy/cyclonedds/loopback.xml").c_str(), 0);
   std::string error;
-  auto bus = bus::CycloneBus::Create(o.domain, &error);
+  // Keep-all writers: a reader that falls behind slows the replay down, it never loses a
+  // message of the recording.
+  auto bus = bus::CycloneBus::Create(o.domain, &error, bus::CycloneBus::Writers::kKeepAll);
   if (!bus) {
     std::cerr << "h2r replay: " << error << "\n";
     return bus::kExitFailure;
@@ -342,7 +344,16 @@ int RunReplay(const ReplayOptions& o) {
   for (;;) {
     bool all = true;
     for (const bus::TopicInfo* t : topics) all = all && bus->MatchedReaders(*t) > 0;
-    if (all || MonotonicNs() > discovery_end || shutdown.requested()) break;
+    if (all || shutdown.requested()) break;
+    if (MonotonicNs() > discovery_end) {
+      for (const bus::TopicInfo* t : topics) {
+        if (bus->MatchedReaders(*t) == 0) {
+          std::cerr << "h2r replay: warning: nobody reads " << t->name
+                    << " after 3 s; publishing anyway\n";
+        }
+      }
+      break;
+    }
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   // Give the readers' side a moment to complete the match too.
@@ -380,8 +391,10 @@ int RunReplay(const ReplayOptions& o) {
       }
     }
   } while (o.loop && !shutdown.requested());
-  // Let reliable writers deliver before the participant goes.
-  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  // Every matched reader has everything before the participant goes.
+  if (!bus->WaitForAcks(std::chrono::seconds(10))) {
+    std::cerr << "h2r replay: warning: some readers did not acknowledge every message in 10 s\n";
+  }
   std::cerr << "h2r replay: published " << published << " messages, skipped " << skipped
             << ", malformed " << failed << "\n";
   return failed == 0 ? bus::kExitOk : bus::kExitFailure;

@@ -48,6 +48,8 @@ int main(int argc, char** argv) {
   for (const bus::TopicInfo* topic : bus::AllTopics()) {
     host->bus().SubscribeCdr(*topic, [&](const bus::CdrSample& s) { rec.Push(s); });
   }
+  std::cerr << "h2r-recorder: recording " << bus::AllTopics().size() << " topics of domain "
+            << flags.domain << " into " << config.out_dir << "\n";
   uint64_t reported = 0;
   const int code = host->Run(std::chrono::milliseconds(20), [&] {
     const uint64_t dropped = rec.totals().dropped;
@@ -56,6 +58,9 @@ int main(int argc, char** argv) {
       reported = dropped;
     }
   });
+  // What DDS delivered (and acknowledged) before the signal is still to be taken.
+  while (host->bus().Spin(std::chrono::milliseconds(0)) > 0) {
+  }
   rec.Stop();
   const recorder::Totals t = rec.totals();
   std::cerr << "h2r-recorder: " << t.messages << " messages in " << t.files << " files; "

@@ -62,6 +62,17 @@ inline std::string Slurp(const std::filesystem::path& p) {
   return std::string(std::istreambuf_iterator<char>(in), {});
 }
 
+/// Waits at most `limit` until the file `log` contains `text`; false if it never did.
+inline bool WaitForText(const std::filesystem::path& log, const std::string& text,
+                        std::chrono::milliseconds limit) {
+  const auto end = std::chrono::steady_clock::now() + limit;
+  while (std::chrono::steady_clock::now() < end) {
+    if (Slurp(log).find(text) != std::string::npos) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return false;
+}
+
 /// Runs `command` through the shell; returns its stdout and sets *exit_code.
 inline std::string RunCommand(const std::string& command, int* exit_code) {
   std::string output;

@@ -190,13 +190,18 @@ TEST_F(StudyRecordings, ReplayOntoAnotherDomainRecordsTheSamePayloadsInOrder) {
         {std::string(H2R_BIN_DIR) + "/h2r-recorder", "--domain", std::to_string(domain), "--out",
          (out / "rec").string(), "--config", config.string()},
         out / "recorder.log");
+    // The replay waits for readers only a few seconds; a loaded machine may start slower.
+    ASSERT_TRUE(testing::WaitForText(out / "recorder.log", "h2r-recorder: recording", 60s))
+        << Slurp(out / "recorder.log");
     const pid_t replay = testing::Spawn({std::string(H2R_BIN_DIR) + "/h2r", "replay", original,
                                          "--rate", "1", "--domain", std::to_string(domain)},
                                         out / "replay.log");
     const int replay_rc = testing::WaitFor(replay, 300s);
     kill(recorder, SIGTERM);
     const int recorder_rc = testing::WaitFor(recorder, 30s);
-    ASSERT_EQ(replay_rc, 0) << Slurp(out / "replay.log");
+    const std::string replay_log = Slurp(out / "replay.log");
+    ASSERT_EQ(replay_rc, 0) << replay_log;
+    EXPECT_EQ(replay_log.find("warning"), std::string::npos) << replay_log;
     ASSERT_EQ(recorder_rc, 0) << Slurp(out / "recorder.log");
     const fs::path again = out / "rec" / fs::path(original).filename();
     ASSERT_TRUE(fs::exists(again)) << Slurp(out / "recorder.log");
@@ -211,7 +216,11 @@ TEST_F(StudyRecordings, ReplayOntoAnotherDomainRecordsTheSamePayloadsInOrder) {
     EXPECT_EQ(a.size(), b.size()) << original;
     for (const auto& [topic, ms] : per_topic_a) {
       const auto& bs = per_topic_b[topic];
-      ASSERT_EQ(ms.size(), bs.size()) << topic << " in " << original;
+      size_t same = 0;  // the length of the common prefix, to tell a lost head from a tail
+      while (same < std::min(ms.size(), bs.size()) && ms[same]->data == bs[same]->data) ++same;
+      ASSERT_EQ(ms.size(), bs.size()) << topic << " in " << original << ", equal up to message "
+                                      << same << "\n"
+                                      << replay_log << Slurp(out / "recorder.log");
       for (size_t i = 0; i < ms.size(); ++i) {
         ASSERT_TRUE(ms[i]->data == bs[i]->data)
             << topic << " message " << i << " of " << original << " differs after replay";
