@@ -97,9 +97,8 @@ int32_t CycloneBus::EnsureWriter(const TopicInfo& topic) {
   return ep.writer;
 }
 
-int32_t CycloneBus::MakeReader(const TopicInfo& topic, Endpoint& ep, bool keep_all) {
+int32_t CycloneBus::MakeReader(const TopicInfo& topic, Endpoint& ep) {
   QosPtr qos = MakeQos(topic.qos);
-  if (keep_all) dds_qset_history(qos.get(), DDS_HISTORY_KEEP_ALL, 0);
   const dds_entity_t reader = dds_create_reader(participant_, ep.topic, qos.get(), nullptr);
   if (reader < 0) {
     fprintf(stderr, "fatal: %s\n", Err("dds_create_reader", reader).c_str());
@@ -110,15 +109,50 @@ int32_t CycloneBus::MakeReader(const TopicInfo& topic, Endpoint& ep, bool keep_a
   return reader;
 }
 
+int32_t CycloneBus::MakeCdrReader(const TopicInfo& topic, Endpoint& ep) {
+  QosPtr qos = MakeQos(topic.qos);
+  dds_qset_history(qos.get(), DDS_HISTORY_KEEP_ALL, 0);
+  ep.info = &topic;
+  ep.bus = this;
+  dds_listener_t* listener = dds_create_listener(&ep);
+  dds_lset_data_available(listener, &CycloneBus::OnCdrArrival);
+  const dds_entity_t reader = dds_create_reader(participant_, ep.topic, qos.get(), listener);
+  dds_delete_listener(listener);
+  if (reader < 0) {
+    fprintf(stderr, "fatal: %s\n", Err("dds_create_reader", reader).c_str());
+    abort();
+  }
+  return reader;
+}
+
 void CycloneBus::AdvertiseErased(const TopicInfo& topic) { EnsureWriter(topic); }
 
 void CycloneBus::PublishErased(const TopicInfo& topic, const void* msg) {
-  const dds_entity_t writer = EnsureWriter(topic);
   void* sample = dds_alloc(topic.descriptor->m_size);
   std::memset(sample, 0, topic.descriptor->m_size);
   topic.to_c(msg, sample);
-  const dds_return_t rc = dds_write(writer, sample);
+  WriteC(topic, sample);
   dds_sample_free(sample, topic.descriptor, DDS_FREE_ALL);
+}
+
+// Recorded bytes go straight into the C sample that dds_write takes: no C++ struct between,
+// which halves the copies of a camera image.
+bool CycloneBus::PublishCdr(const TopicInfo& topic, std::span<const uint8_t> cdr) {
+  void* sample = dds_alloc(topic.descriptor->m_size);
+  std::memset(sample, 0, topic.descriptor->m_size);
+  const bool ok = DeserializeCdrToC(topic, cdr, sample, nullptr);
+  if (ok) {
+    WriteC(topic, sample);
+  } else {
+    std::lock_guard lock(mu_);
+    ++counters_.malformed;
+  }
+  dds_sample_free(sample, topic.descriptor, DDS_FREE_ALL);
+  return ok;
+}
+
+void CycloneBus::WriteC(const TopicInfo& topic, const void* sample) {
+  const dds_return_t rc = dds_write(EnsureWriter(topic), sample);
   std::lock_guard lock(mu_);
   if (rc < 0) {
     ++counters_.lost;
@@ -126,20 +160,6 @@ void CycloneBus::PublishErased(const TopicInfo& topic, const void* msg) {
     return;
   }
   ++counters_.published;
-}
-
-bool CycloneBus::PublishCdr(const TopicInfo& topic, std::span<const uint8_t> cdr) {
-  void* cpp = topic.new_cpp();
-  std::string error;
-  const bool ok = DeserializeCdr(topic, cdr, cpp, &error);
-  if (ok) {
-    PublishErased(topic, cpp);
-  } else {
-    std::lock_guard lock(mu_);
-    ++counters_.malformed;
-  }
-  topic.delete_cpp(cpp);
-  return ok;
 }
 
 void CycloneBus::SubscribeErased(const TopicInfo& topic, std::function<void(const void*)> h) {
@@ -151,10 +171,7 @@ void CycloneBus::SubscribeErased(const TopicInfo& topic, std::function<void(cons
 void CycloneBus::SubscribeCdr(const TopicInfo& topic,
                               std::function<void(const CdrSample&)> handler) {
   Endpoint& ep = Ensure(topic);
-  // Raw bytes are taken to be kept (the recorder): such a reader holds every sample until it
-  // is taken, whatever the topic's history depth, so a burst that a live consumer may skip
-  // (keep-last camera frames) is recorded whole.
-  if (ep.cdr_reader == 0) ep.cdr_reader = MakeReader(topic, ep, /*keep_all=*/true);
+  if (ep.cdr_reader == 0) ep.cdr_reader = MakeCdrReader(topic, ep);
   ep.cdr_handlers.push_back(std::move(handler));
 }
 
@@ -185,19 +202,19 @@ int CycloneBus::DrainTyped(const TopicInfo& topic, Endpoint& ep) {
   return delivered;
 }
 
-int CycloneBus::DrainCdr(const TopicInfo& topic, Endpoint& ep) {
-  int delivered = 0;
+void CycloneBus::OnCdrArrival(int32_t reader, void* arg) {
+  auto* ep = static_cast<Endpoint*>(arg);
   for (;;) {
     ddsi_serdata* data[kBatch];
     dds_sample_info_t infos[kBatch];
-    const int n = dds_takecdr(ep.cdr_reader, data, kBatch, infos, DDS_ANY_STATE);
+    const int n = dds_takecdr(reader, data, kBatch, infos, DDS_ANY_STATE);
     if (n <= 0) break;
     const int64_t now = WallNowNs();
     std::vector<CdrSample> samples;
     for (int i = 0; i < n; ++i) {
       if (infos[i].valid_data) {
         CdrSample s;
-        s.topic = &topic;
+        s.topic = ep->info;
         s.bytes.resize(ddsi_serdata_size(data[i]));
         ddsi_serdata_to_ser(data[i], 0, s.bytes.size(), s.bytes.data());
         s.source_wall_ns = infos[i].source_timestamp;
@@ -206,14 +223,26 @@ int CycloneBus::DrainCdr(const TopicInfo& topic, Endpoint& ep) {
       }
       ddsi_serdata_unref(data[i]);
     }
-    for (const CdrSample& s : samples) {
-      const auto handlers = ep.cdr_handlers;
-      for (const auto& h : handlers) h(s);
-      ++delivered;
+    {
+      std::lock_guard lock(ep->bus->mu_);
+      for (CdrSample& s : samples) ep->arrived.push_back(std::move(s));
     }
+    ep->bus->Wake();
     if (static_cast<uint32_t>(n) < kBatch) break;
   }
-  return delivered;
+}
+
+int CycloneBus::DrainCdr(Endpoint& ep) {
+  std::deque<CdrSample> samples;
+  {
+    std::lock_guard lock(mu_);
+    samples.swap(ep.arrived);
+  }
+  for (const CdrSample& s : samples) {
+    const auto handlers = ep.cdr_handlers;
+    for (const auto& h : handlers) h(s);
+  }
+  return static_cast<int>(samples.size());
 }
 
 int CycloneBus::Spin(std::chrono::milliseconds timeout) {
@@ -235,7 +264,7 @@ int CycloneBus::Spin(std::chrono::milliseconds timeout) {
     }
     if (!ep) continue;
     if (ep->reader != 0) delivered += DrainTyped(*topic, *ep);
-    if (ep->cdr_reader != 0) delivered += DrainCdr(*topic, *ep);
+    if (ep->cdr_reader != 0) delivered += DrainCdr(*ep);
   }
   std::lock_guard lock(mu_);
   counters_.delivered += static_cast<uint64_t>(delivered);

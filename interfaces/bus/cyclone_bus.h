@@ -3,6 +3,7 @@
 // thread that spins; Publish and Wake may be called from any thread.
 #pragma once
 
+#include <deque>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -53,21 +54,32 @@ class CycloneBus final : public Bus {
     int32_t cdr_reader = 0;
     std::vector<std::function<void(const void*)>> handlers;
     std::vector<std::function<void(const CdrSample&)>> cdr_handlers;
+    // Raw samples taken by the DDS thread that received them, stamped there, waiting for Spin.
+    std::deque<CdrSample> arrived;
+    const TopicInfo* info = nullptr;
+    CycloneBus* bus = nullptr;
   };
   CycloneBus(uint32_t domain, int32_t participant, int32_t waitset, int32_t guard,
              Writers writers);
   Endpoint& Ensure(const TopicInfo& topic);
   int32_t EnsureWriter(const TopicInfo& topic);
-  int32_t MakeReader(const TopicInfo& topic, Endpoint& ep, bool keep_all = false);
+  void WriteC(const TopicInfo& topic, const void* c_sample);
+  int32_t MakeReader(const TopicInfo& topic, Endpoint& ep);
+  // Raw bytes are taken to be kept (the recorder): this reader holds every sample until it is
+  // taken, whatever the topic's history depth, so a burst that a live consumer may skip
+  // (keep-last camera frames) is recorded whole. A listener takes each sample on the DDS
+  // thread that received it, so its reception time is the arrival, not the next Spin.
+  int32_t MakeCdrReader(const TopicInfo& topic, Endpoint& ep);
+  static void OnCdrArrival(int32_t reader, void* endpoint);
   int DrainTyped(const TopicInfo& topic, Endpoint& ep);
-  int DrainCdr(const TopicInfo& topic, Endpoint& ep);
+  int DrainCdr(Endpoint& ep);
 
   uint32_t domain_;
   int32_t participant_;
   int32_t waitset_;
   int32_t guard_;
   Writers writers_;
-  mutable std::mutex mu_;  // guards endpoints_ (the map, not the handlers) and counters_
+  mutable std::mutex mu_;  // guards endpoints_ (the map, not the handlers), arrived, counters_
   std::unordered_map<const TopicInfo*, Endpoint> endpoints_;
   BusCounters counters_;
 };

@@ -282,8 +282,8 @@ std::vector<uint8_t> SerializeCdr(const TopicInfo& topic, const void* cpp) {
   return out;
 }
 
-bool DeserializeCdr(const TopicInfo& topic, std::span<const uint8_t> cdr, void* cpp,
-                    std::string* error) {
+bool DeserializeCdrToC(const TopicInfo& topic, std::span<const uint8_t> cdr, void* c_sample,
+                       std::string* error) {
   auto fail = [&](std::string why) {
     if (error) *error = std::string(topic.type_name) + ": " + why;
     return false;
@@ -311,11 +311,17 @@ bool DeserializeCdr(const TopicInfo& topic, std::span<const uint8_t> cdr, void* 
                                 topic.descriptor->m_ops) == nullptr) {
     return fail("malformed CDR payload (" + std::to_string(size) + " bytes)");
   }
-  CSample c(topic.descriptor);
   dds_istream_t is;
   dds_istream_init(&is, size, data.data(), xcdr_version);
-  dds_stream_read(&is, static_cast<char*>(c.get()), topic.descriptor->m_ops);
+  dds_stream_read(&is, static_cast<char*>(c_sample), topic.descriptor->m_ops);
   dds_istream_fini(&is);
+  return true;
+}
+
+bool DeserializeCdr(const TopicInfo& topic, std::span<const uint8_t> cdr, void* cpp,
+                    std::string* error) {
+  CSample c(topic.descriptor);
+  if (!DeserializeCdrToC(topic, cdr, c.get(), error)) return false;
   topic.from_c(c.get(), cpp);
   return true;
 }

@@ -59,6 +59,10 @@ template <typename T>
 bool DeserializeCdr(std::span<const uint8_t> cdr, T* msg, std::string* error) {
   return DeserializeCdr(Topic<T>(), cdr, msg, error);
 }
+// The same into the idlc C struct: `c_sample` is a zeroed sample of topic.descriptor, which
+// the caller frees with dds_sample_free (also after a failure). Replay writes it as it is.
+bool DeserializeCdrToC(const TopicInfo& topic, std::span<const uint8_t> cdr, void* c_sample,
+                       std::string* error);
 
 // The IDL text every recording carries as its schema (interfaces/h2r.idl, compiled in).
 std::string_view IdlText();

@@ -58,7 +58,7 @@ int main(int argc, char** argv) {
       reported = dropped;
     }
   });
-  // What DDS delivered (and acknowledged) before the signal is still to be taken.
+  // What DDS received (and acknowledged) before the signal is still to be delivered.
   while (host->bus().Spin(std::chrono::milliseconds(0)) > 0) {
   }
   rec.Stop();
