@@ -1,7 +1,8 @@
 // h2r-model: the model's own developer tool (the lead's `h2r dataset/train/eval` call the same
 // library functions).
 //   h2r-model synth --out DIR [--count N] [--seed S]     synthetic dataset
-//   h2r-model train --data DIR --out MODEL [--seed S] [--epochs E] [--threads T] [--hidden H ...]
+//   h2r-model train --data DIR [--data DIR2 ...] --out MODEL [--seed S] [--epochs E]
+//                   [--threads T] [--hidden H ...]
 //   h2r-model eval  --model MODEL --data DIR [--split test]
 #include <CLI/CLI.hpp>
 #include <iostream>
@@ -21,7 +22,9 @@ int main(int argc, char** argv) {
   synth->add_option("--count", so.count, "samples");
   synth->add_option("--seed", so.seed, "seed");
   auto* train = app.add_subcommand("train", "train a model from scratch");
-  train->add_option("--data", data, "dataset directory")->required();
+  std::vector<std::string> train_data;
+  train->add_option("--data", train_data, "dataset directory; repeat to train on several")
+      ->required();
   train->add_option("--out", model_path, "model file")->required();
   train->add_option("--seed", to.seed, "seed");
   std::string val_dir;
@@ -74,7 +77,7 @@ int main(int argc, char** argv) {
   }
   if (train->parsed()) {
     to.arch.input_height = to.arch.input_width = input_size;
-    return TrainMain(data, model_path, to, std::cout, std::cerr, val_dir);
+    return TrainMain(train_data, model_path, to, std::cout, std::cerr, val_dir);
   }
   return EvalMain(model_path, data, split, std::cout, std::cerr);
 }

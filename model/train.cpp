@@ -354,8 +354,8 @@ bool LoadData(const std::string& dir, LoadedData* d, std::string* error) {
 }
 }  // namespace
 
-int TrainMain(const std::string& data_dir, const std::string& out_path, const TrainOptions& o,
-              std::ostream& out, std::ostream& err,
+int TrainMain(const std::vector<std::string>& data_dirs, const std::string& out_path,
+              const TrainOptions& o, std::ostream& out, std::ostream& err,
               const std::string& val_dir) {
   if (const std::string why = [&] {
         Architecture a = o.arch;
@@ -366,14 +366,22 @@ int TrainMain(const std::string& data_dir, const std::string& out_path, const Tr
     err << "h2r train: architecture: " << why << "\n";
     return 2;
   }
-  LoadedData data;
+  // Several datasets train as one, concatenated in the order given.
+  std::vector<LoadedData> data(data_dirs.size());
   std::string error;
-  if (!LoadData(data_dir, &data, &error)) {
-    err << "h2r train: " << error << "\n";
-    return 2;
+  std::vector<LabelledFrame> train, test, val;
+  for (size_t i = 0; i < data_dirs.size(); ++i) {
+    if (!LoadData(data_dirs[i], &data[i], &error)) {
+      err << "h2r train: " << error << "\n";
+      return 2;
+    }
+    for (auto [split, into] : {std::pair{"train", &train}, {"test", &test}, {"val", &val}}) {
+      const auto part = data[i].Split(split);
+      into->insert(into->end(), part.begin(), part.end());
+    }
   }
-  const auto train = data.Split("train"), test = data.Split("test");
-  auto val = data.Split("val");
+  std::string sources;
+  for (const std::string& d : data_dirs) sources += (sources.empty() ? "" : ", ") + d;
   LoadedData val_data;
   if (!val_dir.empty()) {
     if (!LoadData(val_dir, &val_data, &error)) {
@@ -383,11 +391,11 @@ int TrainMain(const std::string& data_dir, const std::string& out_path, const Tr
     val = val_data.Split("all");
   }
   if (train.empty()) {
-    err << "h2r train: " << data_dir << ": no samples with split \"train\"\n";
+    err << "h2r train: " << sources << ": no samples with split \"train\"\n";
     return 2;
   }
   err << "h2r train: " << train.size() << " train, " << val.size() << " val, " << test.size()
-      << " test samples from " << data_dir << "\n";
+      << " test samples from " << sources << "\n";
   const Checkpoint ck = Train(train, val, o, &err);
   if (!SaveCheckpoint(out_path, ck, &error)) {
     err << "h2r train: " << error << "\n";

@@ -85,12 +85,13 @@ Metrics Evaluate(const Model& model, const std::vector<LabelledFrame>& frames, i
 Checkpoint Train(const std::vector<LabelledFrame>& train, const std::vector<LabelledFrame>& val,
                  const TrainOptions& options, std::ostream* progress);
 
-// `h2r train --data DIR --out MODEL [--seed S]`: trains on split "train", reports "val" on
+// `h2r train --data DIR [--data DIR2 ...] --out MODEL [--seed S]`: trains on split "train" of
+// every dataset given (concatenated in that order), reports "val" on
 // the progress bar, saves the model, prints one JSON line with the scores on "val" and "test"
 // to `out`. With `val_dir`, every sample of that dataset is the "val" set instead (a
 // validation set of its own seed, to tune on without touching the test set). Returns the exit
 // code (0 ok, 2 bad input, 1 other failure).
-int TrainMain(const std::string& data_dir, const std::string& out_path,
+int TrainMain(const std::vector<std::string>& data_dirs, const std::string& out_path,
               const TrainOptions& options, std::ostream& out, std::ostream& err,
               const std::string& val_dir = "");
 // `h2r eval --model M --data DIR --json`: scores split `split` ("all" for every sample) and

@@ -4,9 +4,11 @@
 //   disk     write(2) + fsync of --disk-mb MiB into --out (MB/s);
 //   ddsperf  Cyclone's own pub/sub throughput for the same sample size on the same loopback
 //            configuration (ddsperf pub/sub as two processes, median of its per-second rates);
-//   recorder this process publishes images (as the renderer does) at increasing rates, each
-//            step a fresh episode of --seconds; a step is zero-loss when the file holds every
-//            image published and the recorder counted no drop. The figure is the highest
+//   recorder this process publishes images (as the renderer does, but with keep-all writers:
+//            a slow recorder slows the publisher down) at increasing rates, each step a fresh
+//            episode of --seconds; a step is zero-loss when the file holds every image
+//            published and the recorder counted no drop; the ramp ends at the first loss or
+//            when the publisher cannot reach 90 % of the step's rate. The figure is the highest
 //            zero-loss step's achieved rate in MB/s (of CDR bytes recorded).
 // Prints one JSON line, then a human table. MB = 1e6 bytes.
 #include <fcntl.h>
@@ -219,7 +221,11 @@ int main(int argc, char** argv) {
                                 std::to_string(domain), "--out", rec_dir.string(),
                                 "--compression", compression, "--config", config.string()},
                                rec_log, false);
-  auto bus = h2r::bus::CycloneBus::Create(domain, &error);
+  // Keep-all writers, as replay publishes: a recorder that falls behind throttles this
+  // publisher (the achieved rate drops) instead of losing frames in a keep-last history, so the
+  // figure is the recorder's own sustained rate, not the depth of a DDS history under jitter.
+  auto bus = h2r::bus::CycloneBus::Create(domain, &error,
+                                          h2r::bus::CycloneBus::Writers::kKeepAll);
   if (!bus) {
     std::cerr << "h2r-bench-recorder: " << error << "\n";
     kill(recorder, SIGKILL);

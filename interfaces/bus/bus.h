@@ -53,6 +53,8 @@ class Bus {
 
   // Raw CDR: replay publishes recorded bytes; the recorder takes bytes without decoding.
   // PublishCdr returns false (and counts it malformed) for bytes that are not a valid sample.
+  // SubscribeCdr's handlers also run inside Spin(); a sample's received_wall_ns is when it
+  // reached this process, not when Spin got to it.
   virtual bool PublishCdr(const TopicInfo& topic, std::span<const uint8_t> cdr) = 0;
   virtual void SubscribeCdr(const TopicInfo& topic,
                             std::function<void(const CdrSample&)> handler) = 0;

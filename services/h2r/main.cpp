@@ -119,10 +119,11 @@ int main(int argc, char** argv) {
   dataset_cmd->add_option("--frame-size", dataset.frame_size,
                           "stored frame size in pixels (square; the model resizes to its input)")
       ->check(CLI::Range(8, 1024));
-  std::string train_data, train_out;
+  std::vector<std::string> train_data;
+  std::string train_out;
   model::TrainOptions train;
   CLI::App* train_cmd = app.add_subcommand("train", "train the H2R-AT model from scratch");
-  train_cmd->add_option("--data", train_data, "dataset directory (h2r dataset)")->required();
+  train_cmd->add_option("--data", train_data, "dataset directory (h2r dataset); repeat to train on several")->required();
   train_cmd->add_option("--out", train_out, "checkpoint to write")->required();
   train_cmd->add_option("--seed", train.seed, "initialisation and shuffling seed");
   train_cmd->add_option("--epochs", train.epochs, "passes over the training samples")

@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <fstream>
 #include <random>
+#include <sstream>
 
 #include "model/checkpoint.h"
 #include "model/dataset.h"
@@ -233,6 +234,49 @@ TEST(Train, DeterministicWhateverTheThreadCount) {
   const Checkpoint c = Train(frames, {}, o, nullptr);
   EXPECT_EQ(SerializeCheckpoint(a), SerializeCheckpoint(b));
   EXPECT_NE(SerializeCheckpoint(a), SerializeCheckpoint(c));
+}
+
+// `h2r train --data A --data B` trains on both, as one dataset holding A's samples then B's.
+TEST(Train, SeveralDatasetsTrainAsTheirConcatenation) {
+  SyntheticOptions so;
+  so.count = 40;
+  const auto samples = GenerateSynthetic(so);
+  const std::string a = TempDir("part_a"), b = TempDir("part_b"), both = TempDir("both");
+  std::string error;
+  auto write = [&](const std::string& dir, size_t from, size_t to) {
+    auto w = DatasetWriter::Open(dir, {}, &error);
+    ASSERT_NE(w, nullptr) << error;
+    for (size_t i = from; i < to; ++i) ASSERT_TRUE(w->Add(samples[i], &error)) << error;
+    ASSERT_TRUE(w->Close(&error)) << error;
+  };
+  write(a, 0, 25);
+  write(b, 25, samples.size());
+  write(both, 0, samples.size());
+  size_t train_samples = 0;
+  for (const Sample& s : samples) train_samples += s.split == "train";
+  TrainOptions o;
+  o.arch.hidden_dim = 16;
+  o.arch.attention_dim = 16;
+  o.arch.conv1_channels = 4;
+  o.arch.conv2_channels = 8;
+  o.epochs = 1;
+  o.batch_size = 8;
+  o.progress = false;
+  o.threads = 1;
+  std::ostringstream out_two, err_two, out_one, err_one;
+  ASSERT_EQ(TrainMain({a, b}, a + "/two.ckpt", o, out_two, err_two), 0) << err_two.str();
+  EXPECT_NE(err_two.str().find(std::to_string(train_samples) + " train"), std::string::npos)
+      << err_two.str();
+  EXPECT_NE(err_two.str().find(a + ", " + b), std::string::npos) << err_two.str();
+  ASSERT_EQ(TrainMain({both}, a + "/one.ckpt", o, out_one, err_one), 0) << err_one.str();
+  // The same samples in the same order train the same weights: the same scores. (The model
+  // version hashes the whole file, whose notes also hold the training time.)
+  const auto scores = [](const std::string& json) { return json.substr(json.find("\"val\"")); };
+  EXPECT_EQ(scores(out_two.str()), scores(out_one.str()));
+  std::ostringstream out_bad, err_bad;
+  EXPECT_EQ(TrainMain({a, a + "/missing"}, a + "/bad.ckpt", o, out_bad, err_bad), 2);
+  EXPECT_NE(err_bad.str().find("missing"), std::string::npos) << err_bad.str();
+  for (const std::string& d : {a, b, both}) std::filesystem::remove_all(d);
 }
 
 // On synthetic scenes the attention must learn to follow colour and position words: after a
