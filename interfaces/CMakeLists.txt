@@ -15,17 +15,20 @@ add_custom_command(
           -P ${PROJECT_SOURCE_DIR}/cmake/EmbedText.cmake
   DEPENDS h2r.idl ${PROJECT_SOURCE_DIR}/cmake/EmbedText.cmake)
 
-# Version string every service reports.
-execute_process(COMMAND git rev-parse --short HEAD WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
-                OUTPUT_VARIABLE _git OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
-if(NOT _git)
-  set(_git "nogit")
-endif()
+# Version string every service reports and every recording carries: the commit being built,
+# looked up at every build.
+set(_version_c ${CMAKE_CURRENT_BINARY_DIR}/h2r_version.c)
+add_custom_target(h2r_version
+  COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR} -DOUT=${_version_c}
+          -DVERSION=${PROJECT_VERSION} -P ${PROJECT_SOURCE_DIR}/cmake/GitVersion.cmake
+  BYPRODUCTS ${_version_c}
+  COMMENT "")
 
 # h2r_bus: the bus seam, its Cyclone and in-memory implementations, the service edge.
 add_library(h2r_bus
-  bus/topics.cpp bus/cyclone_bus.cpp bus/memory_bus.cpp bus/service_host.cpp bus/cli.cpp ${_idl_c})
+  bus/topics.cpp bus/cyclone_bus.cpp bus/memory_bus.cpp bus/service_host.cpp bus/cli.cpp ${_idl_c}
+  ${_version_c})
+add_dependencies(h2r_bus h2r_version)
 target_include_directories(h2r_bus PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_compile_definitions(h2r_bus PRIVATE H2R_VERSION="${PROJECT_VERSION}+${_git}")
 target_link_libraries(h2r_bus PUBLIC h2r_messages CycloneDDS::ddsc Threads::Threads
                               CLI11::CLI11 yaml-cpp PRIVATE h2r_idl)

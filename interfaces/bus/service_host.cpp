@@ -6,9 +6,11 @@
 #include <cstdlib>
 #include <unistd.h>
 
+extern "C" const char kH2rVersion[];  // generated at every build by cmake/GitVersion.cmake
+
 namespace h2r::bus {
 
-std::string SoftwareVersion() { return H2R_VERSION; }
+std::string SoftwareVersion() { return kH2rVersion; }
 
 void AddCommonFlags(CLI::App& app, CommonFlags& flags) {
   if (const char* env = std::getenv("H2R_DOMAIN")) flags.domain = std::strtoul(env, nullptr, 10);
