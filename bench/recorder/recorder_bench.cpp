@@ -7,9 +7,13 @@
 //   recorder this process publishes images (as the renderer does, but with keep-all writers:
 //            a slow recorder slows the publisher down) at increasing rates, each step a fresh
 //            episode of --seconds; a step is zero-loss when the file holds every image
-//            published and the recorder counted no drop; the ramp ends at the first loss or
-//            when the publisher cannot reach 90 % of the step's rate. The figure is the highest
-//            zero-loss step's achieved rate in MB/s (of CDR bytes recorded).
+//            published and the recorder counted no drop; it kept up when, besides, the file was
+//            complete (closed) within 5 % (+ 0.1 s) of the sending time: the queue did not grow.
+//            The
+//            ramp ends at the first step that did not keep up or when the publisher cannot
+//            reach 90 % of the step's rate. The figure is the highest step that kept up, its
+//            achieved rate in MB/s (of CDR bytes recorded); beside it the rate at which the
+//            recorder wrote the last step (its capacity when behind).
 // Prints one JSON line, then a human table. MB = 1e6 bytes.
 #include <fcntl.h>
 #include <signal.h>
@@ -39,6 +43,9 @@ namespace {
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 using namespace std::chrono_literals;
+
+// The recorder closes an episode's file this long after its outcome.
+constexpr double kCloseAfterS = 0.3;
 
 double Seconds(Clock::duration d) { return std::chrono::duration<double>(d).count(); }
 
@@ -174,7 +181,15 @@ struct Step {
   uint64_t recorded = 0;
   uint64_t dropped = 0;  // the recorder's own count (h2r.drops)
   double mbps = 0;       // recorded CDR bytes per second of publishing
+  double recorder_seconds = 0;  // first image sent -> last one in the closed file
+  double recorder_mbps = 0;     // recorded CDR bytes per recorder_seconds
   bool zero_loss() const { return recorded == published && dropped == 0; }
+  // Kept up: nothing lost, and the file was complete within 5 % (+ 0.1 s) of the time the
+  // images took to send: the recorder's queue did not grow through the step.
+  bool keeps_up() const {
+    const double sending = achieved_hz > 0 ? static_cast<double>(published) / achieved_hz : 0;
+    return zero_loss() && recorder_seconds <= 1.05 * sending + 0.1;
+  }
 };
 
 }  // namespace
@@ -215,7 +230,7 @@ int main(int argc, char** argv) {
   // The recorder, as a study runs it.
   const fs::path rec_dir = fs::path(out) / "recordings";
   const fs::path config = fs::path(out) / "recorder.yaml";
-  std::ofstream(config) << "close_after_s: 0.3\n";
+  std::ofstream(config) << "close_after_s: " << kCloseAfterS << "\n";
   const fs::path rec_log = fs::path(out) / "recorder.log";
   const pid_t recorder = Spawn({std::string(H2R_BIN_DIR) + "/h2r-recorder", "--domain",
                                 std::to_string(domain), "--out", rec_dir.string(),
@@ -274,29 +289,44 @@ int main(int argc, char** argv) {
     h2r::EpisodeOutcome outcome;
     outcome.episode_id = episode;
     bus->Publish(outcome);
-    std::this_thread::sleep_for(1500ms);  // drain; the file closes 0.3 s after the outcome
-    // Read the closed file: images recorded, the recorder's drop counts.
+    // Wait for the recorder to close the file (0.3 s after it has written the outcome, which
+    // follows every image): the step ends when the last image is on disk, not when it was sent.
+    const fs::path file = rec_dir / (episode + ".mcap");
+    std::unique_ptr<h2r::mcap::Reader> reader;
+    const auto wait_end = Clock::now() + 120s;
+    while (Clock::now() < wait_end) {
+      std::error_code ec;
+      if (fs::exists(file, ec)) {
+        auto r = h2r::mcap::Reader::Open(file.string());
+        if (r.ok() && r.value()->has_summary()) {
+          reader = std::move(r.value());
+          break;
+        }
+      }
+      std::this_thread::sleep_for(10ms);
+    }
+    step.recorder_seconds = Seconds(Clock::now() - t0) - kCloseAfterS;
     uint64_t image_bytes = 0;
-    auto reader = h2r::mcap::Reader::Open((rec_dir / (episode + ".mcap")).string());
-    if (reader.ok()) {
-      (void)reader.value()->ForEachMessage([&](const h2r::mcap::MessageView& v) {
+    if (reader) {
+      (void)reader->ForEachMessage([&](const h2r::mcap::MessageView& v) {
         if (v.channel.topic == image_topic.name) {
           ++step.recorded;
           image_bytes += v.message.data.size();
         }
       });
-      for (const auto& m : reader.value()->metadata()) {
+      for (const auto& m : reader->metadata()) {
         if (m.name != "h2r.drops") continue;
         for (const auto& [topic, count] : m.metadata) step.dropped += std::stoull(count);
       }
     }
     step.mbps = static_cast<double>(image_bytes) / took / 1e6;
+    step.recorder_mbps = static_cast<double>(image_bytes) / step.recorder_seconds / 1e6;
     steps.push_back(step);
     std::cerr << "  " << hz << " Hz: published " << step.published << " at "
               << step.achieved_hz << " Hz, recorded " << step.recorded << ", dropped "
-              << step.dropped << "\n";
-    fs::remove(rec_dir / (episode + ".mcap"));
-    if (!step.zero_loss()) break;  // the first loss ends the ramp
+              << step.dropped << ", on disk " << step.recorder_seconds << " s after the first\n";
+    fs::remove(file);
+    if (!step.keeps_up()) break;  // the first loss or lag ends the ramp
     if (step.achieved_hz < 0.9 * hz) break;  // the publisher is already flat out
   }
   kill(recorder, SIGTERM);
@@ -313,12 +343,16 @@ int main(int argc, char** argv) {
   for (const Step& s : steps) {
     step_json.push_back({{"target_hz", s.target_hz}, {"achieved_hz", s.achieved_hz},
                          {"published", s.published}, {"recorded", s.recorded},
-                         {"dropped", s.dropped}, {"MBps", s.mbps}, {"zero_loss", s.zero_loss()}});
-    if (s.zero_loss() && s.mbps > best_mbps) {
+                         {"dropped", s.dropped}, {"MBps", s.mbps}, {"zero_loss", s.zero_loss()},
+                         {"recorder_seconds", s.recorder_seconds},
+                         {"recorder_MBps", s.recorder_mbps}, {"keeps_up", s.keeps_up()}});
+    if (s.keeps_up() && s.mbps > best_mbps) {
       best_mbps = s.mbps;
       best_hz = s.achieved_hz;
     }
   }
+  // What the recorder wrote per second at the last step, when it kept up or fell behind.
+  const double top_mbps = steps.empty() ? 0 : steps.back().recorder_mbps;
   const double slower = ddsperf > 0 ? std::min(disk, ddsperf) : disk;
   nlohmann::json j = {{"bench", "recorder"},
                       {"image", "320x240 rgb8"},
@@ -329,6 +363,7 @@ int main(int argc, char** argv) {
                       {"ddsperf_MBps", ddsperf},
                       {"recorder_zero_loss_MBps", best_mbps},
                       {"recorder_zero_loss_hz", best_hz},
+                      {"recorder_top_MBps", top_mbps},
                       {"keeps_up_with_slower", best_mbps >= slower},
                       {"recorder_exit", recorder_rc},
                       {"recorder_said", recorder_said},
@@ -338,14 +373,18 @@ int main(int argc, char** argv) {
               compression.c_str());
   std::printf("  disk write+fsync        %9.1f MB/s\n", disk);
   std::printf("  ddsperf pub/sub         %9.1f MB/s\n", ddsperf);
-  std::printf("  h2r-recorder zero loss  %9.1f MB/s  (%.0f images/s)\n", best_mbps, best_hz);
-  std::printf("  %-10s %-10s %-10s %-10s %-8s %-9s %s\n", "target_hz", "achieved", "published",
-              "recorded", "dropped", "MB/s", "zero loss");
+  std::printf("  h2r-recorder zero loss  %9.1f MB/s  (%.0f images/s, kept up)\n", best_mbps,
+              best_hz);
+  std::printf("  h2r-recorder last step %9.1f MB/s  written\n", top_mbps);
+  std::printf("  %-9s %-9s %-9s %-9s %-7s %-8s %-10s %-12s %s\n", "target_hz", "achieved",
+              "published", "recorded", "dropped", "MB/s", "on disk s", "recorder MB/s",
+              "kept up");
   for (const Step& s : steps) {
-    std::printf("  %-10.0f %-10.1f %-10llu %-10llu %-8llu %-9.1f %s\n", s.target_hz,
-                s.achieved_hz, static_cast<unsigned long long>(s.published),
+    std::printf("  %-9.0f %-9.1f %-9llu %-9llu %-7llu %-8.1f %-10.2f %-12.1f %s\n",
+                s.target_hz, s.achieved_hz, static_cast<unsigned long long>(s.published),
                 static_cast<unsigned long long>(s.recorded),
-                static_cast<unsigned long long>(s.dropped), s.mbps, s.zero_loss() ? "yes" : "NO");
+                static_cast<unsigned long long>(s.dropped), s.mbps, s.recorder_seconds,
+                s.recorder_mbps, s.keeps_up() ? "yes" : "NO");
   }
   std::printf("  recorder keeps up with the slower of disk and ddsperf (%.1f MB/s): %s\n", slower,
               best_mbps >= slower ? "yes" : "no");

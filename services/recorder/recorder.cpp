@@ -114,8 +114,9 @@ void Recorder::WriterLoop() {
       stop = stopping_;
     }
     for (const bus::CdrSample& s : batch) Write(s);
-    CloseDue(WallNowNs());
-    wait = FlushDue(SteadyNowNs(), idle);
+    // Sleep until the next file is due to close or to flush (at most `idle`), so both happen
+    // on time.
+    wait = std::min(CloseDue(WallNowNs(), idle), FlushDue(SteadyNowNs(), idle));
     if (stop) {
       std::unique_lock lock(mu_);
       if (!queue_.empty()) continue;  // drain what arrived meanwhile
@@ -243,15 +244,21 @@ void Recorder::Write(const bus::CdrSample& s) {
   }
 }
 
-void Recorder::CloseDue(int64_t now_wall_ns) {
+std::chrono::nanoseconds Recorder::CloseDue(int64_t now_wall_ns, std::chrono::nanoseconds idle) {
+  const auto after = static_cast<int64_t>(config_.close_after_s * 1e9);
+  int64_t next = idle.count();
   std::vector<std::string> due;
   for (const auto& [id, ep] : episodes_) {
-    if (ep->outcome_wall_ns > 0 &&
-        now_wall_ns - ep->outcome_wall_ns > static_cast<int64_t>(config_.close_after_s * 1e9)) {
+    if (ep->outcome_wall_ns == 0) continue;
+    const int64_t age = now_wall_ns - ep->outcome_wall_ns;
+    if (age > after) {
       due.push_back(id);
+    } else {
+      next = std::min(next, after - age + 1);
     }
   }
   for (const std::string& id : due) Close(id);
+  return std::chrono::nanoseconds(std::max<int64_t>(next, 1'000'000));
 }
 
 void Recorder::Close(const std::string& episode_id) {

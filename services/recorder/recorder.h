@@ -79,7 +79,9 @@ class Recorder final {
   void Write(const bus::CdrSample& s);
   Episode* Open(const std::string& episode_id);
   void Close(const std::string& episode_id);
-  void CloseDue(int64_t now_wall_ns);
+  // Closes every file whose outcome is close_after_s old; returns the time until the next one
+  // is due (at most `idle`).
+  std::chrono::nanoseconds CloseDue(int64_t now_wall_ns, std::chrono::nanoseconds idle);
   // Flushes every file whose open chunk holds a message older than flush_after_s; returns the
   // time until the next such deadline (at most `idle`).
   std::chrono::nanoseconds FlushDue(int64_t now_ns, std::chrono::nanoseconds idle);
