@@ -213,20 +213,26 @@ std::vector<LabelledFrame> Frames(const std::vector<Sample>& samples, const std:
   return out;
 }
 
-TEST(Train, DeterministicWhateverTheThreadCount) {
-  SyntheticOptions so;
-  so.count = 40;
-  const auto samples = GenerateSynthetic(so);
-  const auto frames = Frames(samples, "all");
+// A model small enough to train in well under a second, single-threaded and quiet.
+TrainOptions TinyTraining(int epochs) {
   TrainOptions o;
   o.arch.hidden_dim = 16;
   o.arch.attention_dim = 16;
   o.arch.conv1_channels = 4;
   o.arch.conv2_channels = 8;
-  o.epochs = 2;
+  o.epochs = epochs;
   o.batch_size = 8;
   o.progress = false;
   o.threads = 1;
+  return o;
+}
+
+TEST(Train, DeterministicWhateverTheThreadCount) {
+  SyntheticOptions so;
+  so.count = 40;
+  const auto samples = GenerateSynthetic(so);
+  const auto frames = Frames(samples, "all");
+  TrainOptions o = TinyTraining(2);
   const Checkpoint a = Train(frames, {}, o, nullptr);
   o.threads = 3;
   const Checkpoint b = Train(frames, {}, o, nullptr);
@@ -254,15 +260,7 @@ TEST(Train, SeveralDatasetsTrainAsTheirConcatenation) {
   write(both, 0, samples.size());
   size_t train_samples = 0;
   for (const Sample& s : samples) train_samples += s.split == "train";
-  TrainOptions o;
-  o.arch.hidden_dim = 16;
-  o.arch.attention_dim = 16;
-  o.arch.conv1_channels = 4;
-  o.arch.conv2_channels = 8;
-  o.epochs = 1;
-  o.batch_size = 8;
-  o.progress = false;
-  o.threads = 1;
+  const TrainOptions o = TinyTraining(1);
   std::ostringstream out_two, err_two, out_one, err_one;
   ASSERT_EQ(TrainMain({a, b}, a + "/two.ckpt", o, out_two, err_two), 0) << err_two.str();
   EXPECT_NE(err_two.str().find(std::to_string(train_samples) + " train"), std::string::npos)
