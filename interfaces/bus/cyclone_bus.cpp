@@ -224,7 +224,7 @@ void CycloneBus::OnCdrArrival(int32_t reader, void* arg) {
       ddsi_serdata_unref(data[i]);
     }
     {
-      std::lock_guard lock(ep->bus->mu_);
+      std::lock_guard lock(ep->arrived_mu);
       for (CdrSample& s : samples) ep->arrived.push_back(std::move(s));
     }
     ep->bus->Wake();
@@ -235,7 +235,7 @@ void CycloneBus::OnCdrArrival(int32_t reader, void* arg) {
 int CycloneBus::DrainCdr(Endpoint& ep) {
   std::deque<CdrSample> samples;
   {
-    std::lock_guard lock(mu_);
+    std::lock_guard lock(ep.arrived_mu);
     samples.swap(ep.arrived);
   }
   for (const CdrSample& s : samples) {

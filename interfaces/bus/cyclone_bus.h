@@ -55,6 +55,9 @@ class CycloneBus final : public Bus {
     std::vector<std::function<void(const void*)>> handlers;
     std::vector<std::function<void(const CdrSample&)>> cdr_handlers;
     // Raw samples taken by the DDS thread that received them, stamped there, waiting for Spin.
+    // Its own lock, never held across a DDS call, so the listener cannot deadlock with a
+    // thread that creates an entity.
+    std::mutex arrived_mu;
     std::deque<CdrSample> arrived;
     const TopicInfo* info = nullptr;
     CycloneBus* bus = nullptr;
@@ -79,7 +82,7 @@ class CycloneBus final : public Bus {
   int32_t waitset_;
   int32_t guard_;
   Writers writers_;
-  mutable std::mutex mu_;  // guards endpoints_ (the map, not the handlers), arrived, counters_
+  mutable std::mutex mu_;  // guards endpoints_ (the map, not the handlers) and counters_
   std::unordered_map<const TopicInfo*, Endpoint> endpoints_;
   BusCounters counters_;
 };

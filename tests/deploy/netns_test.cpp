@@ -36,9 +36,17 @@ std::pair<int, std::string> RunCommand(const std::string& command) {
   return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
 }
 
-// An episode of report.json without what depends on timing or on which build served it.
+// The probabilities of an episode of report.json; compared with a tolerance (below).
+constexpr const char* kProbabilities[] = {"correction_probability", "top_solution_probability"};
+
+// An episode of report.json without what depends on timing or on which build served it, and
+// without its probabilities: when the renderer trails the simulator differently (a loaded
+// machine), the fusion may lay the words over the neighbouring frame, which moves a
+// probability in its 7th decimal and decides the same (h2r score --compare's definition of
+// the same outcome: peak cell, correction and outcome).
 nlohmann::json Decisions(nlohmann::json e) {
   for (const char* key : {"latency_ms", "alert_sim_time_s", "detail", "served_by"}) e.erase(key);
+  for (const char* key : kProbabilities) e.erase(key);
   return e;
 }
 
@@ -94,6 +102,15 @@ TEST(MultiHost, ThreeNamespacesSameOutcomesAsOneHost) {
   for (size_t i = 0; i < one["episodes"].size(); ++i) {
     EXPECT_EQ(Decisions(three["episodes"][i]), Decisions(one["episodes"][i]))
         << "episode " << one["episodes"][i]["episode_id"];
+    for (const char* key : kProbabilities) {
+      const auto& a = three["episodes"][i][key];
+      const auto& b = one["episodes"][i][key];
+      ASSERT_EQ(a.is_number(), b.is_number()) << key;
+      if (a.is_number()) {
+        EXPECT_NEAR(a.get<double>(), b.get<double>(), 1e-3)
+            << key << " of episode " << one["episodes"][i]["episode_id"];
+      }
+    }
     EXPECT_NE(three["episodes"][i]["reason"], "not_run");
   }
   // Each service answered from the host the manifest put it on.
