@@ -346,12 +346,13 @@ int RunReplay(const ReplayOptions& o) {
     for (const bus::TopicInfo* t : topics) all = all && bus->MatchedReaders(*t) > 0;
     if (all || shutdown.requested()) break;
     if (MonotonicNs() > discovery_end) {
+      std::string unread;
       for (const bus::TopicInfo* t : topics) {
-        if (bus->MatchedReaders(*t) == 0) {
-          std::cerr << "h2r replay: warning: nobody reads " << t->name
-                    << " after 3 s; publishing anyway\n";
-        }
+        if (bus->MatchedReaders(*t) > 0) continue;
+        unread += (unread.empty() ? "" : ", ") + std::string(t->name);
       }
+      std::cerr << "h2r replay: warning: after 3 s nobody reads " << unread
+                << "; publishing anyway\n";
       break;
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
