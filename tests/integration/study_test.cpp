@@ -17,8 +17,11 @@ namespace {
 namespace fs = std::filesystem;
 using namespace std::chrono_literals;
 
-// A domain of this test process's own, so concurrent test runs never hear each other.
-int PrivateDomain(int offset) { return 1 + (getpid() * 7 + offset) % 200; }
+// Each test binary that joins DDS has a band of domains of its own (bus_test 1-20,
+// study_test 21-60, swap_test 61-100, netns_test 101-200, the recorder tests 201-230), so tests
+// that ctest runs side by side never share a domain; the process id spreads concurrent runs of
+// one binary over its band.
+int PrivateDomain(int offset) { return 21 + (getpid() * 7 + offset) % 40; }
 
 fs::path TempDir(const std::string& name) {
   fs::path p = fs::temp_directory_path() / ("h2r-test-" + std::to_string(getpid()) + "-" + name);

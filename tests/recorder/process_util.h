@@ -16,8 +16,10 @@
 
 namespace h2r::recorder::testing {
 
-/// A DDS domain in 201..230 for this test process (other test folders use 1..200), so that
-/// concurrent test runs never hear each other.
+/// A DDS domain in 201..230 for this test process. Each test binary that joins DDS has a band
+/// of domains of its own (bus_test 1-20, study_test 21-60, swap_test 61-100, netns_test
+/// 101-200, the recorder tests 201-230), so tests that ctest runs side by side never share a
+/// domain; the process id spreads concurrent runs of one binary over its band.
 inline int PrivateDomain(int offset) { return 201 + (getpid() * 3 + offset) % 30; }
 
 /// A fresh, empty directory under the system temp dir, removed by the caller.
