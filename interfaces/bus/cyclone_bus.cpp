@@ -238,8 +238,10 @@ int CycloneBus::DrainCdr(Endpoint& ep) {
     std::lock_guard lock(ep.arrived_mu);
     samples.swap(ep.arrived);
   }
+  // Copied once per drain, not per sample (camera frames are the hot path); a handler that
+  // subscribes another one reaches the next drain.
+  const auto handlers = ep.cdr_handlers;
   for (const CdrSample& s : samples) {
-    const auto handlers = ep.cdr_handlers;
     for (const auto& h : handlers) h(s);
   }
   return static_cast<int>(samples.size());
