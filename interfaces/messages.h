@@ -246,6 +246,7 @@ struct AttentionMap {
   CameraIntrinsics intrinsics;
   Pose camera_pose;
   std::vector<float> argument_probs;
+  std::vector<float> target_attention;
 };
 
 struct RankedCorrection { Correction correction; double probability = 0; };

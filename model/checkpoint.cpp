@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <string_view>
 #include <vector>
 
 namespace h2r::model {
@@ -21,7 +22,8 @@ std::vector<std::pair<const char*, int Architecture::*>> ArchFields() {
           {"input_width", &Architecture::input_width},
           {"conv1_channels", &Architecture::conv1_channels},
           {"conv2_channels", &Architecture::conv2_channels},
-          {"conv1_stride", &Architecture::conv1_stride}};
+          {"conv1_stride", &Architecture::conv1_stride},
+          {"target_layer", &Architecture::target_layer}};
 }
 
 class Writer {
@@ -142,8 +144,8 @@ bool ParseCheckpoint(const std::string& b, const std::string& source, Checkpoint
   uint64_t payload_size = 0;
   head.Get(&version);
   head.Get(&payload_size);
-  if (version != kCheckpointVersion && version != 1) {
-    return fail("field \"format_version\": expected 1 or " + std::to_string(kCheckpointVersion) +
+  if (version < 1 || version > kCheckpointVersion) {
+    return fail("field \"format_version\": expected 1 to " + std::to_string(kCheckpointVersion) +
                 ", found " + std::to_string(version));
   }
   if (payload_size != b.size() - 28) {
@@ -168,7 +170,12 @@ bool ParseCheckpoint(const std::string& b, const std::string& source, Checkpoint
   uint32_t n = 0;
   if (!r.Get(&n)) return truncated("hyper-parameters");
   auto fields = ArchFields();
-  if (version == 1) fields.pop_back();  // version 1 had no conv1_stride (always 1)
+  // Before version 3 no target_layer (none), before version 2 no conv1_stride (always 1).
+  if (version < 3) {
+    fields.pop_back();
+    c.arch.target_layer = 0;
+  }
+  if (version < 2) fields.pop_back();
   if (n != fields.size()) {
     return fail("field \"hyper_parameter_count\": expected " + std::to_string(fields.size()) +
                 ", found " + std::to_string(n));
@@ -203,7 +210,11 @@ bool ParseCheckpoint(const std::string& b, const std::string& source, Checkpoint
   // Tensors: names and shapes must be exactly those of the architecture.
   c.params.Zeros(c.arch);
   uint32_t expected_tensors = 0;
-  c.params.ForEach([&](const char*, const Mat<float>&) { ++expected_tensors; });
+  // Files before version 3 list no target-layer tensors (their shapes are 0x0 then).
+  const auto listed = [&](const char* name) {
+    return version >= 3 || std::string_view(name).substr(0, 3) != "a3_";
+  };
+  c.params.ForEach([&](const char* name, const Mat<float>&) { expected_tensors += listed(name); });
   if (!r.Get(&n)) return truncated("tensors");
   if (n != expected_tensors) {
     return fail("field \"tensor_count\": expected " + std::to_string(expected_tensors) +
@@ -211,7 +222,7 @@ bool ParseCheckpoint(const std::string& b, const std::string& source, Checkpoint
   }
   bool ok = true;
   c.params.ForEach([&](const char* name, Mat<float>& m) {
-    if (!ok) return;
+    if (!ok || !listed(name)) return;
     std::string got;
     uint32_t rows = 0, cols = 0;
     if (!r.GetString(&got) || !r.Get(&rows) || !r.Get(&cols)) {
@@ -243,6 +254,7 @@ bool ParseCheckpoint(const std::string& b, const std::string& source, Checkpoint
     return fail("payload offset " + std::to_string(r.Offset()) + ": " +
                 std::to_string(end - r.Offset()) + " unexpected trailing bytes");
   }
+  c.format_version = version;
   *out = std::move(c);
   if (checksum) *checksum = sum;
   return true;

@@ -21,14 +21,16 @@
 
 namespace h2r::model {
 
-// Written: 2 (added conv1_stride). Read: 1 and 2 (a version 1 file has conv1_stride 1).
-inline constexpr uint32_t kCheckpointVersion = 2;
+// Written: 3 (added target_layer and its tensors). Read: 1 to 3 (a version 2 file has no
+// target layer, a version 1 file also conv1_stride 1).
+inline constexpr uint32_t kCheckpointVersion = 3;
 
 struct Checkpoint {
   Architecture arch;
   Vocabulary vocab;
   Params<float> params;
   std::string notes;
+  uint32_t format_version = kCheckpointVersion;  // of the file it was read from (saved: current)
 };
 
 // FNV-1a 64-bit hash of `size` bytes, continuing from `hash`.

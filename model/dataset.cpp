@@ -86,14 +86,27 @@ bool ParseSample(const json& j, Sample* s, std::string* error) {
     *error = "field \"focus_cells\": expected an array of cell indices";
     return false;
   }
-  s->focus_cells.clear();
-  for (const auto& c : j["focus_cells"]) {
-    if (!c.is_number_unsigned() || c.get<uint64_t>() >= uint64_t(s->grid_cols) * s->grid_rows) {
-      *error = "field \"focus_cells\": " + c.dump() + " is not a cell of the " +
-               std::to_string(s->grid_cols) + "x" + std::to_string(s->grid_rows) + " grid";
+  // Cell lists: focus_cells required, target_cells optional (datasets before it had none).
+  auto read_cells = [&](const char* field, std::vector<uint32_t>* cells) {
+    cells->clear();
+    if (!j.contains(field)) return true;
+    if (!j[field].is_array()) {
+      *error = std::string("field \"") + field + "\": expected an array of cell indices";
       return false;
     }
-    s->focus_cells.push_back(c.get<uint32_t>());
+    for (const auto& c : j[field]) {
+      if (!c.is_number_unsigned() || c.get<uint64_t>() >= uint64_t(s->grid_cols) * s->grid_rows) {
+        *error = std::string("field \"") + field + "\": " + c.dump() + " is not a cell of the " +
+                 std::to_string(s->grid_cols) + "x" + std::to_string(s->grid_rows) + " grid";
+        return false;
+      }
+      cells->push_back(c.get<uint32_t>());
+    }
+    return true;
+  };
+  if (!read_cells("focus_cells", &s->focus_cells) ||
+      !read_cells("target_cells", &s->target_cells)) {
+    return false;
   }
   if (!j.contains("correction") || !j["correction"].is_object()) {
     *error = "field \"correction\": expected an object";
@@ -181,10 +194,13 @@ bool DatasetWriter::Add(const Sample& s, std::string* error) {
              " bytes, expected width*height*3 = " + std::to_string(size_t(s.width) * s.height * 3);
     return false;
   }
-  for (uint32_t c : s.focus_cells) {
-    if (s.grid_cols < 1 || s.grid_rows < 1 || c >= uint32_t(s.grid_cols * s.grid_rows)) {
-      *error = "sample " + s.id + ": focus cell " + std::to_string(c) + " is outside the grid";
-      return false;
+  for (const auto* cells : {&s.focus_cells, &s.target_cells}) {
+    for (uint32_t c : *cells) {
+      if (s.grid_cols < 1 || s.grid_rows < 1 || c >= uint32_t(s.grid_cols * s.grid_rows)) {
+        *error = "sample " + s.id + ": " + (cells == &s.focus_cells ? "focus" : "target") +
+                 " cell " + std::to_string(c) + " is outside the grid";
+        return false;
+      }
     }
   }
   // Frame, resized to the dataset size.
@@ -198,6 +214,7 @@ bool DatasetWriter::Add(const Sample& s, std::string* error) {
             {"mistake", EnumName(s.mistake)},
             {"grid", {s.grid_cols, s.grid_rows}},
             {"focus_cells", s.focus_cells},
+            {"target_cells", s.target_cells},
             {"correction",
              {{"kind", EnumName(s.correction.kind)},
               {"action", EnumName(s.correction.action)},

@@ -21,6 +21,7 @@ namespace h2r::model {
 // A samples.jsonl line:
 //   {"id": "k-000017", "text": "no, the blue one on the left", "scenario": "kitchen",
 //    "mistake": "wrong_region", "grid": [8, 8], "focus_cells": [19, 20, 27],
+//    "target_cells": [22, 23],
 //    "correction": {"kind": "retarget", "action": "grasp", "target_object": "cup_2",
 //                   "grasp": "side", "relation": "right_of", "target_place": ""},
 //    "family": "retarget-colour-3", "split": "train", "frame": 17}
@@ -31,6 +32,8 @@ struct Sample {
   Mistake mistake = Mistake::kNone;
   int grid_cols = 8, grid_rows = 8;     // grid the focus cells index (row-major, row 0 on top)
   std::vector<uint32_t> focus_cells;    // where the human looked
+  std::vector<uint32_t> target_cells;   // where the correction acts (the object meant for a
+                                        // wrong region); empty: not labelled
   Correction correction;                // what the robot should do
   std::string family;                   // reminder paraphrase family (for held-out splits)
   std::string split = "train";          // "train", "val" or "test"

@@ -33,7 +33,7 @@ std::unique_ptr<Model> Model::FromCheckpoint(Checkpoint checkpoint,
 
 std::string Model::Version() const {
   char buf[40];
-  std::snprintf(buf, sizeof buf, "h2r-at-v%u-%016llx", kCheckpointVersion,
+  std::snprintf(buf, sizeof buf, "h2r-at-v%u-%016llx", checkpoint_.format_version,
                 static_cast<unsigned long long>(checksum_));
   return buf;
 }
@@ -124,6 +124,7 @@ Fusion Model::Fuse(const Encoding& e, const RegionFeatures& f) const {
   auto copy = [](const RowVec<float>& v) { return std::vector<float>(v.data(), v.data() + v.size()); };
   out.attention1 = copy(c.a1.p);
   out.attention2 = copy(c.a2.p);
+  out.target_attention = copy(c.a3.p);
   Eigen::Index peak = 0;
   c.a2.p.maxCoeff(&peak);
   out.peak_cell = static_cast<uint32_t>(peak);

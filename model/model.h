@@ -38,12 +38,15 @@ struct RegionFeatures {
   std::vector<float> values;
 };
 
-// The two attention maps and the heads.
+// The attention maps and the heads.
 struct Fusion {
   Status status = Status::kOk;  // kOk, the encoding's status, kNoImage, or kUpstreamError
   std::string detail;
   int grid_cols = 0, grid_rows = 0;
   std::vector<float> attention1, attention2;  // (G) each, summing to 1
+  // (G), summing to 1: where the correction acts (for a wrong region the object meant rather
+  // than the one attended); empty for a model without a target layer.
+  std::vector<float> target_attention;
   uint32_t peak_cell = 0;                     // arg max of attention2
   std::vector<float> mistake_probs;           // (5), indexed by h2r::Mistake
   std::vector<float> correction_probs;        // (6), indexed by h2r::CorrectionKind
@@ -85,7 +88,7 @@ class Model final {
   // The two stacked attention layers and the heads.
   Fusion Fuse(const Encoding& encoding, const RegionFeatures& features) const;
 
-  // "h2r-at-v1-<16 hex digits of the checkpoint checksum>".
+  // "h2r-at-v<format version of the file>-<16 hex digits of the checkpoint checksum>".
   std::string Version() const;
   const Architecture& arch() const { return checkpoint_.arch; }
   const Vocabulary& vocabulary() const { return checkpoint_.vocab; }

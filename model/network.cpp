@@ -59,6 +59,7 @@ std::string Architecture::Validate() const {
   }
   if (conv1_channels < 1 || conv1_channels > 1024) return "conv1_channels must be in [1, 1024]";
   if (conv2_channels < 1 || conv2_channels > 1024) return "conv2_channels must be in [1, 1024]";
+  if (target_layer != 0 && target_layer != 1) return "target_layer must be 0 or 1";
   return "";
 }
 
@@ -101,6 +102,12 @@ void Params<T>::Zeros(const Architecture& a) {
   kind_b.setZero(1, kNumCorrectionKinds);
   arg_w.setZero(h, kNumArguments);
   arg_b.setZero(1, kNumArguments);
+  const int t = a.target_layer ? 1 : 0;
+  a3_wi.setZero(t * h, t * k);
+  a3_wq.setZero(t * h, t * k);
+  a3_ba.setZero(t, t * k);
+  a3_wp.setZero(t * k, t);
+  a3_bp.setZero(t, t * g);
 }
 
 // Portable uniform in [-a, a) from raw 64-bit draws (no libstdc++ distribution involved).
@@ -130,6 +137,7 @@ void Params<T>::Init(const Architecture& a, uint64_t seed) {
   glorot(mistake_w);
   glorot(kind_w);
   glorot(arg_w);
+  for (Mat<T>* m : {&a3_wi, &a3_wq, &a3_wp}) glorot(*m);  // last: older tensors draw as before
 }
 
 template <typename T>
@@ -260,11 +268,19 @@ static AttentionParams<T> Att2(const Params<T>& p) {
 }
 
 template <typename T>
+static AttentionParams<T> Att3(const Params<T>& p) {
+  return {&p.a3_wi, &p.a3_wq, &p.a3_ba, &p.a3_wp, &p.a3_bp};
+}
+
+template <typename T>
 void FuseForward(const Params<T>& p, const RowVec<T>& question, const Mat<T>& regions,
                  double dropout_rate, uint64_t dropout_seed, FuseCache<T>* c) {
   // question is (1, H); regions is (G, H); fused is (1, H).
   AttentionForward(Att1(p), regions, question, &c->a1);
   AttentionForward(Att2(p), regions, c->a1.out, &c->a2);
+  // The target layer reads u_2 (the words and what they point at) and answers where to act.
+  c->a3 = {};
+  if (p.a3_wp.size() > 0) AttentionForward(Att3(p), regions, c->a2.out, &c->a3);
   c->fused = c->a2.out;
   c->mask.resize(0);
   if (dropout_rate > 0) {
@@ -297,6 +313,13 @@ static RowVec<T> FocusRow(const SampleLabels& y) {
 }
 
 template <typename T>
+static RowVec<T> TargetRow(const SampleLabels& y) {
+  RowVec<T> t(static_cast<Eigen::Index>(y.target.size()));
+  for (size_t i = 0; i < y.target.size(); ++i) t(static_cast<Eigen::Index>(i)) = T(y.target[i]);
+  return t;
+}
+
+template <typename T>
 double Loss(const FuseCache<T>& c, const SampleLabels& y, const LossWeights& w) {
   RowVec<T> d;
   double loss = w.mistake * double(SoftmaxCrossEntropy(c.mistake_p, y.mistake, T(1), &d));
@@ -306,6 +329,10 @@ double Loss(const FuseCache<T>& c, const SampleLabels& y, const LossWeights& w) 
     const RowVec<T> f = FocusRow<T>(y);
     loss += w.attention2 * double(DistributionCrossEntropy(c.a2.p, f, T(1), &d));
     loss += w.attention1 * double(DistributionCrossEntropy(c.a1.p, f, T(1), &d));
+  }
+  if (!y.target.empty() && c.a3.p.size() > 0) {
+    const RowVec<T> t = TargetRow<T>(y);
+    loss += w.target * double(DistributionCrossEntropy(c.a3.p, t, T(1), &d));
   }
   return loss;
 }
@@ -332,9 +359,19 @@ double Backward(const Architecture& arch, const Params<T>& p, const TextCache<T>
     loss += w.attention2 * double(DistributionCrossEntropy(c.a2.p, f, T(w.attention2), &ds2));
     loss += w.attention1 * double(DistributionCrossEntropy(c.a1.p, f, T(w.attention1), &ds1));
   }
-  // Second, then first attention layer.
   Mat<T> dregions = Mat<T>::Zero(image.regions.rows(), h);
   RowVec<T> du1 = RowVec<T>::Zero(h), dq = RowVec<T>::Zero(h);
+  // The target layer (its output feeds no head: only its supervision flows back), adding to
+  // the gradient on u_2 before dropout.
+  if (!y.target.empty() && c.a3.p.size() > 0) {
+    RowVec<T> ds3;
+    loss += w.target * double(DistributionCrossEntropy(c.a3.p, TargetRow<T>(y), T(w.target), &ds3));
+    const RowVec<T> no_out = RowVec<T>::Zero(h);
+    AttentionBackward(Att3(p), image.regions, c.a3, no_out, ds3,
+                      {&g->a3_wi, &g->a3_wq, &g->a3_ba, &g->a3_wp, &g->a3_bp}, &dregions,
+                      &dfused);
+  }
+  // Second, then first attention layer.
   AttentionBackward(Att2(p), image.regions, c.a2, dfused, ds2,
                     {&g->a2_wi, &g->a2_wq, &g->a2_ba, &g->a2_wp, &g->a2_bp}, &dregions, &du1);
   AttentionBackward(Att1(p), image.regions, c.a1, du1, ds1,

@@ -50,6 +50,9 @@ struct Architecture {
   int conv1_channels = 16;
   int conv2_channels = 32;
   int conv1_stride = 2;
+  // 1: a third attention layer, queried with u_2, finds where the correction acts (for a
+  // wrong region the object meant, not the one attended); 0: none (checkpoints before v3).
+  int target_layer = 1;
 
   int GridRows() const { return input_height / (8 * conv1_stride); }
   int GridCols() const { return input_width / (8 * conv1_stride); }
@@ -73,6 +76,7 @@ struct Params {
   Mat<T> mistake_w, mistake_b;             // (H, 5), (1, 5)
   Mat<T> kind_w, kind_b;                   // (H, 6), (1, 6)
   Mat<T> arg_w, arg_b;                     // (H, 12), (1, 12)
+  Mat<T> a3_wi, a3_wq, a3_ba, a3_wp, a3_bp;  // target layer, as a1; 0x0 without one
 
   // Calls f(name, tensor) for every tensor, always in the same order.
   template <typename F>
@@ -84,6 +88,7 @@ struct Params {
     f("a2_wi", a2_wi); f("a2_wq", a2_wq); f("a2_ba", a2_ba); f("a2_wp", a2_wp); f("a2_bp", a2_bp);
     f("mistake_w", mistake_w); f("mistake_b", mistake_b); f("kind_w", kind_w);
     f("kind_b", kind_b); f("arg_w", arg_w); f("arg_b", arg_b);
+    f("a3_wi", a3_wi); f("a3_wq", a3_wq); f("a3_ba", a3_ba); f("a3_wp", a3_wp); f("a3_bp", a3_bp);
   }
   template <typename F>
   void ForEach(F&& f) const {
@@ -122,11 +127,13 @@ struct SampleLabels {
   int kind = 0;       // h2r::CorrectionKind as int
   int argument = 0;   // argument class
   std::vector<float> focus;  // (G) normalised focus mask summing to 1, or empty: no supervision
+  std::vector<float> target; // (G) where the correction acts, normalised, or empty: none
 };
 
 struct LossWeights {
   double mistake = 1.0, kind = 1.0, argument = 1.0;
   double attention2 = 3.0, attention1 = 0.3;  // attention2 1 -> 3: held-out attention 0.929 -> 0.945
+  double target = 3.0;                        // the target layer's supervision
 };
 
 template <typename T>
@@ -150,6 +157,7 @@ struct ImageCache {
 template <typename T>
 struct FuseCache {
   AttentionCache<T> a1, a2;
+  AttentionCache<T> a3;        // target layer (p empty without one)
   RowVec<T> mask;              // (1, H) dropout mask (empty: none)
   RowVec<T> fused;             // (1, H) u_2 after dropout
   RowVec<T> mistake_p, kind_p, arg_p;  // head probabilities

@@ -13,10 +13,10 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-// Focus cells on the model grid, normalised to a distribution (empty: no focus label).
-std::vector<float> FocusMask(const Sample& s, const Architecture& a) {
-  const auto cells = RemapCells(s.focus_cells, s.grid_cols, s.grid_rows, a.GridCols(),
-                                a.GridRows());
+// Cells on the model grid, normalised to a distribution (empty: no label).
+std::vector<float> CellMask(const std::vector<uint32_t>& cells_in, const Sample& s,
+                            const Architecture& a) {
+  const auto cells = RemapCells(cells_in, s.grid_cols, s.grid_rows, a.GridCols(), a.GridRows());
   std::vector<float> mask;
   if (cells.empty()) return mask;
   mask.assign(static_cast<size_t>(a.GridCells()), 0.0f);
@@ -70,17 +70,20 @@ std::string Metrics::ToJson(const std::string& extra) const {
   std::snprintf(buf, sizeof buf,
                 "{\"samples\":%d,\"attention_accuracy\":%.4f,\"mistake_type_accuracy\":%.4f,"
                 "\"correction_accuracy\":%.4f,\"mean_top_probability\":%.4f,"
-                "\"expected_calibration_error\":%.4f,\"rejected_fraction\":%.4f",
+                "\"expected_calibration_error\":%.4f,\"rejected_fraction\":%.4f,"
+                "\"target_accuracy\":%.4f",
                 samples, attention_accuracy, mistake_type_accuracy, correction_accuracy,
-                mean_top_probability, expected_calibration_error, rejected_fraction);
+                mean_top_probability, expected_calibration_error, rejected_fraction,
+                target_accuracy);
   std::string s = buf;
   s += ",\"by_case\":{";
   bool first = true;
   for (const auto& [name, c] : by_case) {
     std::snprintf(buf, sizeof buf,
-                  "%s\"%s\":{\"samples\":%d,\"attention_accuracy\":%.4f,\"correction_accuracy\":%.4f}",
+                  "%s\"%s\":{\"samples\":%d,\"attention_accuracy\":%.4f,\"correction_accuracy\":%.4f,"
+                  "\"target_accuracy\":%.4f}",
                   first ? "" : ",", name.c_str(), c.samples, c.attention_accuracy,
-                  c.correction_accuracy);
+                  c.correction_accuracy, c.target_accuracy);
     s += buf;
     first = false;
   }
@@ -92,6 +95,7 @@ std::string Metrics::ToJson(const std::string& extra) const {
 Metrics Evaluate(const Model& model, const std::vector<LabelledFrame>& frames, int threads) {
   struct Score {
     int has_focus = 0, attention_ok = 0, mistake_ok = 0, correction_ok = 0, rejected = 0;
+    int has_target = 0, target_ok = 0;
     double confidence = 0;
   };
   std::vector<Score> scores(frames.size());
@@ -110,6 +114,15 @@ Metrics Evaluate(const Model& model, const std::vector<LabelledFrame>& frames, i
       return;
     }
     const bool in_focus = std::find(cells.begin(), cells.end(), fu.peak_cell) != cells.end();
+    const auto targets = RemapCells(s.target_cells, s.grid_cols, s.grid_rows, a.GridCols(),
+                                    a.GridRows());
+    if (!targets.empty() && !fu.target_attention.empty()) {
+      sc.has_target = 1;
+      const auto peak = static_cast<uint32_t>(
+          std::max_element(fu.target_attention.begin(), fu.target_attention.end()) -
+          fu.target_attention.begin());
+      sc.target_ok = std::find(targets.begin(), targets.end(), peak) != targets.end() ? 1 : 0;
+    }
     sc.attention_ok = in_focus ? 1 : 0;
     const auto mistake = std::max_element(fu.mistake_probs.begin(), fu.mistake_probs.end()) -
                          fu.mistake_probs.begin();
@@ -136,12 +149,12 @@ Metrics Evaluate(const Model& model, const std::vector<LabelledFrame>& frames, i
   Metrics m;
   m.samples = static_cast<int>(frames.size());
   if (frames.empty()) return m;
-  int focus = 0, att = 0, mis = 0, cor = 0, rej = 0;
+  int focus = 0, att = 0, mis = 0, cor = 0, rej = 0, targets = 0, targets_ok = 0;
   double conf = 0;
   double bin_conf[10] = {0}, bin_acc[10] = {0};
   int bin_n[10] = {0};
   struct CaseCounts {
-    int samples = 0, focus = 0, attention_ok = 0, correction_ok = 0;
+    int samples = 0, focus = 0, attention_ok = 0, correction_ok = 0, target = 0, target_ok = 0;
   };
   std::map<std::string, CaseCounts> cases;  // "kitchen/wrong_region" -> counts
   for (size_t i = 0; i < scores.size(); ++i) {
@@ -152,6 +165,10 @@ Metrics Evaluate(const Model& model, const std::vector<LabelledFrame>& frames, i
     c.focus += sc.has_focus;
     c.attention_ok += sc.has_focus ? sc.attention_ok : 0;
     c.correction_ok += sc.correction_ok;
+    c.target += sc.has_target;
+    c.target_ok += sc.target_ok;
+    targets += sc.has_target;
+    targets_ok += sc.target_ok;
     focus += sc.has_focus;
     att += sc.has_focus ? sc.attention_ok : 0;
     mis += sc.mistake_ok;
@@ -169,12 +186,14 @@ Metrics Evaluate(const Model& model, const std::vector<LabelledFrame>& frames, i
   m.correction_accuracy = cor / total;
   m.mean_top_probability = conf / total;
   m.rejected_fraction = rej / total;
+  m.target_accuracy = targets > 0 ? targets_ok / double(targets) : 0.0;
   for (int b = 0; b < 10; ++b) {
     if (bin_n[b] > 0) m.expected_calibration_error += std::abs(bin_acc[b] - bin_conf[b]) / total;
   }
   for (const auto& [name, c] : cases) {
     m.by_case[name] = {c.samples, c.focus > 0 ? double(c.attention_ok) / c.focus : 0.0,
-                       double(c.correction_ok) / c.samples};
+                       double(c.correction_ok) / c.samples,
+                       c.target > 0 ? double(c.target_ok) / c.target : 0.0};
   }
   return m;
 }
@@ -201,7 +220,8 @@ Checkpoint Train(const std::vector<LabelledFrame>& train, const std::vector<Labe
     ex.labels.mistake = static_cast<int>(s.mistake);
     ex.labels.kind = static_cast<int>(s.correction.kind);
     ex.labels.argument = ArgumentClass(s.correction);
-    ex.labels.focus = FocusMask(s, a);
+    ex.labels.focus = CellMask(s.focus_cells, s, a);
+    ex.labels.target = a.target_layer ? CellMask(s.target_cells, s, a) : std::vector<float>{};
   }
   std::vector<LabelledFrame> val_subset(val.begin(),
                                         val.begin() + std::min<size_t>(val.size(), o.val_limit));
@@ -318,8 +338,9 @@ Checkpoint Train(const std::vector<LabelledFrame>& train, const std::vector<Labe
         const auto model = Model::FromCheckpoint(ck, nullptr);
         const Metrics mv = Evaluate(*model, val_subset, o.threads);
         char line[200];
-        std::snprintf(line, sizeof line, "| val att %.3f mistake %.3f correction %.3f", mv.attention_accuracy,
-                      mv.mistake_type_accuracy, mv.correction_accuracy);
+        std::snprintf(line, sizeof line, "| val att %.3f mistake %.3f correction %.3f target %.3f",
+                      mv.attention_accuracy, mv.mistake_type_accuracy, mv.correction_accuracy,
+                      mv.target_accuracy);
         *progress << line;
       }
       *progress << "\n" << std::flush;

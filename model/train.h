@@ -53,6 +53,7 @@ struct CaseMetrics {
   int samples = 0;
   double attention_accuracy = 0;
   double correction_accuracy = 0;
+  double target_accuracy = 0;
 };
 
 // Held-out scores. Definitions (over samples with the relevant label):
@@ -73,6 +74,8 @@ struct Metrics {
   double mean_top_probability = 0;
   double expected_calibration_error = 0;
   double rejected_fraction = 0;  // inputs the encoder refused (their predictions count wrong)
+  // The target layer's peak in the target cells, over samples labelled with them (0 if none).
+  double target_accuracy = 0;
   std::map<std::string, CaseMetrics> by_case;  // "kitchen/wrong_region" -> its figures
   // One JSON object on one line; `extra` fields are merged in (e.g. {"split":"test"}).
   std::string ToJson(const std::string& extra_fields = "") const;

@@ -40,6 +40,9 @@ Correction RightCorrection(const Layout& layout, Mistake mistake);
 
 // The object or place where the mistake is: what a person would point at.
 std::string FocusOf(const Layout& layout, Mistake mistake, const RobotPlan& plan);
+// The object or place the right correction acts on: the focus, except for a wrong region (the
+// object meant) and a factory's wrong bin (the reject bin).
+std::string TargetOf(const Layout& layout, Mistake mistake, const RobotPlan& plan);
 
 struct EpisodeConfig {
   Scenario scenario = Scenario::kKitchen;

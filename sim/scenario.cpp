@@ -305,6 +305,14 @@ std::string FocusOf(const Layout& layout, Mistake mistake, const RobotPlan& plan
   return "";
 }
 
+std::string TargetOf(const Layout& layout, Mistake mistake, const RobotPlan& plan) {
+  switch (mistake) {
+    case Mistake::kWrongRegion: return layout.truth.target_object;
+    case Mistake::kWrongSpatialRelation: return layout.truth.target_place;
+    default: return FocusOf(layout, mistake, plan);
+  }
+}
+
 bool MistakeVisible(const Layout& layout, const WorldState& state) {
   return VisibleCue(layout, state) != Mistake::kNone;
 }

@@ -138,7 +138,8 @@ void FromC(const Seq& in, std::vector<T>& out) {
   F(episode_id) F(sim_time_ns) F(reminder_wall_ns) F(status) F(status_detail)               \
   F(image_sim_time_ns) F(image_world_seq) F(grid_cols) F(grid_rows) F(attention1)           \
   F(attention2) F(peak_cell) F(mistake_probs) F(correction_probs) F(fused)                  \
-  F(model_version) F(served_by) F(intrinsics) F(camera_pose) F(argument_probs)
+  F(model_version) F(served_by) F(intrinsics) F(camera_pose) F(argument_probs)             \
+  F(target_attention)
 #define RANKED_CORRECTION(F) F(correction) F(probability)
 #define CORRECTION_COMMAND(F)                                                                \
   F(episode_id) F(sim_time_ns) F(reminder_wall_ns) F(status) F(reason) F(choice)            \

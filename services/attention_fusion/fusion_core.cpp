@@ -125,6 +125,7 @@ AttentionMap FusionCore::Fuse(const ReminderEncoding& encoding, const Frame* fra
   m.correction_probs = f.correction_probs;
   m.fused = f.fused;
   m.argument_probs = f.argument_probs;
+  m.target_attention = f.target_attention;
   return m;
 }
 

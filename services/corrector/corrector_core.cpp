@@ -77,14 +77,18 @@ CorrectionCommand CorrectorCore::Decide(const AttentionMap& m) const {
   for (const ObjectInfo& o : world.objects) {
     if (o.id == world.plan.target_object) current_category = o.category;
   }
-  auto mass_of = [&](const Pose& pose, const Vec3& extents) {
-    return AttentionMass(m.attention2, m.grid_cols, m.grid_rows, m.intrinsics, m.camera_pose,
-                         pose, extents);
+  auto mass_of = [&](const std::vector<float>& attention, const Pose& pose, const Vec3& extents) {
+    return AttentionMass(attention, m.grid_cols, m.grid_rows, m.intrinsics, m.camera_pose, pose,
+                         extents);
   };
+  // Another object to take: where the target layer says the correction acts (the object the
+  // words describe), or without one the second attention layer.
+  const std::vector<float>& target_map =
+      m.target_attention.size() == m.attention2.size() ? m.target_attention : m.attention2;
   std::vector<std::pair<std::string, double>> objects, places;  // candidate targets, mass
   for (const ObjectInfo& o : world.objects) {
     if (o.category == current_category && o.id != world.plan.target_object) {
-      objects.emplace_back(o.id, mass_of(o.pose, o.extents));
+      objects.emplace_back(o.id, mass_of(target_map, o.pose, o.extents));
     }
   }
   // A placement correction puts the object in another relation to the place the robot meant,
@@ -96,7 +100,7 @@ CorrectionCommand CorrectorCore::Decide(const AttentionMap& m) const {
   }
   for (const PlaceInfo& p : world.places) {
     if (place_kind.empty() || p.kind == place_kind) {
-      places.emplace_back(p.id, mass_of(p.pose, p.extents));
+      places.emplace_back(p.id, mass_of(m.attention2, p.pose, p.extents));
     }
   }
   auto normalize = [](std::vector<std::pair<std::string, double>>& v) {

@@ -1,7 +1,10 @@
 // h2r-corrector's core: the paper's eq. 1. Candidate corrections are built from what the
 // robot itself perceives (its objects and places, projected into the camera frame the
 // attention was computed on); each is scored P(alpha_i | attention) = P(kind, argument) *
-// P(target | attention); the arg max is chosen. A reminder the robot could not use, or an
+// P(target | attention); the arg max is chosen. P(target | attention) is the share of an
+// attention map on the target's projected box: for another object to take (retarget) the
+// target layer's map (where the words say to act), for a place the second attention layer's.
+// A reminder the robot could not use, or an
 // answer it is not sure of, gives a safe hold instead: nothing risky moves the robot.
 //
 // Reads:  AttentionMap, WorldState (the last seconds per episode: the candidates come from the

@@ -45,13 +45,15 @@ uint64_t Mix(uint64_t a, uint64_t b) {
 }
 
 // Runs episode `index` until the mistake shows, then takes the world at `k` alert moments
-// (the reaction times of k different people). Depends only on (seed, index).
-EpisodeAlerts Simulate(uint64_t seed, int index, int k) {
+// (the reaction times of k different people). Depends only on (seed, index, scenarios,
+// mistakes).
+EpisodeAlerts Simulate(uint64_t seed, int index, int k, const std::vector<Scenario>& scenarios,
+                       const std::vector<Mistake>& mistakes) {
   EpisodeAlerts a;
   a.index = index;
   std::mt19937_64 rng(Mix(seed, static_cast<uint64_t>(index)));
-  a.scenario = rng() % 2 ? Scenario::kFactory : Scenario::kKitchen;
-  a.mistake = kMistakes[rng() % 4];
+  a.scenario = scenarios[rng() % scenarios.size()];
+  a.mistake = mistakes[rng() % mistakes.size()];
   a.seed = rng() % 1000000007ull + 1;
   sim::EpisodeConfig cfg;
   cfg.scenario = a.scenario;
@@ -106,6 +108,12 @@ int RunDataset(const DatasetOptions& o) {
   const instructor::Split split =
       o.split == "test" ? instructor::Split::kTest : instructor::Split::kTrain;
   const int per = std::max(1, o.samples_per_episode);
+  const std::vector<Scenario> scenarios =
+      o.scenarios.empty() ? std::vector<Scenario>{Scenario::kKitchen, Scenario::kFactory}
+                          : o.scenarios;
+  const std::vector<Mistake> mistakes =
+      o.mistakes.empty() ? std::vector<Mistake>(std::begin(kMistakes), std::end(kMistakes))
+                         : o.mistakes;
   // A margin of episodes for the rare one whose mistake never shows.
   const int episodes = (o.samples + per - 1) / per * 11 / 10 + 8;
 
@@ -122,7 +130,7 @@ int RunDataset(const DatasetOptions& o) {
       for (;;) {
         const int i = next_index++;
         if (i >= episodes) return;
-        EpisodeAlerts a = Simulate(o.seed, i, per);
+        EpisodeAlerts a = Simulate(o.seed, i, per, scenarios, mistakes);
         std::unique_lock lock(mu);
         cv.wait(lock, [&] { return quit || ready.size() < 64 || ready.begin()->first > i; });
         if (quit) return;
@@ -166,17 +174,20 @@ int RunDataset(const DatasetOptions& o) {
       s.family = text.family;
       s.split = o.split;
       s.correction = sim::RightCorrection(a.layout, a.mistake);
-      const std::string focus = sim::FocusOf(a.layout, a.mistake, w.plan);
-      for (const ObjectInfo& obj : w.objects) {
-        if (obj.id == focus) {
-          s.focus_cells = instructor::FocusCells(a.scenario, a.seed, obj.pose, obj.extents, 8, 8);
+      // Where the person looks, and where the correction acts: cells of an object or place.
+      auto cells_of = [&](const std::string& id) {
+        for (const ObjectInfo& obj : w.objects) {
+          if (obj.id == id) {
+            return instructor::FocusCells(a.scenario, a.seed, obj.pose, obj.extents, 8, 8);
+          }
         }
-      }
-      for (const PlaceInfo& p : w.places) {
-        if (p.id == focus) {
-          s.focus_cells = instructor::FocusCells(a.scenario, a.seed, p.pose, p.extents, 8, 8);
+        for (const PlaceInfo& p : w.places) {
+          if (p.id == id) return instructor::FocusCells(a.scenario, a.seed, p.pose, p.extents, 8, 8);
         }
-      }
+        return std::vector<uint32_t>{};
+      };
+      s.focus_cells = cells_of(sim::FocusOf(a.layout, a.mistake, w.plan));
+      s.target_cells = cells_of(sim::TargetOf(a.layout, a.mistake, w.plan));
       const render::Frame frame = renderer->Render(w, cam);
       s.width = frame.width;
       s.height = frame.height;

@@ -116,6 +116,18 @@ int main(int argc, char** argv) {
   dataset_cmd->add_option("--out", dataset.out_dir, "output directory")->required();
   dataset_cmd->add_option("--threads", dataset.threads, "simulation threads")
       ->check(CLI::Range(1, 64));
+  std::vector<std::string> dataset_mistakes;
+  dataset_cmd->add_option("--mistake", dataset_mistakes,
+                          "only episodes with this mistake; repeat for several (default: all four)")
+      ->check(CLI::IsMember({"wrong_action", "wrong_region", "wrong_pose",
+                             "wrong_spatial_relation"}));
+  std::vector<std::string> dataset_scenarios;
+  dataset_cmd->add_option("--scenario", dataset_scenarios,
+                          "only episodes in this scenario; repeat for both (default: both)")
+      ->check(CLI::IsMember({"kitchen", "factory"}));
+  dataset_cmd->add_option("--samples-per-episode", dataset.samples_per_episode,
+                          "alert moments taken from each episode (different reaction times)")
+      ->check(CLI::Range(1, 64));
   dataset_cmd->add_option("--frame-size", dataset.frame_size,
                           "stored frame size in pixels (square; the model resizes to its input)")
       ->check(CLI::Range(8, 1024));
@@ -190,7 +202,17 @@ int main(int argc, char** argv) {
     replay.domain = domain;
     return front::RunReplay(replay);
   }
-  if (dataset_cmd->parsed()) return front::RunDataset(dataset);
+  if (dataset_cmd->parsed()) {
+    for (const std::string& name : dataset_mistakes) {
+      for (int m = 1; m < kNumMistakes; ++m) {
+        if (Name(static_cast<Mistake>(m)) == name) dataset.mistakes.push_back(static_cast<Mistake>(m));
+      }
+    }
+    for (const std::string& name : dataset_scenarios) {
+      dataset.scenarios.push_back(name == "kitchen" ? Scenario::kKitchen : Scenario::kFactory);
+    }
+    return front::RunDataset(dataset);
+  }
   if (train_cmd->parsed()) return model::TrainMain(train_data, train_out, train, std::cout, std::cerr);
   if (eval_cmd->parsed()) return model::EvalMain(eval_model, eval_data, eval_split, std::cout, std::cerr);
 

@@ -119,6 +119,7 @@ TEST(Checkpoint, SaveLoadRoundTrip) {
   EXPECT_EQ(back.arch, c.arch);
   EXPECT_EQ(back.vocab.Words(), c.vocab.Words());
   EXPECT_EQ(back.notes, "tiny");
+  EXPECT_EQ(back.format_version, kCheckpointVersion);
   std::vector<const Mat<float>*> a;
   c.params.ForEach([&](const char*, const Mat<float>& m) { a.push_back(&m); });
   size_t i = 0;
@@ -144,7 +145,7 @@ TEST(Checkpoint, RefusesCorruptionWithTheField) {
   bad = bytes;
   bad[8] = 7;
   EXPECT_FALSE(ParseCheckpoint(bad, "m.h2r", &out, nullptr, &error));
-  EXPECT_NE(error.find("field \"format_version\": expected 1 or 2, found 7"), std::string::npos)
+  EXPECT_NE(error.find("field \"format_version\": expected 1 to 3, found 7"), std::string::npos)
       << error;
   // Not a model at all, and a truncated one.
   EXPECT_FALSE(ParseCheckpoint("hello world, this is text", "x", &out, nullptr, &error));

@@ -60,7 +60,7 @@ void ExpectEndToEndGradients(const Architecture& a) {
   // Larger random biases than Init so that no ReLU sits exactly at a kink and every gradient
   // path is exercised.
   std::mt19937_64 rng(12);
-  for (Mat<double>* b : {&p.conv1_b, &p.conv2_b, &p.conv3_b, &p.a1_bp, &p.a2_bp}) {
+  for (Mat<double>* b : {&p.conv1_b, &p.conv2_b, &p.conv3_b, &p.a1_bp, &p.a2_bp, &p.a3_bp}) {
     *b = testing::RandomMat(b->rows(), b->cols(), rng, 0.3);
   }
   const std::vector<int> ids = {2, 5, 3, 6};
@@ -73,6 +73,7 @@ void ExpectEndToEndGradients(const Architecture& a) {
   y.argument = 7;
   ASSERT_EQ(a.GridCells(), 4);
   y.focus = {0.5f, 0.0f, 0.5f, 0.0f};  // 2x2 grid
+  if (a.target_layer) y.target = {0.0f, 1.0f, 0.0f, 0.0f};
   const LossWeights w;
   // Analytic gradients.
   TextCache<double> tc;
@@ -96,6 +97,13 @@ void ExpectEndToEndGradients(const Architecture& a) {
 }
 
 TEST(NetworkGradient, EndToEndTinyModel) { ExpectEndToEndGradients(Tiny()); }
+
+// Without the target layer (a checkpoint before version 3): its tensors are empty.
+TEST(NetworkGradient, EndToEndTinyModelWithoutTargetLayer) {
+  Architecture a = Tiny();
+  a.target_layer = 0;
+  ExpectEndToEndGradients(a);
+}
 
 // conv1 with stride 2 on a twice larger image: the same 2x2 grid.
 TEST(NetworkGradient, EndToEndTinyModelConv1Stride2) {

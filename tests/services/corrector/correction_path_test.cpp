@@ -163,5 +163,57 @@ TEST_F(CorrectionPath, ObjectNotInTheSceneHolds) {
   EXPECT_EQ(v.encoding.status, Status::kOk) << v.encoding.status_detail;
 }
 
+// A wrong region named by the meant cup's colour: the target layer points the retarget at the
+// cup the words describe, not the one the robot reaches for (which the attention finds).
+TEST_F(CorrectionPath, WrongRegionRetargetsToTheCupDescribed) {
+  const sim::Layout layout = sim::MakeLayout(Scenario::kKitchen, 11);
+  std::string colour;
+  for (const ObjectInfo& o : layout.objects) {
+    if (o.id == layout.truth.target_object) colour = o.color;
+  }
+  ASSERT_FALSE(colour.empty());
+  const Result r = Run("no, not that one, I meant the " + colour + " cup");
+  ASSERT_EQ(r.command.status, Status::kOk) << r.command.reason;
+  EXPECT_EQ(r.attention.target_attention.size(), r.attention.attention2.size());
+  EXPECT_EQ(r.command.choice.kind, CorrectionKind::kRetarget) << Describe(r.command.choice);
+  EXPECT_EQ(r.command.choice.target_object, layout.truth.target_object)
+      << Describe(r.command.choice);
+}
+
+// The retarget follows the target layer where the map has one, over the second attention.
+TEST_F(CorrectionPath, RetargetFollowsTheTargetAttention) {
+  Result r = Run("no, not that one, take the other cup");
+  ASSERT_EQ(r.command.status, Status::kOk) << r.command.reason;
+  AttentionMap m = r.attention;
+  const render::Camera cam{m.camera_pose, m.intrinsics};
+  const double cw = double(m.intrinsics.width) / m.grid_cols;
+  const double ch = double(m.intrinsics.height) / m.grid_rows;
+  corrector::CorrectorCore cor("h2r-corrector@test");
+  WorldState w = scene_->world;
+  w.episode_id = m.episode_id;
+  cor.OnWorld(w);
+  int tried = 0;
+  for (const ObjectInfo& o : w.objects) {
+    if (o.category != "cup" || o.id == w.plan.target_object) continue;
+    const auto box = render::ProjectedBox(cam, o.pose, o.extents);
+    ASSERT_TRUE(box.has_value()) << o.id;
+    const auto col = static_cast<uint32_t>((box->u_min + box->u_max) / 2 / cw);
+    const auto row = static_cast<uint32_t>((box->v_min + box->v_max) / 2 / ch);
+    m.target_attention.assign(m.attention2.size(), 0.0f);
+    m.target_attention[row * m.grid_cols + col] = 1.0f;
+    const CorrectionCommand c = cor.Decide(m);
+    bool retarget = false;
+    for (const RankedCorrection& a : c.alternatives) {
+      if (a.correction.kind != CorrectionKind::kRetarget) continue;
+      EXPECT_EQ(a.correction.target_object, o.id) << "the first retarget is the one pointed at";
+      retarget = true;
+      break;
+    }
+    EXPECT_TRUE(retarget);
+    ++tried;
+  }
+  EXPECT_GE(tried, 2) << "the scene has at least two other cups";
+}
+
 }  // namespace
 }  // namespace h2r

@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <set>
+#include <string>
 
 #include "model/dataset.h"
 
@@ -48,6 +49,32 @@ TEST(Dataset, MakesLabelledFramesFromTheSimulator) {
   }
   std::filesystem::remove_all(dir);
   std::filesystem::remove_all(dir2);
+}
+
+// --mistake keeps to one mistake; every sample says where the correction acts, and for a
+// wrong region that is another object than the one the person looks at (the one reached for).
+TEST(Dataset, WrongRegionSamplesTargetTheObjectMeant) {
+  const std::string dir = std::filesystem::temp_directory_path() /
+                          ("h2r-dataset-wr-" + std::to_string(getpid()));
+  std::filesystem::remove_all(dir);
+  const std::string cmd = std::string(H2R_BIN_DIR) +
+                          "/h2r dataset --samples 6 --seed 5 --mistake wrong_region "
+                          "--samples-per-episode 2 --out " + dir + " 2>/dev/null";
+  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  std::string error;
+  auto reader = h2r::model::DatasetReader::Open(dir, &error);
+  ASSERT_TRUE(reader) << error;
+  ASSERT_EQ(reader->Samples().size(), 6u);
+  std::set<std::string> episodes;
+  for (const auto& s : reader->Samples()) {
+    EXPECT_EQ(s.mistake, h2r::Mistake::kWrongRegion) << s.id;
+    EXPECT_EQ(s.correction.kind, h2r::CorrectionKind::kRetarget) << s.id;
+    ASSERT_FALSE(s.target_cells.empty()) << s.id;
+    EXPECT_NE(s.target_cells, s.focus_cells) << s.id;
+    episodes.insert(s.id.substr(0, s.id.rfind('-')));
+  }
+  EXPECT_EQ(episodes.size(), 3u) << "two samples from each episode";
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace
