@@ -652,7 +652,11 @@ InputCheck CheckInput(std::string_view text, const Vocabulary& vocab, const Lexi
     if (first_unknown.empty()) first_unknown = w;
     if (LooksLikeKeyMashing(w)) {
       ++mashed;
-    } else if (ClosestBySpelling(w, vocab, w.size() <= 4 ? 1 : 2) >= 0) {
+    } else if (const int near = ClosestBySpelling(w, vocab, w.size() <= 4 ? 1 : 2);
+               near >= 0 && (lexicon == nullptr || !lexicon->HasDictionary() ||
+                             lexicon->IsEnglish(vocab.Words()[static_cast<size_t>(near)]))) {
+      // Near a vocabulary word that is English itself: the vocabulary also holds the typos
+      // of its training text, and being near a typo says nothing about the language.
       ++misspelt;
     }
   }
