@@ -279,8 +279,11 @@ void FuseForward(const Params<T>& p, const RowVec<T>& question, const Mat<T>& re
   AttentionForward(Att1(p), regions, question, &c->a1);
   AttentionForward(Att2(p), regions, c->a1.out, &c->a2);
   // The target layer reads u_2 (the words and what they point at) and answers where to act.
-  c->a3 = {};
-  if (p.a3_wp.size() > 0) AttentionForward(Att3(p), regions, c->a2.out, &c->a3);
+  if (p.a3_wp.size() > 0) {
+    AttentionForward(Att3(p), regions, c->a2.out, &c->a3);
+  } else {
+    c->a3.p.resize(0);
+  }
   c->fused = c->a2.out;
   c->mask.resize(0);
   if (dropout_rate > 0) {
@@ -305,18 +308,11 @@ void FuseForward(const Params<T>& p, const RowVec<T>& question, const Mat<T>& re
 
 // ---- Loss and backward ------------------------------------------------------------------------------
 
+// A label mask (focus or target cells) as a row of T.
 template <typename T>
-static RowVec<T> FocusRow(const SampleLabels& y) {
-  RowVec<T> f(static_cast<Eigen::Index>(y.focus.size()));
-  for (size_t i = 0; i < y.focus.size(); ++i) f(static_cast<Eigen::Index>(i)) = T(y.focus[i]);
-  return f;
-}
-
-template <typename T>
-static RowVec<T> TargetRow(const SampleLabels& y) {
-  RowVec<T> t(static_cast<Eigen::Index>(y.target.size()));
-  for (size_t i = 0; i < y.target.size(); ++i) t(static_cast<Eigen::Index>(i)) = T(y.target[i]);
-  return t;
+static RowVec<T> MaskRow(const std::vector<float>& mask) {
+  return Eigen::Map<const RowVec<float>>(mask.data(), static_cast<Eigen::Index>(mask.size()))
+      .template cast<T>();
 }
 
 template <typename T>
@@ -326,12 +322,12 @@ double Loss(const FuseCache<T>& c, const SampleLabels& y, const LossWeights& w) 
   loss += w.kind * double(SoftmaxCrossEntropy(c.kind_p, y.kind, T(1), &d));
   loss += w.argument * double(SoftmaxCrossEntropy(c.arg_p, y.argument, T(1), &d));
   if (!y.focus.empty()) {
-    const RowVec<T> f = FocusRow<T>(y);
+    const RowVec<T> f = MaskRow<T>(y.focus);
     loss += w.attention2 * double(DistributionCrossEntropy(c.a2.p, f, T(1), &d));
     loss += w.attention1 * double(DistributionCrossEntropy(c.a1.p, f, T(1), &d));
   }
   if (!y.target.empty() && c.a3.p.size() > 0) {
-    const RowVec<T> t = TargetRow<T>(y);
+    const RowVec<T> t = MaskRow<T>(y.target);
     loss += w.target * double(DistributionCrossEntropy(c.a3.p, t, T(1), &d));
   }
   return loss;
@@ -355,7 +351,7 @@ double Backward(const Architecture& arch, const Params<T>& p, const TextCache<T>
   // Attention supervision: gradients straight onto the attention logits.
   RowVec<T> ds1, ds2;
   if (!y.focus.empty()) {
-    const RowVec<T> f = FocusRow<T>(y);
+    const RowVec<T> f = MaskRow<T>(y.focus);
     loss += w.attention2 * double(DistributionCrossEntropy(c.a2.p, f, T(w.attention2), &ds2));
     loss += w.attention1 * double(DistributionCrossEntropy(c.a1.p, f, T(w.attention1), &ds1));
   }
@@ -365,7 +361,7 @@ double Backward(const Architecture& arch, const Params<T>& p, const TextCache<T>
   // the gradient on u_2 before dropout.
   if (!y.target.empty() && c.a3.p.size() > 0) {
     RowVec<T> ds3;
-    loss += w.target * double(DistributionCrossEntropy(c.a3.p, TargetRow<T>(y), T(w.target), &ds3));
+    loss += w.target * double(DistributionCrossEntropy(c.a3.p, MaskRow<T>(y.target), T(w.target), &ds3));
     const RowVec<T> no_out = RowVec<T>::Zero(h);
     AttentionBackward(Att3(p), image.regions, c.a3, no_out, ds3,
                       {&g->a3_wi, &g->a3_wq, &g->a3_ba, &g->a3_wp, &g->a3_bp}, &dregions,

@@ -221,7 +221,7 @@ Checkpoint Train(const std::vector<LabelledFrame>& train, const std::vector<Labe
     ex.labels.kind = static_cast<int>(s.correction.kind);
     ex.labels.argument = ArgumentClass(s.correction);
     ex.labels.focus = CellMask(s.focus_cells, s, a);
-    ex.labels.target = a.target_layer ? CellMask(s.target_cells, s, a) : std::vector<float>{};
+    ex.labels.target = CellMask(s.target_cells, s, a);  // unused by a model without the layer
   }
   std::vector<LabelledFrame> val_subset(val.begin(),
                                         val.begin() + std::min<size_t>(val.size(), o.val_limit));

@@ -203,13 +203,10 @@ int main(int argc, char** argv) {
     return front::RunReplay(replay);
   }
   if (dataset_cmd->parsed()) {
-    for (const std::string& name : dataset_mistakes) {
-      for (int m = 1; m < kNumMistakes; ++m) {
-        if (Name(static_cast<Mistake>(m)) == name) dataset.mistakes.push_back(static_cast<Mistake>(m));
-      }
-    }
+    // The names were checked by CLI11 against the printed names Parse<> reads.
+    for (const std::string& name : dataset_mistakes) dataset.mistakes.push_back(*Parse<Mistake>(name));
     for (const std::string& name : dataset_scenarios) {
-      dataset.scenarios.push_back(name == "kitchen" ? Scenario::kKitchen : Scenario::kFactory);
+      dataset.scenarios.push_back(*Parse<Scenario>(name));
     }
     return front::RunDataset(dataset);
   }

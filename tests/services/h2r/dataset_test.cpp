@@ -11,13 +11,19 @@
 
 namespace {
 
-TEST(Dataset, MakesLabelledFramesFromTheSimulator) {
+// Runs `h2r dataset ARGS --out DIR` into a fresh per-process directory named after `name`.
+std::string MakeDataset(const std::string& name, const std::string& args) {
   const std::string dir = std::filesystem::temp_directory_path() /
-                          ("h2r-dataset-" + std::to_string(getpid()));
+                          ("h2r-" + name + "-" + std::to_string(getpid()));
   std::filesystem::remove_all(dir);
-  const std::string cmd = std::string(H2R_BIN_DIR) + "/h2r dataset --samples 12 --seed 5 --out " +
-                          dir + " 2>/dev/null";
-  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  const std::string cmd =
+      std::string(H2R_BIN_DIR) + "/h2r dataset " + args + " --out " + dir + " 2>/dev/null";
+  EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  return dir;
+}
+
+TEST(Dataset, MakesLabelledFramesFromTheSimulator) {
+  const std::string dir = MakeDataset("dataset", "--samples 12 --seed 5");
   std::string error;
   auto reader = h2r::model::DatasetReader::Open(dir, &error);
   ASSERT_TRUE(reader) << error;
@@ -37,10 +43,7 @@ TEST(Dataset, MakesLabelledFramesFromTheSimulator) {
   }
   EXPECT_GE(mistakes.size(), 2u);
   // The same seed gives the same samples.
-  const std::string dir2 = dir + "-again";
-  std::filesystem::remove_all(dir2);
-  ASSERT_EQ(std::system((std::string(H2R_BIN_DIR) + "/h2r dataset --samples 12 --seed 5 --out " +
-                         dir2 + " 2>/dev/null").c_str()), 0);
+  const std::string dir2 = MakeDataset("dataset-again", "--samples 12 --seed 5");
   auto again = h2r::model::DatasetReader::Open(dir2, &error);
   ASSERT_TRUE(again) << error;
   for (size_t i = 0; i < 12; ++i) {
@@ -54,13 +57,8 @@ TEST(Dataset, MakesLabelledFramesFromTheSimulator) {
 // --mistake keeps to one mistake; every sample says where the correction acts, and for a
 // wrong region that is another object than the one the person looks at (the one reached for).
 TEST(Dataset, WrongRegionSamplesTargetTheObjectMeant) {
-  const std::string dir = std::filesystem::temp_directory_path() /
-                          ("h2r-dataset-wr-" + std::to_string(getpid()));
-  std::filesystem::remove_all(dir);
-  const std::string cmd = std::string(H2R_BIN_DIR) +
-                          "/h2r dataset --samples 6 --seed 5 --mistake wrong_region "
-                          "--samples-per-episode 2 --out " + dir + " 2>/dev/null";
-  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  const std::string dir = MakeDataset(
+      "dataset-wr", "--samples 6 --seed 5 --mistake wrong_region --samples-per-episode 2");
   std::string error;
   auto reader = h2r::model::DatasetReader::Open(dir, &error);
   ASSERT_TRUE(reader) << error;
