@@ -1,6 +1,7 @@
 #include "supervisor.h"
 
 #include <fcntl.h>
+#include <sched.h>
 #include <signal.h>
 #include <sys/prctl.h>
 #include <sys/resource.h>
@@ -26,12 +27,15 @@ std::string ChildExit::Describe() const {
   return s + " ended (status " + std::to_string(status) + ")";
 }
 
-int ServiceNice(const std::string& program_name) {
-  static const std::map<std::string, int> kNice = {
-      {"h2r-simulator", -5},        {"h2r-language-encoder", -5}, {"h2r-attention-fusion", -5},
-      {"h2r-corrector", -5},        {"h2r-renderer", 5}};
-  const auto it = kNice.find(program_name);
-  return it == kNice.end() ? 0 : it->second;
+ServicePriority ServicePriorityOf(const std::string& program_name) {
+  static const std::map<std::string, ServicePriority> kPriority = {
+      {"h2r-simulator", {true, -5}},
+      {"h2r-language-encoder", {true, -5}},
+      {"h2r-attention-fusion", {true, -5}},
+      {"h2r-corrector", {true, -5}},
+      {"h2r-renderer", {false, 5}}};
+  const auto it = kPriority.find(program_name);
+  return it == kPriority.end() ? ServicePriority{} : it->second;
 }
 
 Supervisor::~Supervisor() { StopAll(); }
@@ -45,7 +49,8 @@ bool Supervisor::Start(const ChildSpec& spec, std::string* error) {
     *error = spec.name + ": cannot execute " + spec.argv[0] + ": " + strerror(errno);
     return false;
   }
-  const int nice = ServiceNice(fs::path(spec.argv[0]).filename().string());
+  const ServicePriority priority =
+      ServicePriorityOf(fs::path(spec.argv[0]).filename().string());
   const pid_t parent = getpid();
   const pid_t pid = fork();
   if (pid < 0) {
@@ -68,9 +73,20 @@ bool Supervisor::Start(const ChildSpec& spec, std::string* error) {
         close(fd);
       }
     }
-    if (nice != 0 && setpriority(PRIO_PROCESS, 0, nice) != 0) {
+    // Before exec, so that every thread the service starts (its DDS threads too) inherits it.
+    bool fifo = false;
+    if (priority.realtime) {
+      sched_param param{};
+      param.sched_priority = 1;
+      fifo = sched_setscheduler(0, SCHED_FIFO, &param) == 0;
+      if (!fifo) {
+        dprintf(STDERR_FILENO, "%s: SCHED_FIFO not permitted (%s); falling back to nice\n",
+                spec.name.c_str(), strerror(errno));
+      }
+    }
+    if (!fifo && priority.nice != 0 && setpriority(PRIO_PROCESS, 0, priority.nice) != 0) {
       dprintf(STDERR_FILENO, "%s: nice %d not permitted (%s); running at nice 0\n",
-              spec.name.c_str(), nice, strerror(errno));
+              spec.name.c_str(), priority.nice, strerror(errno));
     }
     std::vector<char*> argv;
     for (const std::string& a : spec.argv) argv.push_back(const_cast<char*>(a.c_str()));

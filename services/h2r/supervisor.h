@@ -30,7 +30,7 @@ class Supervisor final {
   Supervisor& operator=(const Supervisor&) = delete;
 
   // Starts a child; it dies with us (PR_SET_PDEATHSIG) even if we are killed, and runs at
-  // ServiceNice(its program's name). Returns false with *error when it cannot be started.
+  // ServicePriorityOf(its program's name). Returns false with *error when it cannot be started.
   bool Start(const ChildSpec& spec, std::string* error);
   // Children that exited since the last call (reaped, not restarted).
   std::vector<ChildExit> Reap();
@@ -50,13 +50,20 @@ class Supervisor final {
   std::vector<Child> children_;
 };
 
-// The scheduling priority (nice value) a service runs at: the alert path (simulator, language
-// encoder, attention fusion, corrector) at -5, so that a reminder's few hundred microseconds of
-// work never queue behind a frame; the renderer at +5, which on a busy machine costs it
-// throughput, not frames (the simulator waits for it); the rest at 0 (the recorder's writer
-// thread lowers itself: its DDS side stamps the log times and must be prompt). A child that
-// may not raise its priority (no CAP_SYS_NICE) runs at 0 and says so in its log.
-int ServiceNice(const std::string& program_name);
+// How a service is scheduled. The alert path (simulator, language encoder, attention fusion,
+// corrector) runs SCHED_FIFO at priority 1, so that a reminder's few hundred microseconds of work
+// never wait behind the renderer's llvmpipe threads on a busy machine (each is event-driven and
+// sleeps between messages; the simulator is paced and waits for frames, and the kernel's RT
+// throttling keeps 5 % of each second for the rest). Where SCHED_FIFO is not permitted (no
+// CAP_SYS_NICE) it runs at nice -5, else at 0, and says so in its log. The renderer runs at
+// +5, which on a busy machine costs it throughput, not frames (the simulator waits for it); the
+// rest as the parent (h2r-recorder raises its own DDS side to SCHED_FIFO, which stamps the log
+// times, and lowers its writer thread).
+struct ServicePriority {
+  bool realtime = false;  // SCHED_FIFO, priority 1
+  int nice = 0;           // without realtime, or where it is not permitted
+};
+ServicePriority ServicePriorityOf(const std::string& program_name);
 
 // The directory of the running executable (build/bin), where the service binaries are.
 std::string BinDir();

@@ -1,4 +1,7 @@
 // h2r-recorder: every h2r topic, as raw CDR, into one MCAP file per episode.
+#include <sched.h>
+
+#include <cstring>
 #include <filesystem>
 #include <iostream>
 
@@ -37,6 +40,16 @@ int main(int argc, char** argv) {
   if (ec || !std::filesystem::is_directory(config.out_dir)) {
     std::cerr << "h2r-recorder: cannot create " << config.out_dir << ": " << ec.message() << "\n";
     return bus::kExitUsage;
+  }
+  // Log times are stamped on DDS's receive threads. At real-time priority (SCHED_FIFO 1, set
+  // before DDS starts them, so they inherit it) a message is stamped when it arrives, not
+  // when the scheduler next gets round to the recorder; the writer thread goes back to
+  // normal scheduling (Recorder::WriterLoop), so compressing never holds a CPU at that priority.
+  sched_param fifo{};
+  fifo.sched_priority = 1;
+  if (sched_setscheduler(0, SCHED_FIFO, &fifo) != 0) {
+    std::cerr << "h2r-recorder: SCHED_FIFO not permitted (" << std::strerror(errno)
+              << "); log times are stamped at normal priority\n";
   }
   auto host = bus::ServiceHost::Create("h2r-recorder", flags.domain, &error);
   if (!host) {

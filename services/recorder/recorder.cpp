@@ -1,5 +1,7 @@
 #include "recorder.h"
 
+#include <pthread.h>
+#include <sched.h>
 #include <sys/resource.h>
 #include <unistd.h>
 
@@ -98,6 +100,8 @@ size_t Recorder::open_files() const {
 void Recorder::WriterLoop() {
   // The DDS side must never stall (its history is short: a stalled reader loses samples), the
   // writer may lag behind (the queue absorbs it): on a busy machine, the writer yields first.
+  const sched_param normal{};
+  pthread_setschedparam(pthread_self(), SCHED_OTHER, &normal);  // the process may run SCHED_FIFO
   if (config_.writer_nice > 0) {
     setpriority(PRIO_PROCESS, static_cast<id_t>(gettid()), config_.writer_nice);
   }
