@@ -96,7 +96,7 @@ struct Episode::Impl {
 
   explicit Impl(const EpisodeConfig& c)
       : config(c), layout(MakeLayout(c.scenario, c.seed)), world(layout, Jaco::Home()) {
-    plan = InitialPlan(layout, c.mistake);
+    plan = InitialPlan(layout, c.mistake, c.confusion);
     q_cmd = Jaco::Home();
     dt_ns = std::max<int64_t>(1, std::llround(c.physics_dt_s * 1e9));
     for (int k = 0; k < world.num_objects(); ++k) {

@@ -48,6 +48,7 @@ struct EpisodeConfig {
   Scenario scenario = Scenario::kKitchen;
   Mistake mistake = Mistake::kNone;
   uint64_t seed = 1;
+  uint64_t confusion = 0;        // which object a wrong region takes (InitialPlan); 0: nearest
   double physics_dt_s = 0.001;   // 1 kHz
   double max_sim_time_s = 30.0;  // timeout: failure "timeout"
 };

@@ -234,7 +234,7 @@ GraspPose NaturalGrasp(const ObjectInfo& object) {
   return object.category == "gear" ? GraspPose::kTop : GraspPose::kSide;
 }
 
-RobotPlan InitialPlan(const Layout& layout, Mistake mistake) {
+RobotPlan InitialPlan(const Layout& layout, Mistake mistake, uint64_t confusion) {
   RobotPlan plan;
   plan.action = layout.truth.action;
   plan.target_object = layout.truth.target_object;
@@ -246,14 +246,22 @@ RobotPlan InitialPlan(const Layout& layout, Mistake mistake) {
     case Mistake::kNone: break;
     case Mistake::kWrongAction: plan.action = ActionKind::kPush; break;
     case Mistake::kWrongRegion: {
+      std::vector<const ObjectInfo*> others;
+      for (const ObjectInfo& o : layout.objects) {
+        if (o.id != target->id && o.category == target->category) others.push_back(&o);
+      }
+      if (others.empty()) break;
+      if (confusion != 0) {
+        plan.target_object = others[confusion % others.size()]->id;
+        break;
+      }
       // The nearest object of the same category: the believable confusion.
       double best = 1e9;
-      for (const ObjectInfo& o : layout.objects) {
-        if (o.id == target->id || o.category != target->category) continue;
-        const double d = (ToEigen(o.pose.position) - ToEigen(target->pose.position)).norm();
+      for (const ObjectInfo* o : others) {
+        const double d = (ToEigen(o->pose.position) - ToEigen(target->pose.position)).norm();
         if (d < best) {
           best = d;
-          plan.target_object = o.id;
+          plan.target_object = o->id;
         }
       }
       break;

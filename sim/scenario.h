@@ -36,8 +36,12 @@ const PlaceInfo* FindPlace(const Layout& layout, const std::string& id);
 std::optional<Eigen::Vector3d> PlacementGoal(const Layout& layout, const ObjectInfo& object,
                                              Relation relation, const std::string& place);
 
-// The plan the robot starts with when `mistake` is injected (the truth for kNone).
-RobotPlan InitialPlan(const Layout& layout, Mistake mistake);
+// The plan the robot starts with when `mistake` is injected (the truth for kNone). A wrong
+// region takes another object of the target's category: with `confusion` 0 the nearest one
+// (the believable confusion, as in every study episode); otherwise the one this number picks
+// among them, so that a dataset does not teach "the object meant is the neighbour of the one
+// taken" and a model has to read which one the words describe.
+RobotPlan InitialPlan(const Layout& layout, Mistake mistake, uint64_t confusion = 0);
 
 // Which mistake the watching person can see in `state` (kNone: nothing wrong is visible);
 // MistakeVisible(layout, state) is VisibleCue(layout, state) != Mistake::kNone. The cues:

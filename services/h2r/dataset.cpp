@@ -46,9 +46,9 @@ uint64_t Mix(uint64_t a, uint64_t b) {
 
 // Runs episode `index` until the mistake shows, then takes the world at `k` alert moments
 // (the reaction times of k different people). Depends only on (seed, index, scenarios,
-// mistakes).
+// mistakes, any_wrong_object).
 EpisodeAlerts Simulate(uint64_t seed, int index, int k, const std::vector<Scenario>& scenarios,
-                       const std::vector<Mistake>& mistakes) {
+                       const std::vector<Mistake>& mistakes, bool any_wrong_object) {
   EpisodeAlerts a;
   a.index = index;
   std::mt19937_64 rng(Mix(seed, static_cast<uint64_t>(index)));
@@ -59,6 +59,7 @@ EpisodeAlerts Simulate(uint64_t seed, int index, int k, const std::vector<Scenar
   cfg.scenario = a.scenario;
   cfg.mistake = a.mistake;
   cfg.seed = a.seed;
+  if (any_wrong_object) cfg.confusion = rng() | 1;  // never 0 (0 is "the nearest")
   sim::Episode ep(cfg);
   a.layout = ep.layout();
   std::vector<double> reaction(static_cast<size_t>(k));
@@ -130,7 +131,7 @@ int RunDataset(const DatasetOptions& o) {
       for (;;) {
         const int i = next_index++;
         if (i >= episodes) return;
-        EpisodeAlerts a = Simulate(o.seed, i, per, scenarios, mistakes);
+        EpisodeAlerts a = Simulate(o.seed, i, per, scenarios, mistakes, o.any_wrong_object);
         std::unique_lock lock(mu);
         cv.wait(lock, [&] { return quit || ready.size() < 64 || ready.begin()->first > i; });
         if (quit) return;

@@ -21,6 +21,8 @@ struct DatasetOptions {
   int samples_per_episode = 4;   // alerts at different reaction times in one episode
   std::vector<Mistake> mistakes; // the mistakes episodes draw from; empty: all four
   std::vector<Scenario> scenarios; // the scenarios episodes draw from; empty: both
+  bool any_wrong_object = false; // a wrong region takes any other object of the kind, not
+                                 // the nearest (sim::InitialPlan's confusion)
   int threads = 2;               // simulation threads (rendering is one more)
   int width = 320, height = 240; // robot camera
   int frame_size = 128;          // frames are stored resized (box filter) to this square size

@@ -128,6 +128,9 @@ int main(int argc, char** argv) {
   dataset_cmd->add_option("--samples-per-episode", dataset.samples_per_episode,
                           "alert moments taken from each episode (different reaction times)")
       ->check(CLI::Range(1, 64));
+  dataset_cmd->add_flag("--any-wrong-object", dataset.any_wrong_object,
+                        "a wrong region takes any other object of the kind, not the nearest "
+                        "(the study's episodes always take the nearest)");
   dataset_cmd->add_option("--frame-size", dataset.frame_size,
                           "stored frame size in pixels (square; the model resizes to its input)")
       ->check(CLI::Range(8, 1024));

@@ -214,5 +214,33 @@ TEST(Episode, RightCorrectionNamesTheTruth) {
             "good_bin");
 }
 
+TEST(Episode, WrongRegionTakesTheNearestOtherObjectOfTheKindOrTheOneConfusionPicks) {
+  const Layout l = MakeLayout(Scenario::kKitchen, 11);
+  const ObjectInfo* target = FindObject(l, l.truth.target_object);
+  ASSERT_NE(target, nullptr);
+  auto distance = [&](const std::string& id) {
+    const ObjectInfo* o = FindObject(l, id);
+    return (ToEigen(o->pose.position) - ToEigen(target->pose.position)).norm();
+  };
+  std::set<std::string> others;
+  for (const ObjectInfo& o : l.objects) {
+    if (o.id != target->id && o.category == target->category) others.insert(o.id);
+  }
+  ASSERT_GE(others.size(), 2u) << "the kitchen has several cups";
+  const std::string nearest = InitialPlan(l, Mistake::kWrongRegion).target_object;
+  ASSERT_TRUE(others.contains(nearest));
+  for (const std::string& id : others) EXPECT_LE(distance(nearest), distance(id)) << id;
+  // A non-zero confusion picks among all of them, never the target itself.
+  std::set<std::string> picked;
+  for (uint64_t confusion = 1; confusion <= 16; ++confusion) {
+    const std::string id = InitialPlan(l, Mistake::kWrongRegion, confusion).target_object;
+    EXPECT_TRUE(others.contains(id)) << id;
+    picked.insert(id);
+  }
+  EXPECT_EQ(picked, others);
+  // The confusion changes nothing but a wrong region.
+  EXPECT_EQ(InitialPlan(l, Mistake::kWrongPose, 3).target_object, l.truth.target_object);
+}
+
 }  // namespace
 }  // namespace h2r::sim
