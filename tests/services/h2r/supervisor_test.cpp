@@ -36,7 +36,8 @@ std::string PolicyAndNice(const fs::path& dir, const std::string& program) {
   const fs::path script = dir / program;
   {
     std::ofstream out(script);
-    out << "#!/bin/sh\nsed 's/^.*) //' /proc/$$/stat | awk '{print \"policy=\" $39 \" nice=\" $17}'\n";
+    out << "#!/bin/sh\nsed 's/^.*) //' /proc/$$/stat | awk '{print \"policy=\" $39 \" nice=\" "
+           "$17}'\n";
   }
   fs::permissions(script, fs::perms::owner_all);
   Supervisor supervisor;
@@ -65,10 +66,11 @@ class SupervisorTest : public ::testing::Test {
 
 TEST_F(SupervisorTest, AlertPathRunsRealtimeWherePermittedElseAtHigherPriority) {
   const int own_nice = getpriority(PRIO_PROCESS, 0);
+  const bool fifo_permitted = MayUseFifo();
   for (const std::string program :
        {"h2r-simulator", "h2r-language-encoder", "h2r-attention-fusion", "h2r-corrector"}) {
     const std::string report = PolicyAndNice(dir_, program);
-    if (MayUseFifo()) {
+    if (fifo_permitted) {
       EXPECT_NE(report.find("policy=1 "), std::string::npos) << program << ": " << report;
     } else {
       // Without CAP_SYS_NICE: the log says SCHED_FIFO was refused, and nice -5 is tried.
@@ -77,8 +79,9 @@ TEST_F(SupervisorTest, AlertPathRunsRealtimeWherePermittedElseAtHigherPriority) 
     }
   }
   // The renderer yields to everything else; other services run as their parent does.
-  EXPECT_NE(PolicyAndNice(dir_, "h2r-renderer").find("policy=0 nice=" + std::to_string(own_nice + 5)),
-            std::string::npos);
+  EXPECT_NE(
+      PolicyAndNice(dir_, "h2r-renderer").find("policy=0 nice=" + std::to_string(own_nice + 5)),
+      std::string::npos);
   EXPECT_NE(PolicyAndNice(dir_, "h2r-recorder").find("policy=0 nice=" + std::to_string(own_nice)),
             std::string::npos);
 }
