@@ -210,9 +210,12 @@ bool ParseCheckpoint(const std::string& b, const std::string& source, Checkpoint
   // Tensors: names and shapes must be exactly those of the architecture.
   c.params.Zeros(c.arch);
   uint32_t expected_tensors = 0;
-  // Files before version 3 list no target-layer tensors (their shapes are 0x0 then).
+  // Files before version 3 list no target-layer tensors, before version 4 no a3_wb (their
+  // shapes are 0x0 then).
   const auto listed = [&](const char* name) {
-    return version >= 3 || std::string_view(name).substr(0, 3) != "a3_";
+    const std::string_view n(name);
+    if (version < 3 && n.substr(0, 3) == "a3_") return false;
+    return version >= 4 || n != "a3_wb";
   };
   c.params.ForEach([&](const char* name, const Mat<float>&) { expected_tensors += listed(name); });
   if (!r.Get(&n)) return truncated("tensors");

@@ -21,9 +21,9 @@
 
 namespace h2r::model {
 
-// Written: 3 (added target_layer and its tensors). Read: 1 to 3 (a version 2 file has no
-// target layer, a version 1 file also conv1_stride 1).
-inline constexpr uint32_t kCheckpointVersion = 3;
+// Written: 4 (added the target layer's bilinear match a3_wb). Read: 1 to 4 (a version 3 file
+// has no a3_wb, a version 2 file no target layer, a version 1 file also conv1_stride 1).
+inline constexpr uint32_t kCheckpointVersion = 4;
 
 struct Checkpoint {
   Architecture arch;

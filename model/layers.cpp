@@ -237,6 +237,7 @@ void AttentionForward(const AttentionParams<T>& p, const Mat<T>& v, const RowVec
   cache->h = cache->h.array().tanh();
   RowVec<T> s = (cache->h * *p.w_p).transpose();
   s += p.b_p->row(0);
+  if (p.w_b != nullptr) s.noalias() += (u * *p.w_b) * v.transpose();  // (1, D) (D, G)
   cache->p = Softmax<T>(s);
   cache->out.noalias() = cache->p * v;
   cache->out += u;
@@ -255,6 +256,13 @@ void AttentionBackward(const AttentionParams<T>& p, const Mat<T>& v, const Atten
   RowVec<T> ds = c.p.cwiseProduct((dp.array() - c.p.dot(dp)).matrix());
   if (ds_extra.size() > 0) ds += ds_extra;
   g.b_p->row(0) += ds;
+  if (p.w_b != nullptr) {
+    // s += m v^T with m = u W_B: dm = ds v, dW_B = u^T dm, du += dm W_B^T, dv += ds^T m.
+    const RowVec<T> dm = ds * v;
+    g.w_b->noalias() += c.u.transpose() * dm;
+    du->noalias() += dm * p.w_b->transpose();
+    dv->noalias() += ds.transpose() * (c.u * *p.w_b);
+  }
   g.w_p->noalias() += c.h.transpose() * ds.transpose();
   // Through tanh: dz = (ds^T w_P^T) * (1 - h^2), (G, K).
   const Mat<T> dz =

@@ -90,6 +90,8 @@ void MaxPoolBackward(int in_h, int in_w, const std::vector<int>& argmax, const M
 
 // ---- Stacked-attention layer (Yang et al. 2016) ---------------------------------------------
 //   h_A = tanh(v W_I (+) (u W_Q + b_A)),  p = softmax(h_A w_P + b_P),  u' = p^T v + u
+// With W_B, a bilinear match is added to every region's score: s_i += (u W_B) . v_i, so that
+// a query can pick the region whose features agree with it ("the green one") directly.
 template <typename T>
 struct AttentionParams {
   const Mat<T>* w_i;  // (D, K)
@@ -97,6 +99,7 @@ struct AttentionParams {
   const Mat<T>* b_a;  // (1, K)
   const Mat<T>* w_p;  // (K, 1)
   const Mat<T>* b_p;  // (1, G) a learned prior per region
+  const Mat<T>* w_b = nullptr;  // (D, D) the bilinear match, or null: none
 };
 template <typename T>
 struct AttentionGrads {
@@ -105,6 +108,7 @@ struct AttentionGrads {
   Mat<T>* b_a;
   Mat<T>* w_p;
   Mat<T>* b_p;
+  Mat<T>* w_b = nullptr;  // with AttentionParams::w_b
 };
 template <typename T>
 struct AttentionCache {

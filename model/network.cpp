@@ -59,7 +59,7 @@ std::string Architecture::Validate() const {
   }
   if (conv1_channels < 1 || conv1_channels > 1024) return "conv1_channels must be in [1, 1024]";
   if (conv2_channels < 1 || conv2_channels > 1024) return "conv2_channels must be in [1, 1024]";
-  if (target_layer != 0 && target_layer != 1) return "target_layer must be 0 or 1";
+  if (target_layer < 0 || target_layer > 2) return "target_layer must be 0, 1 or 2";
   return "";
 }
 
@@ -108,6 +108,8 @@ void Params<T>::Zeros(const Architecture& a) {
   a3_ba.setZero(t, t * k);
   a3_wp.setZero(t * k, t);
   a3_bp.setZero(t, t * g);
+  const int b = a.target_layer == 2 ? 1 : 0;
+  a3_wb.setZero(b * h, b * h);  // starts at zero (no draws): the layer begins as target_layer 1
 }
 
 // Portable uniform in [-a, a) from raw 64-bit draws (no libstdc++ distribution involved).
@@ -269,7 +271,8 @@ static AttentionParams<T> Att2(const Params<T>& p) {
 
 template <typename T>
 static AttentionParams<T> Att3(const Params<T>& p) {
-  return {&p.a3_wi, &p.a3_wq, &p.a3_ba, &p.a3_wp, &p.a3_bp};
+  return {&p.a3_wi, &p.a3_wq, &p.a3_ba, &p.a3_wp, &p.a3_bp,
+          p.a3_wb.size() > 0 ? &p.a3_wb : nullptr};
 }
 
 template <typename T>
@@ -364,7 +367,9 @@ double Backward(const Architecture& arch, const Params<T>& p, const TextCache<T>
     loss += w.target * double(DistributionCrossEntropy(c.a3.p, MaskRow<T>(y.target), T(w.target), &ds3));
     const RowVec<T> no_out = RowVec<T>::Zero(h);
     AttentionBackward(Att3(p), image.regions, c.a3, no_out, ds3,
-                      {&g->a3_wi, &g->a3_wq, &g->a3_ba, &g->a3_wp, &g->a3_bp}, &dregions,
+                      {&g->a3_wi, &g->a3_wq, &g->a3_ba, &g->a3_wp, &g->a3_bp,
+                       p.a3_wb.size() > 0 ? &g->a3_wb : nullptr},
+                      &dregions,
                       &dfused);
   }
   // Second, then first attention layer.

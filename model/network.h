@@ -51,7 +51,8 @@ struct Architecture {
   int conv2_channels = 32;
   int conv1_stride = 2;
   // 1: a third attention layer, queried with u_2, finds where the correction acts (for a
-  // wrong region the object meant, not the one attended); 0: none (checkpoints before v3).
+  // wrong region the object meant, not the one attended); 2: the same with a bilinear match
+  // of query and region features added to its scores; 0: none (checkpoints before v3).
   int target_layer = 1;
 
   int GridRows() const { return input_height / (8 * conv1_stride); }
@@ -77,6 +78,7 @@ struct Params {
   Mat<T> kind_w, kind_b;                   // (H, 6), (1, 6)
   Mat<T> arg_w, arg_b;                     // (H, 12), (1, 12)
   Mat<T> a3_wi, a3_wq, a3_ba, a3_wp, a3_bp;  // target layer, as a1; 0x0 without one
+  Mat<T> a3_wb;                            // (H, H) its bilinear match; 0x0 unless target_layer 2
 
   // Calls f(name, tensor) for every tensor, always in the same order.
   template <typename F>
@@ -89,6 +91,7 @@ struct Params {
     f("mistake_w", mistake_w); f("mistake_b", mistake_b); f("kind_w", kind_w);
     f("kind_b", kind_b); f("arg_w", arg_w); f("arg_b", arg_b);
     f("a3_wi", a3_wi); f("a3_wq", a3_wq); f("a3_ba", a3_ba); f("a3_wp", a3_wp); f("a3_bp", a3_bp);
+    f("a3_wb", a3_wb);
   }
   template <typename F>
   void ForEach(F&& f) const {

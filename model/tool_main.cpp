@@ -37,8 +37,9 @@ int main(int argc, char** argv) {
   train->add_option("--attention1-weight", to.loss.attention1, "attention-1 supervision weight");
   train->add_option("--attention2-weight", to.loss.attention2, "attention-2 supervision weight");
   train->add_option("--target-weight", to.loss.target, "target-layer supervision weight");
-  train->add_option("--target-layer", to.arch.target_layer, "1: a target attention layer; 0: none")
-      ->check(CLI::Range(0, 1));
+  train->add_option("--target-layer", to.arch.target_layer,
+                    "1: a target attention layer; 2: with a bilinear match; 0: none")
+      ->check(CLI::Range(0, 2));
   train->add_option("--word-dropout", to.word_dropout, "token -> <unk> probability");
   train->add_option("--dropout", to.dropout, "dropout on the fused vector");
   train->add_option("--embed", to.arch.embed_dim, "word embedding size");

@@ -4,9 +4,12 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <random>
 #include <sstream>
 #include <thread>
+
+#include <nlohmann/json.hpp>
 
 namespace h2r::model {
 namespace {
@@ -92,11 +95,13 @@ std::string Metrics::ToJson(const std::string& extra) const {
   return s + "}";
 }
 
-Metrics Evaluate(const Model& model, const std::vector<LabelledFrame>& frames, int threads) {
+Metrics Evaluate(const Model& model, const std::vector<LabelledFrame>& frames, int threads,
+                 std::vector<SampleOutcome>* outcomes) {
   struct Score {
     int has_focus = 0, attention_ok = 0, mistake_ok = 0, correction_ok = 0, rejected = 0;
     int has_target = 0, target_ok = 0;
     double confidence = 0;
+    int peak = -1, target_peak = -1;
   };
   std::vector<Score> scores(frames.size());
   const Architecture& a = model.arch();
@@ -113,7 +118,13 @@ Metrics Evaluate(const Model& model, const std::vector<LabelledFrame>& frames, i
       sc.rejected = 1;
       return;
     }
+    sc.peak = static_cast<int>(fu.peak_cell);
     const bool in_focus = std::find(cells.begin(), cells.end(), fu.peak_cell) != cells.end();
+    if (!fu.target_attention.empty()) {
+      sc.target_peak = static_cast<int>(
+          std::max_element(fu.target_attention.begin(), fu.target_attention.end()) -
+          fu.target_attention.begin());
+    }
     const auto targets = RemapCells(s.target_cells, s.grid_cols, s.grid_rows, a.GridCols(),
                                     a.GridRows());
     if (!targets.empty() && !fu.target_attention.empty()) {
@@ -145,6 +156,21 @@ Metrics Evaluate(const Model& model, const std::vector<LabelledFrame>& frames, i
     });
   }
   for (auto& th : pool) th.join();
+  if (outcomes != nullptr) {
+    outcomes->clear();
+    for (const Score& sc : scores) {
+      SampleOutcome o;
+      o.rejected = sc.rejected != 0;
+      o.attention_ok = !sc.has_focus || sc.attention_ok;
+      o.mistake_ok = sc.mistake_ok != 0;
+      o.correction_ok = sc.correction_ok != 0;
+      o.target_ok = !sc.has_target || sc.target_ok;
+      o.peak_cell = sc.peak;
+      o.target_peak_cell = sc.target_peak;
+      o.top_probability = sc.confidence;
+      outcomes->push_back(o);
+    }
+  }
   // Aggregate in index order.
   Metrics m;
   m.samples = static_cast<int>(frames.size());
@@ -435,7 +461,7 @@ int TrainMain(const std::vector<std::string>& data_dirs, const std::string& out_
 }
 
 int EvalMain(const std::string& model_path, const std::string& data_dir, const std::string& split,
-             std::ostream& out, std::ostream& err) {
+             std::ostream& out, std::ostream& err, const std::string& misses_path) {
   std::string error;
   const auto model = Model::Load(model_path, &error);
   if (model == nullptr) {
@@ -452,7 +478,33 @@ int EvalMain(const std::string& model_path, const std::string& data_dir, const s
     err << "h2r eval: " << data_dir << ": no samples with split \"" << split << "\"\n";
     return 2;
   }
-  const Metrics m = Evaluate(*model, frames, 2);
+  std::vector<SampleOutcome> outcomes;
+  const Metrics m = Evaluate(*model, frames, 2, misses_path.empty() ? nullptr : &outcomes);
+  if (!misses_path.empty()) {
+    std::ofstream f(misses_path);
+    for (size_t i = 0; i < outcomes.size(); ++i) {
+      const SampleOutcome& o = outcomes[i];
+      if (o.AllOk()) continue;
+      const Sample& s = *frames[i].sample;
+      nlohmann::json failed = nlohmann::json::array();
+      if (o.rejected) failed.push_back("rejected");
+      if (!o.attention_ok) failed.push_back("attention");
+      if (!o.mistake_ok) failed.push_back("mistake");
+      if (!o.correction_ok) failed.push_back("correction");
+      if (!o.target_ok) failed.push_back("target");
+      const nlohmann::json line = {
+          {"id", s.id}, {"scenario", Name(s.scenario)}, {"mistake", Name(s.mistake)},
+          {"family", s.family}, {"text", s.text}, {"failed", failed},
+          {"peak_cell", o.peak_cell}, {"focus_cells", s.focus_cells},
+          {"target_peak_cell", o.target_peak_cell}, {"target_cells", s.target_cells},
+          {"top_probability", o.top_probability}};
+      f << line.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
+    }
+    if (!f) {
+      err << "h2r eval: cannot write " << misses_path << "\n";
+      return 1;
+    }
+  }
   out << m.ToJson("\"split\":\"" + split + "\",\"model\":\"" + model->Version() + "\"") << "\n";
   return 0;
 }

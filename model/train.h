@@ -81,8 +81,25 @@ struct Metrics {
   std::string ToJson(const std::string& extra_fields = "") const;
 };
 
+// What the model made of one sample: which checks it passed, and where it looked.
+struct SampleOutcome {
+  bool rejected = false;           // the encoder refused the words
+  bool attention_ok = true;        // true where there was nothing to check
+  bool mistake_ok = true;
+  bool correction_ok = true;
+  bool target_ok = true;
+  int peak_cell = -1;              // attention map 2's peak (model grid), -1 if rejected
+  int target_peak_cell = -1;       // the target layer's peak, -1 without one
+  double top_probability = 0;      // the top-1 correction's probability
+  bool AllOk() const {
+    return !rejected && attention_ok && mistake_ok && correction_ok && target_ok;
+  }
+};
+
 // Evaluates through the public inference path (Encode, Features, Fuse, RankCorrections).
-Metrics Evaluate(const Model& model, const std::vector<LabelledFrame>& frames, int threads = 2);
+// With `outcomes`, also what became of each sample, in the order of `frames`.
+Metrics Evaluate(const Model& model, const std::vector<LabelledFrame>& frames, int threads = 2,
+                 std::vector<SampleOutcome>* outcomes = nullptr);
 
 // Trains from scratch; `val` is scored after every epoch when progress is on.
 Checkpoint Train(const std::vector<LabelledFrame>& train, const std::vector<LabelledFrame>& val,
@@ -97,9 +114,12 @@ Checkpoint Train(const std::vector<LabelledFrame>& train, const std::vector<Labe
 int TrainMain(const std::vector<std::string>& data_dirs, const std::string& out_path,
               const TrainOptions& options, std::ostream& out, std::ostream& err,
               const std::string& val_dir = "");
-// `h2r eval --model M --data DIR --json`: scores split `split` ("all" for every sample) and
-// prints Metrics::ToJson to `out`. Returns the exit code.
+// `h2r eval --model M --data DIR --json [--misses FILE]`: scores split `split` ("all" for
+// every sample) and prints Metrics::ToJson to `out`. With `misses_path`, writes there one JSON
+// line per sample that failed a check (its id, case, family, words, the checks it failed and
+// where the model looked). Returns the exit code.
 int EvalMain(const std::string& model_path, const std::string& data_dir,
-             const std::string& split, std::ostream& out, std::ostream& err);
+             const std::string& split, std::ostream& out, std::ostream& err,
+             const std::string& misses_path = "");
 
 }  // namespace h2r::model

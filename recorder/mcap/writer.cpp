@@ -154,16 +154,20 @@ Status Writer::FlushChunk() {
   // record and its Message Index records back to back.
   Status s;
   std::span<const uint8_t> records = chunk_;
-  if (compressor_.compression() != Compression::kNone) {
+  const Compression compression =
+      compress_chunks_ ? compressor_.compression() : Compression::kNone;
+  if (compression != Compression::kNone) {
     if (s = compressor_.Compress(chunk_, &compressed_); !s.ok()) return s;
     records = compressed_;
+  } else if (compressor_.compression() != Compression::kNone) {
+    ++stats_.stored_chunks;
   }
   Chunk chunk;
   chunk.message_start_time = chunk_start_;
   chunk.message_end_time = chunk_end_;
   chunk.uncompressed_size = chunk_.size();
   chunk.uncompressed_crc = Crc32::Of(chunk_);
-  chunk.compression = CompressionString(compressor_.compression());
+  chunk.compression = CompressionString(compression);
 
   ChunkIndex index;
   index.message_start_time = chunk_start_;

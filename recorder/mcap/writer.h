@@ -62,6 +62,7 @@ struct WriterStats {
   uint64_t chunks = 0;
   uint64_t bytes_written = 0;       ///< bytes handed to the OS
   uint64_t uncompressed_bytes = 0;  ///< chunk records before compression
+  uint64_t stored_chunks = 0;       ///< chunks stored uncompressed by SetCompressChunks(false)
 };
 
 class Writer final {
@@ -93,6 +94,10 @@ class Writer final {
                          Timestamp create_time, std::span<const uint8_t> data);
   /// Writes the open chunk now (e.g. on an idle timer, to bound what a crash can lose).
   Status Flush();
+  /// false: chunks written from now on are stored uncompressed (compression ""), whatever the
+  /// options say, until this is called with true. For a writer that falls behind: storing is
+  /// cheaper than compressing. Readers need nothing special: every chunk names its compression.
+  void SetCompressChunks(bool compress) { compress_chunks_ = compress; }
   /// Writes the open chunk, DataEnd, the summary, summary offsets, the footer and the magic,
   /// then closes the file. Further calls return kNotOpen.
   Status Close();
@@ -111,6 +116,7 @@ class Writer final {
   std::string path_;
   WriterOptions options_;
   Compressor compressor_;
+  bool compress_chunks_ = true;
   WriterStats stats_;
   ByteOffset file_offset_ = 0;
   Crc32 data_crc_;

@@ -143,11 +143,18 @@ int main(int argc, char** argv) {
   train_cmd->add_option("--seed", train.seed, "initialisation and shuffling seed");
   train_cmd->add_option("--epochs", train.epochs, "passes over the training samples")
       ->check(CLI::Range(1, 1000));
+  train_cmd->add_option("--target-layer", train.arch.target_layer,
+                        "1: a target attention layer; 2: with a bilinear match of words and "
+                        "regions; 0: none")
+      ->check(CLI::Range(0, 2));
   std::string eval_model = DefaultModelPath(), eval_data, eval_split = "all";
   CLI::App* eval_cmd = app.add_subcommand("eval", "score a model on held-out samples");
   eval_cmd->add_option("--model", eval_model, "checkpoint (default: the default model)");
   eval_cmd->add_option("--data", eval_data, "dataset directory")->required();
   eval_cmd->add_option("--split", eval_split, "which samples: all|train|val|test");
+  std::string eval_misses;
+  eval_cmd->add_option("--misses", eval_misses,
+                       "also write one JSON line per sample that failed a check to this file");
   bool eval_json = false;
   eval_cmd->add_flag("--json", eval_json, "print one JSON line (the only output format)");
 
@@ -214,7 +221,7 @@ int main(int argc, char** argv) {
     return front::RunDataset(dataset);
   }
   if (train_cmd->parsed()) return model::TrainMain(train_data, train_out, train, std::cout, std::cerr);
-  if (eval_cmd->parsed()) return model::EvalMain(eval_model, eval_data, eval_split, std::cout, std::cerr);
+  if (eval_cmd->parsed()) return model::EvalMain(eval_model, eval_data, eval_split, std::cout, std::cerr, eval_misses);
 
   if (study_cmd->parsed()) {
     study.domain = domain;

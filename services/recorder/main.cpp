@@ -28,7 +28,9 @@ int main(int argc, char** argv) {
       !file->Get("compression", &compression, &error) ||
       !file->Get("close_after_s", &config.close_after_s, &error) ||
       !file->Get("flush_after_s", &config.flush_after_s, &error) ||
-      !file->Get("queue_bytes", &config.queue_bytes, &error) || !file->Finish(&error)) {
+      !file->Get("queue_bytes", &config.queue_bytes, &error) ||
+      !file->Get("store_when_behind_bytes", &config.store_when_behind_bytes, &error) ||
+      !file->Finish(&error)) {
     std::cerr << "h2r-recorder: " << error << "\n";
     return bus::kExitUsage;
   }
@@ -49,7 +51,8 @@ int main(int argc, char** argv) {
   fifo.sched_priority = 1;
   if (sched_setscheduler(0, SCHED_FIFO, &fifo) != 0) {
     std::cerr << "h2r-recorder: SCHED_FIFO not permitted (" << std::strerror(errno)
-              << "); log times are stamped at normal priority\n";
+              << "); log times are stamped at normal priority, the writer runs at nice 5\n";
+    config.writer_nice = 5;  // without FIFO, the DDS side comes first by niceness instead
   }
   auto host = bus::ServiceHost::Create("h2r-recorder", flags.domain, &error);
   if (!host) {
@@ -80,6 +83,6 @@ int main(int argc, char** argv) {
             << t.dropped << " dropped";
   for (const auto& [topic, n] : t.dropped_by_topic) std::cerr << " " << topic << "=" << n;
   std::cerr << "; " << t.unroutable << " unroutable; " << t.late << " late; " << t.errors
-            << " write errors\n";
+            << " write errors; " << t.stored_chunks << " chunks stored uncompressed (behind)\n";
   return t.errors == 0 ? code : bus::kExitFailure;
 }

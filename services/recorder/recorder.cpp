@@ -110,12 +110,21 @@ void Recorder::WriterLoop() {
   for (;;) {
     std::deque<bus::CdrSample> batch;
     bool stop;
+    size_t backlog = 0;
     {
       std::unique_lock lock(mu_);
       cv_.wait_for(lock, wait, [&] { return !queue_.empty() || stopping_; });
       batch.swap(queue_);
+      backlog = queued_bytes_;
       queued_bytes_ = 0;
       stop = stopping_;
+    }
+    // Behind: store chunks as they are until the backlog is small again (hysteresis 4:1).
+    const size_t behind = config_.store_when_behind_bytes;
+    const bool compress = behind == 0 || (compress_ ? backlog < behind : backlog <= behind / 4);
+    if (compress != compress_) {
+      compress_ = compress;
+      for (auto& [id, ep] : episodes_) ep->writer->SetCompressChunks(compress_);
     }
     for (const bus::CdrSample& s : batch) Write(s);
     // Sleep until the next file is due to close or to flush (at most `idle`), so both happen
@@ -172,6 +181,7 @@ Recorder::Episode* Recorder::Open(const std::string& episode_id) {
   auto ep = std::make_unique<Episode>();
   ep->id = episode_id;
   ep->writer = std::move(writer.value());
+  ep->writer->SetCompressChunks(compress_);
   ep->metadata["episode_id"] = episode_id;
   ep->metadata["software_version"] = config_.software_version;
   Episode* raw = ep.get();
@@ -293,6 +303,7 @@ void Recorder::Close(const std::string& episode_id) {
   ok = ep.writer->Close().ok() && ok;
   std::lock_guard lock(mu_);
   if (!ok) ++totals_.errors;
+  totals_.stored_chunks += ep.writer->stats().stored_chunks;
   closed_.insert(episode_id);
   episodes_.erase(it);
 }

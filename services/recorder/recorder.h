@@ -39,7 +39,15 @@ struct Config {
   size_t queue_bytes = 512ull << 20;   // bound of the DDS -> writer queue
   double close_after_s = 3.0;          // wall seconds after the outcome
   double flush_after_s = 0.05;         // longest a message waits in memory for its chunk
-  int writer_nice = 5;                 // the writer thread's nice increment (0: as the process)
+  // The writer thread's nice increment (0: as the process). At 0 it shares the CPU fairly with
+  // the other services; the DDS side, at SCHED_FIFO, comes first anyway (without FIFO main.cpp
+  // sets 5, so that the DDS side still does). 5 -> 0: the bench's zero-loss rate 276.7 -> 322.8
+  // MB/s.
+  int writer_nice = 0;
+  // A writer this far behind (bytes waiting in the queue) stores chunks uncompressed until the
+  // backlog is below a quarter of it: compressing is a luxury, losing messages is not. 0: always
+  // compress.
+  size_t store_when_behind_bytes = 16ull << 20;
   mcap::WriterOptions writer;          // zstd chunks by default
   std::string software_version;
 };
@@ -51,6 +59,7 @@ struct Totals {
   uint64_t unroutable = 0;  // no episode id could be read from the bytes
   uint64_t late = 0;     // arrived after their episode's file was closed (not written)
   uint64_t errors = 0;   // file write errors
+  uint64_t stored_chunks = 0;  // chunks stored uncompressed because the writer was behind
   std::map<std::string, uint64_t> dropped_by_topic;
 };
 
@@ -99,6 +108,7 @@ class Recorder final {
   std::map<std::string, uint64_t> shared_drops_;
   std::map<std::string, std::unique_ptr<Episode>> episodes_;  // writer thread only
   std::set<std::string> closed_;                              // writer thread only
+  bool compress_ = true;  // writer thread only: false while behind (store_when_behind_bytes)
   std::thread writer_;
 };
 

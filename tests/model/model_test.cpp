@@ -4,7 +4,10 @@
 #include <filesystem>
 #include <fstream>
 #include <random>
+#include <set>
 #include <sstream>
+
+#include <nlohmann/json.hpp>
 
 #include "model/checkpoint.h"
 #include "model/dataset.h"
@@ -132,6 +135,22 @@ TEST(Checkpoint, SaveLoadRoundTrip) {
   std::filesystem::remove_all(dir);
 }
 
+// A target layer with its bilinear match (format 4): the match tensor comes back.
+TEST(Checkpoint, BilinearTargetLayerRoundTrips) {
+  Checkpoint c = TinyCheckpoint();
+  c.arch.target_layer = 2;
+  c.params.Init(c.arch, 3);
+  std::mt19937_64 rng(4);
+  std::uniform_real_distribution<float> u(-1, 1);
+  for (Eigen::Index i = 0; i < c.params.a3_wb.size(); ++i) c.params.a3_wb.data()[i] = u(rng);
+  ASSERT_EQ(c.params.a3_wb.rows(), c.arch.hidden_dim);
+  Checkpoint back;
+  std::string error;
+  ASSERT_TRUE(ParseCheckpoint(SerializeCheckpoint(c), "m.h2r", &back, nullptr, &error)) << error;
+  EXPECT_EQ(back.arch.target_layer, 2);
+  EXPECT_EQ(back.params.a3_wb, c.params.a3_wb);
+}
+
 TEST(Checkpoint, RefusesCorruptionWithTheField) {
   const std::string bytes = SerializeCheckpoint(TinyCheckpoint());
   Checkpoint out;
@@ -145,7 +164,7 @@ TEST(Checkpoint, RefusesCorruptionWithTheField) {
   bad = bytes;
   bad[8] = 7;
   EXPECT_FALSE(ParseCheckpoint(bad, "m.h2r", &out, nullptr, &error));
-  EXPECT_NE(error.find("field \"format_version\": expected 1 to 3, found 7"), std::string::npos)
+  EXPECT_NE(error.find("field \"format_version\": expected 1 to 4, found 7"), std::string::npos)
       << error;
   // Not a model at all, and a truncated one.
   EXPECT_FALSE(ParseCheckpoint("hello world, this is text", "x", &out, nullptr, &error));
@@ -276,6 +295,51 @@ TEST(Train, SeveralDatasetsTrainAsTheirConcatenation) {
   EXPECT_EQ(TrainMain({a, a + "/missing"}, a + "/bad.ckpt", o, out_bad, err_bad), 2);
   EXPECT_NE(err_bad.str().find("missing"), std::string::npos) << err_bad.str();
   for (const std::string& d : {a, b, both}) std::filesystem::remove_all(d);
+}
+
+// `h2r eval --misses FILE`: one JSON line for each sample that failed a check, naming the
+// checks; as many attention failures as the attention accuracy leaves.
+TEST(Train, EvalWritesEverySampleThatFailedACheck) {
+  SyntheticOptions so;
+  so.count = 60;
+  const auto samples = GenerateSynthetic(so);
+  const std::string dir = TempDir("misses");
+  std::string error;
+  {
+    auto w = DatasetWriter::Open(dir, {}, &error);
+    ASSERT_NE(w, nullptr) << error;
+    for (const Sample& s : samples) ASSERT_TRUE(w->Add(s, &error)) << error;
+    ASSERT_TRUE(w->Close(&error)) << error;
+  }
+  const Checkpoint ck = Train(Frames(samples, "train"), {}, TinyTraining(1), nullptr);
+  ASSERT_TRUE(SaveCheckpoint(dir + "/m.ckpt", ck, &error)) << error;
+  std::ostringstream out, err;
+  ASSERT_EQ(EvalMain(dir + "/m.ckpt", dir, "all", out, err, dir + "/misses.jsonl"), 0)
+      << err.str();
+  const auto metrics = nlohmann::json::parse(out.str());
+  std::ifstream in(dir + "/misses.jsonl");
+  std::string line;
+  int lines = 0, attention = 0;
+  std::set<std::string> ids;
+  for (const Sample& s : samples) ids.insert(s.id);
+  while (std::getline(in, line)) {
+    const auto j = nlohmann::json::parse(line);
+    ++lines;
+    EXPECT_TRUE(ids.contains(j.at("id").get<std::string>())) << line;
+    ASSERT_FALSE(j.at("failed").empty()) << line;
+    for (const auto& f : j.at("failed")) attention += f == "attention";
+  }
+  // A tiny model after one epoch misses some, and the file says which.
+  EXPECT_GT(lines, 0);
+  int with_focus = 0;
+  for (const Sample& s : samples) with_focus += !s.focus_cells.empty();
+  EXPECT_NEAR(1.0 - double(attention) / with_focus, metrics.at("attention_accuracy").get<double>(),
+              1e-3);
+  // A path that cannot be written is an error, not silence.
+  std::ostringstream out2, err2;
+  EXPECT_EQ(EvalMain(dir + "/m.ckpt", dir, "all", out2, err2, dir + "/no/such/dir/m.jsonl"), 1);
+  EXPECT_NE(err2.str().find("cannot write"), std::string::npos) << err2.str();
+  std::filesystem::remove_all(dir);
 }
 
 // On synthetic scenes the attention must learn to follow colour and position words: after a

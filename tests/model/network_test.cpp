@@ -63,6 +63,8 @@ void ExpectEndToEndGradients(const Architecture& a) {
   for (Mat<double>* b : {&p.conv1_b, &p.conv2_b, &p.conv3_b, &p.a1_bp, &p.a2_bp, &p.a3_bp}) {
     *b = testing::RandomMat(b->rows(), b->cols(), rng, 0.3);
   }
+  // The bilinear match starts at zero; away from zero its paths into u_2 and the regions count.
+  p.a3_wb = testing::RandomMat(p.a3_wb.rows(), p.a3_wb.cols(), rng, 0.3);
   const std::vector<int> ids = {2, 5, 3, 6};
   const auto rgb = Pattern(20, 18);  // resized to 16x16 by PrepareImage
   Mat<double> image;
@@ -102,6 +104,13 @@ TEST(NetworkGradient, EndToEndTinyModel) { ExpectEndToEndGradients(Tiny()); }
 TEST(NetworkGradient, EndToEndTinyModelWithoutTargetLayer) {
   Architecture a = Tiny();
   a.target_layer = 0;
+  ExpectEndToEndGradients(a);
+}
+
+// The target layer with its bilinear match of query and regions (target_layer 2).
+TEST(NetworkGradient, EndToEndTinyModelWithBilinearTargetLayer) {
+  Architecture a = Tiny();
+  a.target_layer = 2;
   ExpectEndToEndGradients(a);
 }
 

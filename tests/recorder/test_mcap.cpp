@@ -175,6 +175,39 @@ INSTANTIATE_TEST_SUITE_P(Compressions, RoundTrip,
                            return std::string(info.param.name);
                          });
 
+// SetCompressChunks(false) stores the chunks that follow as they are, true compresses again;
+// the index names each chunk's compression and every message reads back.
+TEST(Writer, StoresChunksUncompressedOnRequest) {
+  const std::string path = TempPath("mixed");
+  WriterOptions options;
+  options.chunk_size = 100;  // a chunk per message
+  auto opened = Writer::Open(path, options);
+  ASSERT_TRUE(opened.ok());
+  Writer& w = *opened.value();
+  auto channel = w.AddChannel(0, "raw", "x-bytes", {});
+  ASSERT_TRUE(channel.ok());
+  const std::vector<uint8_t> data(200, 9);
+  for (uint32_t i = 0; i < 6; ++i) {
+    w.SetCompressChunks(i < 2 || i >= 4);  // zstd, zstd, stored, stored, zstd, zstd
+    ASSERT_TRUE(w.Write({channel.value(), i, i, i, data}).ok());
+  }
+  EXPECT_EQ(w.stats().stored_chunks, 2u);
+  ASSERT_TRUE(w.Close().ok());
+  auto r = Reader::Open(path);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  std::vector<std::string> compressions;
+  for (const ChunkIndex& ci : r.value()->chunk_indexes()) compressions.push_back(ci.compression);
+  EXPECT_EQ(compressions, (std::vector<std::string>{"zstd", "zstd", "", "", "zstd", "zstd"}));
+  uint32_t n = 0;
+  const Status s = r.value()->ForEachMessage([&](const MessageView& v) {
+    EXPECT_EQ(v.message.sequence, n++);
+    EXPECT_EQ(std::vector<uint8_t>(v.message.data.begin(), v.message.data.end()), data);
+  });
+  EXPECT_TRUE(s.ok()) << s.ToString();
+  EXPECT_EQ(n, 6u);
+  fs::remove(path);
+}
+
 TEST(Writer, RejectsUnknownIdsAndReusesSchemas) {
   const std::string path = TempPath("ids");
   auto opened = Writer::Open(path, {});

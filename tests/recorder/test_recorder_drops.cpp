@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <map>
 
@@ -114,6 +115,42 @@ TEST(RecorderDrops, LateMessagesNeverReopenAClosedFile) {
   ASSERT_TRUE(summary.ok());
   EXPECT_EQ(summary.value().messages, 2u) << "the closed file was reopened or truncated";
   fs::remove_all(dir);
+}
+
+// A writer that falls behind stores chunks uncompressed rather than fall further behind; the
+// file still reads whole. With a threshold of one byte every batch is "behind"; with 0, never.
+TEST(RecorderBehind, StoresChunksUncompressedWhileBehind) {
+  for (const size_t behind : {size_t{1}, size_t{0}}) {
+    const fs::path dir = fs::temp_directory_path() /
+                         ("h2r-behind-" + std::to_string(getpid()) + "-" + std::to_string(behind));
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    Config config;
+    config.out_dir = dir.string();
+    config.store_when_behind_bytes = behind;
+    config.writer.chunk_size = 1024;  // every image closes its chunk as it is written
+    Totals totals;
+    {
+      Recorder rec(config);
+      rec.Push(Request("ep-d"));
+      for (int i = 0; i < 4; ++i) rec.Push(Image("ep-d", 64 << 10));
+      rec.Stop();
+      totals = rec.totals();
+    }
+    auto summary = Summarize((dir / "ep-d.mcap").string());
+    ASSERT_TRUE(summary.ok()) << summary.status().ToString();
+    EXPECT_TRUE(summary.value().problems.empty());
+    EXPECT_EQ(summary.value().messages, 5u);
+    const std::vector<std::string>& c = summary.value().compression;
+    if (behind == 1) {
+      EXPECT_GE(totals.stored_chunks, 1u);
+      EXPECT_NE(std::find(c.begin(), c.end(), "none"), c.end());
+    } else {
+      EXPECT_EQ(totals.stored_chunks, 0u);
+      EXPECT_EQ(c, std::vector<std::string>{"zstd"});
+    }
+    fs::remove_all(dir);
+  }
 }
 
 }  // namespace
