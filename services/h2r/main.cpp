@@ -143,6 +143,9 @@ int main(int argc, char** argv) {
   train_cmd->add_option("--seed", train.seed, "initialisation and shuffling seed");
   train_cmd->add_option("--epochs", train.epochs, "passes over the training samples")
       ->check(CLI::Range(1, 1000));
+  train_cmd->add_option("--attention-dim", train.arch.attention_dim,
+                        "size of each attention layer (default 64; the default model: 128)")
+      ->check(CLI::Range(1, 1024));
   train_cmd->add_option("--target-layer", train.arch.target_layer,
                         "1: a target attention layer; 2: with a bilinear match of words and "
                         "regions; 0: none")
