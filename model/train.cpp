@@ -127,11 +127,9 @@ Metrics Evaluate(const Model& model, const std::vector<LabelledFrame>& frames, i
     }
     const auto targets = RemapCells(s.target_cells, s.grid_cols, s.grid_rows, a.GridCols(),
                                     a.GridRows());
-    if (!targets.empty() && !fu.target_attention.empty()) {
+    if (!targets.empty() && sc.target_peak >= 0) {
       sc.has_target = 1;
-      const auto peak = static_cast<uint32_t>(
-          std::max_element(fu.target_attention.begin(), fu.target_attention.end()) -
-          fu.target_attention.begin());
+      const auto peak = static_cast<uint32_t>(sc.target_peak);
       sc.target_ok = std::find(targets.begin(), targets.end(), peak) != targets.end() ? 1 : 0;
     }
     sc.attention_ok = in_focus ? 1 : 0;
@@ -478,10 +476,18 @@ int EvalMain(const std::string& model_path, const std::string& data_dir, const s
     err << "h2r eval: " << data_dir << ": no samples with split \"" << split << "\"\n";
     return 2;
   }
+  // Opened before the work, so that a path that cannot be written fails at once.
+  std::ofstream f;
+  if (!misses_path.empty()) {
+    f.open(misses_path);
+    if (!f) {
+      err << "h2r eval: cannot write " << misses_path << "\n";
+      return 1;
+    }
+  }
   std::vector<SampleOutcome> outcomes;
   const Metrics m = Evaluate(*model, frames, 2, misses_path.empty() ? nullptr : &outcomes);
   if (!misses_path.empty()) {
-    std::ofstream f(misses_path);
     for (size_t i = 0; i < outcomes.size(); ++i) {
       const SampleOutcome& o = outcomes[i];
       if (o.AllOk()) continue;

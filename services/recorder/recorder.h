@@ -41,8 +41,8 @@ struct Config {
   double flush_after_s = 0.05;         // longest a message waits in memory for its chunk
   // The writer thread's nice increment (0: as the process). At 0 it shares the CPU fairly with
   // the other services; the DDS side, at SCHED_FIFO, comes first anyway (without FIFO main.cpp
-  // sets 5, so that the DDS side still does). 5 -> 0: the bench's zero-loss rate 276.7 -> 322.8
-  // MB/s.
+  // sets 5, so that the DDS side still does). 5 -> 0, h2r-bench-recorder in the same hour:
+  // zero-loss rate 184.5 -> 230.6 MB/s (README, "Recording and replay").
   int writer_nice = 0;
   // A writer this far behind (bytes waiting in the queue) stores chunks uncompressed until the
   // backlog is below a quarter of it: compressing is a luxury, losing messages is not. 0: always
