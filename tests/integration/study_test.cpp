@@ -112,7 +112,13 @@ TEST(Study, OneParticipantFullGridThroughEightProcesses) {
   EXPECT_TRUE(report["metrics"].contains("latency_ms"));
   EXPECT_TRUE(fs::exists(out / "report.md"));
   EXPECT_TRUE(fs::exists(out / "trust.csv"));
-  EXPECT_TRUE(ServicesOnDomain(domain).empty()) << "the study left services running";
+  std::string left;  // which ones, should any remain: pid and command line
+  for (pid_t p : ServicesOnDomain(domain)) {
+    std::string cmd = Slurp(fs::path("/proc") / std::to_string(p) / "cmdline");
+    std::replace(cmd.begin(), cmd.end(), '\0', ' ');
+    left += "\n  " + std::to_string(p) + ": " + cmd;
+  }
+  EXPECT_TRUE(left.empty()) << "the study left services running:" << left;
   // Offline scoring of the recordings alone gives exactly what the study reported live.
   const fs::path scored = TempDir("full.score.json");
   ASSERT_EQ(std::system((std::string(H2R_BIN_DIR) + "/h2r score --json " +
