@@ -167,6 +167,10 @@ struct Episode::Impl {
     return gap;
   }
 
+  // Below this gap (m) between the links and another object a grasp is chosen only when no
+  // other one is left.
+  static constexpr double kMinLinkClearance = 0.01;
+
   // Cost of a posture near objects: grows as the links come within 3 cm of them.
   double ClearancePenalty(const ArmJoints& q, int skip) const {
     return 50.0 * std::max(0.0, 0.03 - LinkClearance(q, skip));
@@ -273,9 +277,13 @@ struct Episode::Impl {
       const auto q3 = Ik(g.grasp, *q2);
       if (!q3) continue;
       if ((*q3 - *q2).cwiseAbs().maxCoeff() > 0.8) continue;
+      // A candidate whose forearm, wrist or hand comes within 1 cm of another object at the
+      // approach or grasp pose goes last: its penalty alone was outweighed by a shorter joint
+      // move, and the forearm then swept the neighbouring cup aside on the way in.
+      const double links = std::min(LinkClearance(*q2, k), LinkClearance(*q3, k));
       const double cost = (*q1 - q_cmd).cwiseAbs().sum() + 2 * (*q3 - *q2).cwiseAbs().sum() +
                           PosturePenalty(*q1) + PosturePenalty(*q3) + ClearancePenalty(*q2, k) +
-                          ClearancePenalty(*q3, k);
+                          ClearancePenalty(*q3, k) + (links < kMinLinkClearance ? 1000.0 : 0.0);
       if (cost < best_cost) {
         best_cost = cost;
         best = g;
@@ -455,14 +463,25 @@ struct Episode::Impl {
     AppendRetreat(Phase::kRetreat);
   }
 
+  // Back the hand off 8 cm against its approach and 8 cm up; where the arm cannot reach that
+  // (a hand stopped on its way to a push can be near a joint limit), straight up, then half
+  // of each.
   void AppendRetreat(Phase phase) {
     steps.push_back(Move(Kind::kLine, phase, 1.0, [this]() -> std::optional<Eigen::Isometry3d> {
       const Eigen::Isometry3d tcp = TcpNow();
       Eigen::Vector3d back = -tcp.linear().col(2);
       back.z() = 0;
-      Eigen::Vector3d p = tcp.translation() + 0.08 * back.normalized() * (back.norm() > 0.2 ? 1 : 0) +
-                          Eigen::Vector3d(0, 0, 0.08);
-      return Make(p, tcp.linear());
+      back = back.norm() > 0.2 ? Eigen::Vector3d(back.normalized()) : Eigen::Vector3d::Zero();
+      const Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
+      std::optional<Eigen::Isometry3d> first;
+      for (const Eigen::Vector3d& d : {Eigen::Vector3d(0.08 * back + 0.08 * up),
+                                       Eigen::Vector3d(0.08 * up),
+                                       Eigen::Vector3d(0.04 * back + 0.04 * up)}) {
+        const Eigen::Isometry3d p = Make(tcp.translation() + d, tcp.linear());
+        if (!first) first = p;
+        if (LinePath(p) || Ik(p, q_cmd)) return p;  // what StartStep will try
+      }
+      return first;
     }));
   }
 

@@ -7,7 +7,7 @@
 namespace h2r::sim {
 
 OfflineResult RunOffline(const EpisodeConfig& config, bool oracle_correction,
-                         double check_period_s) {
+                         double check_period_s, double correct_at_s) {
   OfflineResult r;
   const auto wall0 = std::chrono::steady_clock::now();
   Episode episode(config);
@@ -22,8 +22,11 @@ OfflineResult RunOffline(const EpisodeConfig& config, bool oracle_correction,
         MistakeVisible(episode.layout(), episode.State())) {
       r.visible_at_s = episode.sim_time_s();
     }
-    if (oracle_correction && !corrected && r.visible_at_s >= 0 &&
-        episode.sim_time_s() >= r.visible_at_s + kOracleReactionTimeS) {
+    const bool due = correct_at_s >= 0
+                         ? episode.sim_time_s() >= correct_at_s - 1e-9
+                         : r.visible_at_s >= 0 &&
+                               episode.sim_time_s() >= r.visible_at_s + kOracleReactionTimeS;
+    if (oracle_correction && !corrected && due) {
       corrected = true;
       episode.Pause();
       r.correction = RightCorrection(episode.layout(), config.mistake);

@@ -28,9 +28,11 @@ inline constexpr double kOracleReactionTimeS = 0.5;
 
 // Runs one episode to its end. With `oracle_correction`, when MistakeVisible first holds
 // the oracle waits kOracleReactionTimeS, pauses the robot and applies RightCorrection.
-// MistakeVisible is polled every `check_period_s` of sim time.
+// MistakeVisible is polled every `check_period_s` of sim time. `correct_at_s` >= 0 applies
+// the oracle's correction at that sim time instead, seen or not (to replay a study episode
+// whose alert came then: its report's alert_sim_time_s).
 OfflineResult RunOffline(const EpisodeConfig& config, bool oracle_correction,
-                         double check_period_s = 0.01);
+                         double check_period_s = 0.01, double correct_at_s = -1);
 
 // The world `reaction_s` of sim time after the mistake of `config` first shows (polled every
 // `check_period_s`, as a person watching), with the arm still under its own plan; nullopt if

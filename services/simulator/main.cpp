@@ -14,7 +14,7 @@ namespace {
 using namespace h2r;
 
 int RunOffline(const std::string& scenario, const std::string& mistake, uint64_t seed,
-               const std::string& correction, bool json) {
+               const std::string& correction, double correct_at_s, bool json) {
   const auto sc = Parse<Scenario>(scenario);
   const auto mi = Parse<Mistake>(mistake);
   if (!sc || !mi || (correction != "none" && correction != "oracle")) {
@@ -26,14 +26,20 @@ int RunOffline(const std::string& scenario, const std::string& mistake, uint64_t
   config.scenario = *sc;
   config.mistake = *mi;
   config.seed = seed;
-  const sim::OfflineResult r = sim::RunOffline(config, correction == "oracle");
+  if (correct_at_s >= 0 && correction != "oracle") {
+    std::cerr << "h2r-simulator: --correct-at needs --correction oracle\n";
+    return bus::kExitUsage;
+  }
+  const sim::OfflineResult r =
+      sim::RunOffline(config, correction == "oracle", 0.01, correct_at_s);
   if (json) {
     nlohmann::json j = {{"scenario", scenario},       {"mistake", mistake},
                         {"seed", seed},               {"correction", correction},
                         {"success", r.success},       {"reason", r.reason},
                         {"detail", r.detail},         {"sim_time_s", r.sim_time_s},
                         {"wall_time_s", r.wall_time_s},
-                        {"real_time_factor", r.real_time_factor}};
+                        {"real_time_factor", r.real_time_factor},
+                        {"corrected_at_s", r.corrected_at_s}};
     std::cout << j.dump() << "\n";
   } else {
     std::cout << scenario << "/" << mistake << " seed " << seed << " correction " << correction
@@ -64,9 +70,14 @@ int main(int argc, char** argv) {
                                        "wrong_spatial_relation");
   app.add_option("--seed", seed, "offline: layout seed");
   app.add_option("--correction", correction, "offline: none|oracle");
+  double correct_at_s = -1;
+  app.add_option("--correct-at", correct_at_s,
+                 "offline, with --correction oracle: correct at this sim time (s) instead of "
+                 "0.5 s after the mistake shows, e.g. a study episode's alert_sim_time_s")
+      ->check(CLI::NonNegativeNumber);
   app.add_flag("--json", json, "offline: print one JSON object");
   if (auto code = bus::ParseCommandLine(app, argc, argv)) return *code;
-  if (offline) return RunOffline(scenario, mistake, seed, correction, json);
+  if (offline) return RunOffline(scenario, mistake, seed, correction, correct_at_s, json);
 
   simulator::Config config;
   std::string error;

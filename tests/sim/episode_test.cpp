@@ -203,6 +203,30 @@ TEST(Episode, NoMistakeIsNeverVisibleInACorrectRun) {
   }
 }
 
+// Two study episodes whose right correction, applied at the study's alert moment, used to
+// fail in the carrying out: the forearm swept the neighbouring cup aside on the way to the
+// right one (its grasp cost ignored a link touching that cup), and a hand stopped on its way
+// to a push could not back off 8 cm and up (no fallback), so the plan stopped.
+TEST(Episode, RightCorrectionAtAStudyAlertMomentIsCarriedOut) {
+  struct Case {
+    Mistake mistake;
+    uint64_t seed;
+    double alert_s;
+  };
+  for (const Case& k : {Case{Mistake::kWrongRegion, 702758043, 4.29},
+                        Case{Mistake::kWrongAction, 518073307, 3.80}}) {
+    EpisodeConfig c;
+    c.scenario = Scenario::kKitchen;
+    c.mistake = k.mistake;
+    c.seed = k.seed;
+    const OfflineResult r = RunOffline(c, true, 0.01, k.alert_s);
+    EXPECT_TRUE(r.correction_applied) << r.correction_error;
+    EXPECT_NEAR(r.corrected_at_s, k.alert_s, 0.002);
+    EXPECT_TRUE(r.success) << Name(k.mistake) << " seed " << k.seed << ": " << r.reason << " "
+                           << r.detail;
+  }
+}
+
 TEST(Episode, RightCorrectionNamesTheTruth) {
   const Layout l = MakeLayout(Scenario::kFactory, 7);
   EXPECT_EQ(RightCorrection(l, Mistake::kNone).kind, CorrectionKind::kNone);
