@@ -10,7 +10,7 @@ packages=(
   libegl-dev libgl-dev libgles-dev libegl-mesa0 libgl1-mesa-dri libgbm1
   libgtest-dev libgmock-dev libbenchmark-dev
   libcli11-dev nlohmann-json3-dev libyaml-cpp-dev
-  libzstd-dev liblz4-dev
+  libzstd-dev liblz4-dev zlib1g-dev
   wordnet-base hunspell-en-us
   python3-scipy
   iproute2 procps

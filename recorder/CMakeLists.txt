@@ -10,7 +10,7 @@ add_library(h2r_mcap
   mcap/reader.cpp
 )
 target_include_directories(h2r_mcap PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(h2r_mcap PRIVATE PkgConfig::ZSTD PkgConfig::LZ4)
+target_link_libraries(h2r_mcap PRIVATE PkgConfig::ZSTD PkgConfig::LZ4 ZLIB::ZLIB)
 
 # h2r_recording_tools: the logic of `h2r info` and `h2r recover` (the CLI lives in services/h2r).
 add_library(h2r_recording_tools info.cpp recover.cpp)

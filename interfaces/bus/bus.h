@@ -21,6 +21,11 @@ struct CdrSample {
   int64_t received_wall_ns = 0;
 };
 
+// A raw-CDR subscriber. Each handler owns the sample it is given: the bus moves it into the last
+// handler of a topic and copies it for the others, so a handler that keeps the bytes (the
+// recorder's queue) takes a 230 KB camera frame without copying it.
+using CdrHandler = std::function<void(CdrSample)>;
+
 // Loss and delivery counters of one bus, for heartbeats and exit reports.
 struct BusCounters {
   uint64_t published = 0;
@@ -56,8 +61,7 @@ class Bus {
   // SubscribeCdr's handlers also run inside Spin(); a sample's received_wall_ns is when it
   // reached this process, not when Spin got to it.
   virtual bool PublishCdr(const TopicInfo& topic, std::span<const uint8_t> cdr) = 0;
-  virtual void SubscribeCdr(const TopicInfo& topic,
-                            std::function<void(const CdrSample&)> handler) = 0;
+  virtual void SubscribeCdr(const TopicInfo& topic, CdrHandler handler) = 0;
 
   // Waits up to `timeout` for incoming messages and delivers them. Returns the number
   // delivered. Returns early when Wake() is called.

@@ -168,8 +168,7 @@ void CycloneBus::SubscribeErased(const TopicInfo& topic, std::function<void(cons
   ep.handlers.push_back(std::move(h));
 }
 
-void CycloneBus::SubscribeCdr(const TopicInfo& topic,
-                              std::function<void(const CdrSample&)> handler) {
+void CycloneBus::SubscribeCdr(const TopicInfo& topic, CdrHandler handler) {
   Endpoint& ep = Ensure(topic);
   if (ep.cdr_reader == 0) ep.cdr_reader = MakeCdrReader(topic, ep);
   ep.cdr_handlers.push_back(std::move(handler));
@@ -241,8 +240,9 @@ int CycloneBus::DrainCdr(Endpoint& ep) {
   // Copied once per drain, not per sample (camera frames are the hot path); a handler that
   // subscribes another one reaches the next drain.
   const auto handlers = ep.cdr_handlers;
-  for (const CdrSample& s : samples) {
-    for (const auto& h : handlers) h(s);
+  for (CdrSample& s : samples) {
+    for (size_t i = 0; i + 1 < handlers.size(); ++i) handlers[i](s);
+    if (!handlers.empty()) handlers.back()(std::move(s));
   }
   return static_cast<int>(samples.size());
 }

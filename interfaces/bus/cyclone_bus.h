@@ -28,8 +28,7 @@ class CycloneBus final : public Bus {
   CycloneBus& operator=(const CycloneBus&) = delete;
 
   bool PublishCdr(const TopicInfo& topic, std::span<const uint8_t> cdr) override;
-  void SubscribeCdr(const TopicInfo& topic,
-                    std::function<void(const CdrSample&)> handler) override;
+  void SubscribeCdr(const TopicInfo& topic, CdrHandler handler) override;
   int Spin(std::chrono::milliseconds timeout) override;
   void Wake() override;
   BusCounters counters() const override;
@@ -53,7 +52,7 @@ class CycloneBus final : public Bus {
     int32_t reader = 0;
     int32_t cdr_reader = 0;
     std::vector<std::function<void(const void*)>> handlers;
-    std::vector<std::function<void(const CdrSample&)>> cdr_handlers;
+    std::vector<CdrHandler> cdr_handlers;
     // Raw samples taken by the DDS thread that received them, stamped there, waiting for Spin.
     // Its own lock, never held across a DDS call, so the listener cannot deadlock with a
     // thread that creates an entity.

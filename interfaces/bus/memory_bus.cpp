@@ -48,8 +48,7 @@ void MemoryBus::SubscribeErased(const TopicInfo& topic, std::function<void(const
   handlers_[&topic].push_back(std::move(h));
 }
 
-void MemoryBus::SubscribeCdr(const TopicInfo& topic,
-                             std::function<void(const CdrSample&)> handler) {
+void MemoryBus::SubscribeCdr(const TopicInfo& topic, CdrHandler handler) {
   std::lock_guard lock(mu_);
   cdr_handlers_[&topic].push_back(std::move(handler));
 }
@@ -65,7 +64,7 @@ int MemoryBus::Spin(std::chrono::milliseconds timeout) {
   int delivered = 0;
   for (const Pending& p : batch) {
     std::vector<std::function<void(const void*)>> typed;
-    std::vector<std::function<void(const CdrSample&)>> raw;
+    std::vector<CdrHandler> raw;
     {
       std::lock_guard lock(mu_);
       if (auto it = handlers_.find(p.topic); it != handlers_.end()) typed = it->second;
@@ -74,7 +73,8 @@ int MemoryBus::Spin(std::chrono::milliseconds timeout) {
     for (const auto& h : typed) h(p.msg.get());
     if (!raw.empty()) {
       CdrSample s{p.topic, SerializeCdr(*p.topic, p.msg.get()), p.wall_ns, WallNowNs()};
-      for (const auto& h : raw) h(s);
+      for (size_t i = 0; i + 1 < raw.size(); ++i) raw[i](s);
+      raw.back()(std::move(s));
     }
     ++delivered;
   }

@@ -35,8 +35,7 @@ class MemoryBus final : public Bus {
   MemoryBus& operator=(const MemoryBus&) = delete;
 
   bool PublishCdr(const TopicInfo& topic, std::span<const uint8_t> cdr) override;
-  void SubscribeCdr(const TopicInfo& topic,
-                    std::function<void(const CdrSample&)> handler) override;
+  void SubscribeCdr(const TopicInfo& topic, CdrHandler handler) override;
   int Spin(std::chrono::milliseconds timeout) override;
   void Wake() override;
   BusCounters counters() const override;
@@ -60,8 +59,7 @@ class MemoryBus final : public Bus {
   std::deque<Pending> queue_;
   bool woken_ = false;
   std::unordered_map<const TopicInfo*, std::vector<std::function<void(const void*)>>> handlers_;
-  std::unordered_map<const TopicInfo*, std::vector<std::function<void(const CdrSample&)>>>
-      cdr_handlers_;
+  std::unordered_map<const TopicInfo*, std::vector<CdrHandler>> cdr_handlers_;
   BusCounters counters_;
 };
 

@@ -50,8 +50,14 @@ Status Writer::CheckOpen() const {
   return Status::Ok();
 }
 
-Status Writer::WriteBytes(std::span<const uint8_t> bytes) {
-  if (in_data_section_) data_crc_.Update(bytes);
+Status Writer::WriteBytes(std::span<const uint8_t> bytes, std::optional<uint32_t> known_crc) {
+  if (in_data_section_) {
+    if (known_crc) {
+      data_crc_.Append(*known_crc, bytes.size());
+    } else {
+      data_crc_.Update(bytes);
+    }
+  }
   size_t done = 0;
   while (done < bytes.size()) {
     const ssize_t n = ::write(fd_, bytes.data() + done, bytes.size() - done);
@@ -181,7 +187,14 @@ Status Writer::FlushChunk() {
   AppendChunkPrefix(chunk, records.size(), &scratch_);
   index.chunk_length = scratch_.size() + records.size();
   if (s = WriteBytes(scratch_); !s.ok()) return s;
-  if (s = WriteBytes(records); !s.ok()) return s;
+  // Stored records are the chunk's own bytes: the data section's CRC takes their CRC instead of
+  // reading 230 KB per image a second time.
+  const bool stored = compression == Compression::kNone;
+  if (s = WriteBytes(records, stored ? std::optional<uint32_t>(chunk.uncompressed_crc)
+                                     : std::nullopt);
+      !s.ok()) {
+    return s;
+  }
 
   scratch_.clear();
   for (auto& [channel, entries] : chunk_index_) {

@@ -24,6 +24,7 @@
 #include <cstdint>
 #include <map>
 #include <memory>
+#include <optional>
 #include <span>
 #include <string>
 #include <string_view>
@@ -108,7 +109,8 @@ class Writer final {
  private:
   Writer(int fd, std::string path, const WriterOptions& options);
 
-  Status WriteBytes(std::span<const uint8_t> bytes);  // to the file; CRC'd while in data section
+  // To the file; CRC'd while in the data section (`known_crc`: the bytes' CRC, already computed).
+  Status WriteBytes(std::span<const uint8_t> bytes, std::optional<uint32_t> known_crc = {});
   Status FlushChunk();
   Status CheckOpen() const;
 

@@ -62,7 +62,7 @@ int main(int argc, char** argv) {
   config.software_version = bus::SoftwareVersion();
   recorder::Recorder rec(config);
   for (const bus::TopicInfo* topic : bus::AllTopics()) {
-    host->bus().SubscribeCdr(*topic, [&](const bus::CdrSample& s) { rec.Push(s); });
+    host->bus().SubscribeCdr(*topic, [&](bus::CdrSample s) { rec.Push(std::move(s)); });
   }
   std::cerr << "h2r-recorder: recording " << bus::AllTopics().size() << " topics of domain "
             << flags.domain << " into " << config.out_dir << "\n";

@@ -55,11 +55,11 @@ Recorder::Recorder(Config config) : config_(std::move(config)) {
 
 Recorder::~Recorder() { Stop(); }
 
-void Recorder::Push(const bus::CdrSample& sample) {
+void Recorder::Push(bus::CdrSample sample) {
   std::unique_lock lock(mu_);
   if (!stopping_ && queued_bytes_ + sample.bytes.size() <= config_.queue_bytes) {
     queued_bytes_ += sample.bytes.size();
-    queue_.push_back(sample);
+    queue_.push_back(std::move(sample));
     cv_.notify_one();
     return;
   }

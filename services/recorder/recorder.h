@@ -1,6 +1,6 @@
 // h2r-recorder's core: every message of an episode into DIR/<episode_id>.mcap.
 //
-// The DDS side only copies bytes into a bounded queue (Push); one writer thread owns the
+// The DDS side only moves samples into a bounded queue (Push); one writer thread owns the
 // files. Drop policy: when the queue holds `queue_bytes`, a new message is dropped and counted
 // against its episode and topic; each file gets its own episode's counts (Metadata "h2r.drops":
 // one entry per topic of the file, zeros included, plus drops of messages without an episode,
@@ -74,8 +74,8 @@ class Recorder final {
   Recorder(const Recorder&) = delete;
   Recorder& operator=(const Recorder&) = delete;
 
-  // From the DDS thread: copy into the queue, or count the drop.
-  void Push(const bus::CdrSample& sample);
+  // From the DDS thread: into the queue (moved, not copied), or count the drop.
+  void Push(bus::CdrSample sample);
   // Drains the queue, closes every file properly and joins the writer thread.
   void Stop();
   Totals totals() const;

@@ -177,6 +177,24 @@ INSTANTIATE_TEST_SUITE_P(Compressions, RoundTrip,
 
 // SetCompressChunks(false) stores the chunks that follow as they are, true compresses again;
 // the index names each chunk's compression and every message reads back.
+TEST(Crc32, MatchesTheStandardCheckValueAndAppendsAKnownCrc) {
+  const std::string check = "123456789";
+  EXPECT_EQ(Crc32::Of(check.data(), check.size()), 0xCBF43926u);
+  std::vector<uint8_t> a(1000), b(230572);
+  std::mt19937 rng(3);
+  for (auto& x : a) x = static_cast<uint8_t>(rng());
+  for (auto& x : b) x = static_cast<uint8_t>(rng());
+  Crc32 whole, appended;
+  whole.Update(a);
+  whole.Update(b);
+  appended.Update(a);
+  appended.Append(Crc32::Of(b), b.size());
+  EXPECT_EQ(appended.Final(), whole.Final());
+  Crc32 empty;
+  empty.Append(Crc32::Of(b), b.size());
+  EXPECT_EQ(empty.Final(), Crc32::Of(b));
+}
+
 TEST(Writer, StoresChunksUncompressedOnRequest) {
   const std::string path = TempPath("mixed");
   WriterOptions options;
@@ -199,10 +217,14 @@ TEST(Writer, StoresChunksUncompressedOnRequest) {
   for (const ChunkIndex& ci : r.value()->chunk_indexes()) compressions.push_back(ci.compression);
   EXPECT_EQ(compressions, (std::vector<std::string>{"zstd", "zstd", "", "", "zstd", "zstd"}));
   uint32_t n = 0;
-  const Status s = r.value()->ForEachMessage([&](const MessageView& v) {
-    EXPECT_EQ(v.message.sequence, n++);
-    EXPECT_EQ(std::vector<uint8_t>(v.message.data.begin(), v.message.data.end()), data);
-  });
+  // File order reads the whole data section: its CRC (a stored chunk's part taken from the
+  // chunk's own CRC) is checked against Data End's.
+  const Status s = r.value()->ForEachMessage(
+      [&](const MessageView& v) {
+        EXPECT_EQ(v.message.sequence, n++);
+        EXPECT_EQ(std::vector<uint8_t>(v.message.data.begin(), v.message.data.end()), data);
+      },
+      ReadOrder::kFile);
   EXPECT_TRUE(s.ok()) << s.ToString();
   EXPECT_EQ(n, 6u);
   fs::remove(path);
