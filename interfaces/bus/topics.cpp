@@ -72,12 +72,23 @@ void ToC(const std::vector<T>& in, Seq& out) {
   out._buffer = nullptr;
   if (in.empty()) return;
   out._buffer = static_cast<Elem*>(dds_alloc(sizeof(Elem) * in.size()));
+  // Numbers (camera pixels, 230 KB a frame) as one block: element by element cost the
+  // publisher 160 us a frame, 14 % of both cores at 1,700 frames/s.
+  if constexpr (std::is_arithmetic_v<T> && std::is_same_v<T, Elem>) {
+    std::memcpy(out._buffer, in.data(), sizeof(Elem) * in.size());
+    return;
+  }
   std::memset(static_cast<void*>(out._buffer), 0, sizeof(Elem) * in.size());
   for (size_t i = 0; i < in.size(); ++i) ToC(in[i], out._buffer[i]);
 }
 template <typename T, typename Seq>
   requires requires(Seq s) { s._buffer; s._length; }
 void FromC(const Seq& in, std::vector<T>& out) {
+  using Elem = std::remove_pointer_t<decltype(in._buffer)>;
+  if constexpr (std::is_arithmetic_v<T> && std::is_same_v<T, std::remove_cv_t<Elem>>) {
+    out.assign(in._buffer, in._buffer + in._length);
+    return;
+  }
   out.resize(in._length);
   for (uint32_t i = 0; i < in._length; ++i) FromC(in._buffer[i], out[i]);
 }
