@@ -294,6 +294,15 @@ class ReadAhead final {
 
 }  // namespace
 
+int64_t ReplaySchedule::Due(int64_t offset_ns, int64_t now_ns) {
+  if (start_ns_ < 0) start_ns_ = now_ns;
+  return start_ns_ + static_cast<int64_t>(static_cast<double>(offset_ns) / rate_);
+}
+
+void ReplaySchedule::Sent(int64_t due_ns, int64_t sent_ns) {
+  if (sent_ns - due_ns > kKeepGapsAfterNs) start_ns_ += sent_ns - due_ns;
+}
+
 int RunReplay(const ReplayOptions& o) {
   bus::ShutdownSignal shutdown;
   std::regex include, exclude;
@@ -365,18 +374,18 @@ int RunReplay(const ReplayOptions& o) {
   do {
     for (const std::string& file : o.files) {
       ReadAhead ahead(file, wanted, shutdown);
-      int64_t wall0 = -1;
+      ReplaySchedule schedule(o.rate);
       Pending p;
       while (!shutdown.requested() && ahead.Next(&p)) {
         if (p.offset_ns < offset_ns) {
           ++skipped;
           continue;
         }
-        if (wall0 < 0) wall0 = MonotonicNs();
         if (o.rate > 0) {
           // Original relative timing, scaled: wait until this message's moment.
-          const auto due = wall0 + static_cast<int64_t>((p.offset_ns - offset_ns) / o.rate);
+          const int64_t due = schedule.Due(p.offset_ns - offset_ns, MonotonicNs());
           if (!SleepUntil(due, shutdown)) break;
+          schedule.Sent(due, MonotonicNs());
         }
         if (bus->PublishCdr(*p.topic, p.cdr)) {
           ++published;

@@ -1,6 +1,7 @@
 // `h2r info`, `h2r recover`, `h2r score`, `h2r replay`: the recordings side of the front end.
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -27,5 +28,27 @@ struct ReplayOptions {
   uint32_t domain = 0;
 };
 int RunReplay(const ReplayOptions& options);
+
+// When each message of a paced replay is due: its offset from the file's first message, divided
+// by the rate, after the moment the first one was due. A message that goes out more than
+// kKeepGapsAfterNs late (a slow write of a large frame, or the machine stalled the replay)
+// moves the rest of the schedule by its lateness: the gaps are kept, not the clock, so one late
+// message costs one gap instead of every gap until the replay has caught up with a burst sent
+// back to back. The replay ends that much later. Times in ns of any one clock.
+class ReplaySchedule {
+ public:
+  static constexpr int64_t kKeepGapsAfterNs = 50'000;
+
+  explicit ReplaySchedule(double rate) : rate_(rate) {}
+  // The moment the message at `offset_ns` is due; the first call anchors the schedule at
+  // `now_ns`.
+  int64_t Due(int64_t offset_ns, int64_t now_ns);
+  // The message due at `due_ns` went out at `sent_ns`.
+  void Sent(int64_t due_ns, int64_t sent_ns);
+
+ private:
+  double rate_;
+  int64_t start_ns_ = -1;
+};
 
 }  // namespace h2r::front
