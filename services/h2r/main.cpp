@@ -185,7 +185,9 @@ int main(int argc, char** argv) {
   front::ReplayOptions replay;
   CLI::App* replay_cmd = app.add_subcommand("replay", "re-publish recordings with their timing");
   replay_cmd->add_option("FILES", replay.files, "recordings")->required()->check(CLI::ExistingFile);
-  replay_cmd->add_option("--rate", replay.rate, "speed factor (0: as fast as possible)")
+  replay_cmd->add_option("--rate", replay.rate,
+                         "speed factor (0: as fast as possible); the gaps between messages are "
+                         "kept: a message sent late delays the rest, it is not caught up")
       ->check(CLI::Range(0.0, 1000.0));
   replay_cmd->add_option("--topics", replay.topics, "only topics matching this regex");
   replay_cmd->add_option("--exclude", replay.exclude, "leave out topics matching this regex");
