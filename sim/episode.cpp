@@ -172,8 +172,11 @@ struct Episode::Impl {
   static constexpr double kMinLinkClearance = 0.01;
 
   // Cost of a posture near objects: grows as the links come within 3 cm of them.
+  static double ClearancePenalty(double link_clearance) {
+    return 50.0 * std::max(0.0, 0.03 - link_clearance);
+  }
   double ClearancePenalty(const ArmJoints& q, int skip) const {
-    return 50.0 * std::max(0.0, 0.03 - LinkClearance(q, skip));
+    return ClearancePenalty(LinkClearance(q, skip));
   }
 
   // The smallest horizontal gap between the open fingertips at the grasp pose and any other
@@ -280,10 +283,11 @@ struct Episode::Impl {
       // A candidate whose forearm, wrist or hand comes within 1 cm of another object at the
       // approach or grasp pose goes last: its penalty alone was outweighed by a shorter joint
       // move, and the forearm then swept the neighbouring cup aside on the way in.
-      const double links = std::min(LinkClearance(*q2, k), LinkClearance(*q3, k));
+      const double c2 = LinkClearance(*q2, k), c3 = LinkClearance(*q3, k);
       const double cost = (*q1 - q_cmd).cwiseAbs().sum() + 2 * (*q3 - *q2).cwiseAbs().sum() +
-                          PosturePenalty(*q1) + PosturePenalty(*q3) + ClearancePenalty(*q2, k) +
-                          ClearancePenalty(*q3, k) + (links < kMinLinkClearance ? 1000.0 : 0.0);
+                          PosturePenalty(*q1) + PosturePenalty(*q3) + ClearancePenalty(c2) +
+                          ClearancePenalty(c3) +
+                          (std::min(c2, c3) < kMinLinkClearance ? 1000.0 : 0.0);
       if (cost < best_cost) {
         best_cost = cost;
         best = g;
