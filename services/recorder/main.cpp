@@ -1,4 +1,5 @@
 // h2r-recorder: every h2r topic, as raw CDR, into one MCAP file per episode.
+#include <malloc.h>
 #include <sched.h>
 
 #include <cstring>
@@ -8,6 +9,32 @@
 #include "bus/cli.h"
 #include "bus/service_host.h"
 #include "recorder.h"
+
+namespace {
+
+// The receive threads' memory, ready before the first message. A heap page used for the first
+// time costs a page fault and a zeroing on the thread that touches it, here DDS's receive thread
+// building a 230 KB frame and the copy the recorder takes of it. Before this, the first ~25
+// frames of a recording arrived about 1 ms late, until the heap had grown to its working set
+// (measured by replaying a recorded episode onto a fresh recorder and onto one that had just
+// recorded another). So: one heap for every thread (glibc's per-thread arenas would leave the
+// receive thread a fresh one), no separate mapping per large block (mapped and unmapped for
+// every frame), nothing handed back to the kernel, and kPrefaultBytes touched now. The price is
+// resident memory: 64 MiB from the start, and the queue's high-water mark once it has been
+// reached.
+constexpr size_t kPrefaultBytes = 64u << 20;
+
+void PrefaultHeap() {
+  mallopt(M_ARENA_MAX, 1);
+  mallopt(M_MMAP_MAX, 0);
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
+  auto* block = static_cast<volatile char*>(malloc(kPrefaultBytes));
+  if (block == nullptr) return;
+  for (size_t i = 0; i < kPrefaultBytes; i += 4096) block[i] = 1;
+  free(const_cast<char*>(block));
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   using namespace h2r;
@@ -43,6 +70,7 @@ int main(int argc, char** argv) {
     std::cerr << "h2r-recorder: cannot create " << config.out_dir << ": " << ec.message() << "\n";
     return bus::kExitUsage;
   }
+  PrefaultHeap();  // before DDS starts its threads
   // Log times are stamped on DDS's receive threads. At real-time priority (SCHED_FIFO 1, set
   // before DDS starts them, so they inherit it) a message is stamped when it arrives, not
   // when the scheduler next gets round to the recorder; the writer thread goes back to
