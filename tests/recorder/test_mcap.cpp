@@ -175,8 +175,6 @@ INSTANTIATE_TEST_SUITE_P(Compressions, RoundTrip,
                            return std::string(info.param.name);
                          });
 
-// SetCompressChunks(false) stores the chunks that follow as they are, true compresses again;
-// the index names each chunk's compression and every message reads back.
 TEST(Crc32, MatchesTheStandardCheckValueAndAppendsAKnownCrc) {
   const std::string check = "123456789";
   EXPECT_EQ(Crc32::Of(check.data(), check.size()), 0xCBF43926u);
@@ -195,6 +193,8 @@ TEST(Crc32, MatchesTheStandardCheckValueAndAppendsAKnownCrc) {
   EXPECT_EQ(empty.Final(), Crc32::Of(b));
 }
 
+// SetCompressChunks(false) stores the chunks that follow as they are, true compresses again;
+// the index names each chunk's compression and every message reads back.
 TEST(Writer, StoresChunksUncompressedOnRequest) {
   const std::string path = TempPath("mixed");
   WriterOptions options;
