@@ -214,21 +214,19 @@ void CycloneBus::OnCdrArrival(int32_t reader, void* arg) {
       if (infos[i].valid_data) {
         CdrSample s;
         s.topic = ep->info;
-        // By reference, not into a zero-filled buffer: one pass over a 230 KB frame, not two.
+        // Copied from a reference to the sample's bytes, not into a zero-filled buffer: one
+        // pass over a 230 KB frame instead of two.
         const size_t size = ddsi_serdata_size(data[i]);
-        s.bytes.reserve(size);
-        while (s.bytes.size() < size) {
-          ddsrt_iovec_t ref;
-          ddsi_serdata* held = ddsi_serdata_to_ser_ref(data[i], s.bytes.size(), size - s.bytes.size(), &ref);
-          const auto* base = static_cast<const uint8_t*>(ref.iov_base);
-          s.bytes.insert(s.bytes.end(), base, base + ref.iov_len);
-          ddsi_serdata_to_ser_unref(held, &ref);
-          if (ref.iov_len == 0) break;
-        }
-        if (s.bytes.size() != size) {  // a serdata type that gives no reference: copy it out
+        ddsrt_iovec_t ref;
+        ddsi_serdata* held = ddsi_serdata_to_ser_ref(data[i], 0, size, &ref);
+        if (ref.iov_len == size) {
+          const auto* bytes = static_cast<const uint8_t*>(ref.iov_base);
+          s.bytes.assign(bytes, bytes + size);
+        } else {  // not one contiguous block: let the serdata copy itself out
           s.bytes.resize(size);
           ddsi_serdata_to_ser(data[i], 0, size, s.bytes.data());
         }
+        ddsi_serdata_to_ser_unref(held, &ref);
         s.source_wall_ns = infos[i].source_timestamp;
         s.received_wall_ns = now;
         samples.push_back(std::move(s));
