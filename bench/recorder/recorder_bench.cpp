@@ -37,12 +37,28 @@
 
 #include "bus/cyclone_bus.h"
 #include "mcap/reader.h"
+#include "mcap/types.h"
 
 namespace {
 
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 using namespace std::chrono_literals;
+
+// Whether `file` ends with the MCAP magic, i.e. the recorder has closed it. Eight bytes read, so
+// polling a file still being written costs nothing (opening it would scan gigabytes of it).
+bool EndsWithMagic(const fs::path& file) {
+  const int fd = ::open(file.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return false;
+  uint8_t tail[sizeof(h2r::mcap::kMagic)];
+  const off_t size = ::lseek(fd, 0, SEEK_END);
+  const bool ends = size >= static_cast<off_t>(2 * sizeof tail) &&
+                    ::pread(fd, tail, sizeof tail, size - static_cast<off_t>(sizeof tail)) ==
+                        static_cast<ssize_t>(sizeof tail) &&
+                    std::equal(std::begin(tail), std::end(tail), std::begin(h2r::mcap::kMagic));
+  ::close(fd);
+  return ends;
+}
 
 // The recorder closes an episode's file this long after its outcome.
 constexpr double kCloseAfterS = 0.3;
@@ -295,8 +311,7 @@ int main(int argc, char** argv) {
     std::unique_ptr<h2r::mcap::Reader> reader;
     const auto wait_end = Clock::now() + 120s;
     while (Clock::now() < wait_end) {
-      std::error_code ec;
-      if (fs::exists(file, ec)) {
+      if (EndsWithMagic(file)) {
         auto r = h2r::mcap::Reader::Open(file.string());
         if (r.ok() && r.value()->has_summary()) {
           reader = std::move(r.value());
