@@ -369,6 +369,10 @@ int main(int argc, char** argv) {
   // What the recorder wrote per second at the last step, when it kept up or fell behind.
   const double top_mbps = steps.empty() ? 0 : steps.back().recorder_mbps;
   const double slower = ddsperf > 0 ? std::min(disk, ddsperf) : disk;
+  // The ramp ended because the publisher could not go faster, not because the recorder fell
+  // behind: the recorder's own limit lies above its zero-loss figure.
+  const bool publisher_bound = !steps.empty() && steps.back().keeps_up() &&
+                               steps.back().achieved_hz < 0.9 * steps.back().target_hz;
   nlohmann::json j = {{"bench", "recorder"},
                       {"image", "320x240 rgb8"},
                       {"sample_bytes", sample_bytes},
@@ -380,6 +384,7 @@ int main(int argc, char** argv) {
                       {"recorder_zero_loss_hz", best_hz},
                       {"recorder_top_MBps", top_mbps},
                       {"keeps_up_with_slower", best_mbps >= slower},
+                      {"publisher_bound", publisher_bound},
                       {"recorder_exit", recorder_rc},
                       {"recorder_said", recorder_said},
                       {"steps", step_json}};
@@ -403,5 +408,9 @@ int main(int argc, char** argv) {
   }
   std::printf("  recorder keeps up with the slower of disk and ddsperf (%.1f MB/s): %s\n", slower,
               best_mbps >= slower ? "yes" : "no");
+  if (publisher_bound) {
+    std::printf("  the last step was the publisher's maximum (%.0f images/s) and the recorder kept up "
+                "with it: its own limit is higher\n", steps.back().achieved_hz);
+  }
   return recorder_rc == 0 ? 0 : 1;
 }
