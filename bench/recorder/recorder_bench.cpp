@@ -409,8 +409,9 @@ int main(int argc, char** argv) {
   std::printf("  recorder keeps up with the slower of disk and ddsperf (%.1f MB/s): %s\n", slower,
               best_mbps >= slower ? "yes" : "no");
   if (publisher_bound) {
-    std::printf("  the last step was the publisher's maximum (%.0f images/s) and the recorder kept up "
-                "with it: its own limit is higher\n", steps.back().achieved_hz);
+    std::printf("  the last step was the publisher's maximum (%.0f images/s) and the recorder "
+                "kept up with it: its own limit is higher\n",
+                steps.back().achieved_hz);
   }
   return recorder_rc == 0 ? 0 : 1;
 }
