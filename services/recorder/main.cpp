@@ -19,7 +19,8 @@ namespace {
 // (measured by replaying a recorded episode onto a fresh recorder and onto one that had just
 // recorded another). So: one heap for every thread (glibc's per-thread arenas would leave the
 // receive thread a fresh one), no separate mapping per large block (mapped and unmapped for
-// every frame), nothing handed back to the kernel, and kPrefaultBytes touched now. The price is
+// every frame), no trimming below 1 GiB (twice the queue's default bound, so in practice
+// nothing is handed back to the kernel), and kPrefaultBytes touched now. The price is
 // resident memory: 64 MiB from the start, and the queue's high-water mark once it has been
 // reached.
 constexpr size_t kPrefaultBytes = 64u << 20;
