@@ -13,7 +13,7 @@
 #include <thread>
 
 #include "bus/cli.h"
-#include "instructor.h"
+#include "participant/simulated_panel.h"
 #include "model/dataset.h"
 #include "sim/assets.h"
 #include "sim/episode.h"
@@ -106,8 +106,8 @@ int RunDataset(const DatasetOptions& o) {
     std::cerr << "h2r dataset: " << error << "\n";
     return bus::kExitFailure;
   }
-  const instructor::Split split =
-      o.split == "test" ? instructor::Split::kTest : instructor::Split::kTrain;
+  const participant::Split split =
+      o.split == "test" ? participant::Split::kTest : participant::Split::kTrain;
   const int per = std::max(1, o.samples_per_episode);
   const std::vector<Scenario> scenarios =
       o.scenarios.empty() ? std::vector<Scenario>{Scenario::kKitchen, Scenario::kFactory}
@@ -159,9 +159,9 @@ int RunDataset(const DatasetOptions& o) {
     for (size_t j = 0; j < a.worlds.size() && written < o.samples; ++j) {
       const WorldState& w = a.worlds[j];
       std::mt19937_64 rng(a.styles[j]);
-      const instructor::WritingStyle style = instructor::WritingStyle::FromSeed(rng());
-      const instructor::GeneratedReminder text =
-          instructor::GenerateReminder({a.layout, a.mistake, w.plan}, style, split, rng);
+      const participant::WritingStyle style = participant::WritingStyle::FromSeed(rng());
+      const participant::GeneratedReminder text =
+          participant::GenerateReminder({a.layout, a.mistake, w.plan}, style, split, rng);
       if (text.text.empty()) {
         ++skipped;
         continue;
@@ -179,11 +179,11 @@ int RunDataset(const DatasetOptions& o) {
       auto cells_of = [&](const std::string& id) {
         for (const ObjectInfo& obj : w.objects) {
           if (obj.id == id) {
-            return instructor::FocusCells(a.scenario, a.seed, obj.pose, obj.extents, 8, 8);
+            return participant::FocusCells(a.scenario, a.seed, obj.pose, obj.extents, 8, 8);
           }
         }
         for (const PlaceInfo& p : w.places) {
-          if (p.id == id) return instructor::FocusCells(a.scenario, a.seed, p.pose, p.extents, 8, 8);
+          if (p.id == id) return participant::FocusCells(a.scenario, a.seed, p.pose, p.extents, 8, 8);
         }
         return std::vector<uint32_t>{};
       };

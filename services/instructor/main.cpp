@@ -3,7 +3,7 @@
 
 #include "bus/cli.h"
 #include "bus/service_host.h"
-#include "instructor.h"
+#include "participant/simulated_panel.h"
 
 int main(int argc, char** argv) {
   using namespace h2r;
@@ -13,7 +13,7 @@ int main(int argc, char** argv) {
                "HumanAnnotation, TrustReport."};
   bus::CommonFlags flags;
   bus::AddCommonFlags(app, flags);
-  instructor::Config config;
+  participant::Config config;
   std::string split = "train";
   app.add_option("--panel-seed", config.panel_seed, "seed of the panel's individual differences");
   app.add_option("--reminder-split", split, "paraphrase families the panel writes with: "
@@ -32,18 +32,18 @@ int main(int argc, char** argv) {
     std::cerr << "h2r-instructor: " << error << "\n";
     return bus::kExitUsage;
   }
-  config.reminder_split = split == "test" ? instructor::Split::kTest : instructor::Split::kTrain;
+  config.reminder_split = split == "test" ? participant::Split::kTest : participant::Split::kTrain;
   auto host = bus::ServiceHost::Create("h2r-instructor", flags.domain, &error);
   if (!host) {
     std::cerr << "h2r-instructor: " << error << "\n";
     return bus::kExitFailure;
   }
-  instructor::InstructorCore core(config);
+  participant::SimulatedPanel core(config);
   bus::Bus& bus = host->bus();
   bus.Advertise<Reminder>();
   bus.Advertise<HumanAnnotation>();
   bus.Advertise<TrustReport>();
-  instructor::Outputs out;
+  participant::Outputs out;
   auto flush = [&] {
     for (Reminder& r : out.reminders) {
       r.published_wall_ns = WallNowNs();  // promptness is measured from this moment

@@ -3,7 +3,7 @@
 add_library(h2r_encoder_core encoder_core.cpp)
 target_include_directories(h2r_encoder_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(h2r_encoder_core PUBLIC h2r_model h2r_messages
-                                       PRIVATE h2r_instructor_core h2r_sim Eigen3::Eigen)
+                                       PRIVATE h2r_participant h2r_sim Eigen3::Eigen)
 
 add_executable(h2r-language-encoder main.cpp)
 target_include_directories(h2r-language-encoder PRIVATE ${PROJECT_SOURCE_DIR}/services)

@@ -8,7 +8,7 @@
 #include <random>
 
 #include "model/checkpoint.h"
-#include "reminders.h"
+#include "participant/reminders.h"
 #include "sim/episode.h"
 #include "sim/scenario.h"
 
@@ -29,7 +29,7 @@ struct Sample {
 };
 
 std::vector<Sample> Generate(const model::Model& model, const BowFitOptions& o,
-                             instructor::Split split, uint64_t seed, int layouts,
+                             participant::Split split, uint64_t seed, int layouts,
                              std::string* error) {
   std::vector<Sample> samples;
   std::mt19937_64 rng(seed);
@@ -39,9 +39,9 @@ std::vector<Sample> Generate(const model::Model& model, const BowFitOptions& o,
       for (Mistake mistake : kMistakes) {
         const RobotPlan plan = sim::InitialPlan(layout, mistake);
         for (int w = 0; w < o.writers; ++w) {
-          const auto style = instructor::WritingStyle::FromSeed(rng());
-          const instructor::GeneratedReminder g =
-              instructor::GenerateReminder({layout, mistake, plan}, style, split, rng);
+          const auto style = participant::WritingStyle::FromSeed(rng());
+          const participant::GeneratedReminder g =
+              participant::GenerateReminder({layout, mistake, plan}, style, split, rng);
           if (!g.error.empty()) {
             if (error->empty()) *error = g.error;
             continue;
@@ -87,9 +87,9 @@ std::unique_ptr<BowEncoder> BowEncoder::Fit(const model::Model& model, const Bow
   }
   std::string gen_error;
   const std::vector<Sample> fit =
-      Generate(model, o, instructor::Split::kTrain, o.seed, std::max(1, o.layouts), &gen_error);
+      Generate(model, o, participant::Split::kTrain, o.seed, std::max(1, o.layouts), &gen_error);
   const std::vector<Sample> held =
-      Generate(model, o, instructor::Split::kTest, o.seed ^ 0x5bd1e995ull,
+      Generate(model, o, participant::Split::kTest, o.seed ^ 0x5bd1e995ull,
                std::max(1, o.layouts / 3), &gen_error);
   if (fit.size() < 10) {
     *error = "the reminder generator gave " + std::to_string(fit.size()) +

@@ -10,7 +10,7 @@
 //   bow   a bag of words: the same input checks, tokeniser and unknown-word mapping as the
 //         model, then a linear map from word and word-pair frequencies to the question vector.
 //         The map is a ridge regression onto the LSTM's own question vectors of reminders
-//         written by the project's reminder generator (services/instructor/reminders.h), so
+//         written by the project's reminder generator (participant/reminders.h), so
 //         the unchanged attention fusion, which holds the checkpoint's attention weights, can
 //         use its output. It is fitted when the encoder starts, deterministically from a seed.
 #pragma once

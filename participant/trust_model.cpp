@@ -1,10 +1,10 @@
-#include "participant_trust.h"
+#include "participant/trust_model.h"
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
 
-namespace h2r::instructor {
+namespace h2r::participant {
 namespace {
 
 constexpr double kMin = 1.0, kMax = 5.0;
@@ -238,4 +238,4 @@ int ParticipantTrust::LevelAfter(const Observed& seen, std::mt19937_64& rng) {
   return Report(a, rng);
 }
 
-}  // namespace h2r::instructor
+}  // namespace h2r::participant

@@ -3,7 +3,7 @@
 // "careful, you're holding the gear by its teeth").
 //
 // Pure functions of (layout, mistake, robot plan, writing style, split, rng state). No DDS, no
-// clock, no globals. Used by the instructor core (issue 7) to publish Reminder messages and by the
+// clock, no globals. Used by the simulated panel (simulated_panel.h) to publish Reminder messages and by the
 // dataset tool (issue 8) to label training and held-out samples.
 //
 // Conventions (the same ones the simulator's Relation and the oracle use):
@@ -38,7 +38,7 @@
 #include "messages.h"
 #include "sim/episode.h"
 
-namespace h2r::instructor {
+namespace h2r::participant {
 
 enum class Split { kTrain, kTest };
 
@@ -126,4 +126,4 @@ struct FamilyInfo {
 };
 std::vector<FamilyInfo> AllFamilies();
 
-}  // namespace h2r::instructor
+}  // namespace h2r::participant

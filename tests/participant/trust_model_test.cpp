@@ -1,6 +1,6 @@
 // Tests of the simulated participants' trust: repair after a successful prompt correction,
 // further loss when it fails, promptness, individual differences, determinism, parameters.
-#include "participant_trust.h"
+#include "participant/trust_model.h"
 
 #include <gtest/gtest.h>
 
@@ -8,7 +8,7 @@
 #include <set>
 #include <vector>
 
-namespace h2r::instructor {
+namespace h2r::participant {
 namespace {
 
 constexpr Mistake kMistakes[] = {Mistake::kWrongAction, Mistake::kWrongRegion, Mistake::kWrongPose,
@@ -223,4 +223,4 @@ TEST(ParticipantTrustParamsTest, FromJsonAndRefusals) {
 }
 
 }  // namespace
-}  // namespace h2r::instructor
+}  // namespace h2r::participant

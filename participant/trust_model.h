@@ -1,7 +1,7 @@
 // The simulated participant's trust: the level (1 completely distrust .. 5 completely trust) a
 // participant reports BEFORE the correction, having just seen the robot's mistake, and AFTER it,
 // having seen whether and how promptly the robot corrected itself and whether the task then
-// succeeded. Used by the instructor core to publish TrustReport(before / after).
+// succeeded. Used by the simulated panel to publish TrustReport(before / after).
 //
 // Model. Each participant holds a latent trust t on the continuous 1..5 scale and reports
 // round(t + e), e ~ N(0, noise_sd), clamped to 1..5. Per participant (seeded):
@@ -48,7 +48,7 @@
 
 #include "messages.h"
 
-namespace h2r::instructor {
+namespace h2r::participant {
 
 /// Population and response parameters; see the header comment for the model.
 struct ParticipantTrustParams {
@@ -164,4 +164,4 @@ class ParticipantTrust final {
   bool before_pending_ = false;
 };
 
-}  // namespace h2r::instructor
+}  // namespace h2r::participant

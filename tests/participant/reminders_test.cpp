@@ -2,7 +2,7 @@
 // each reminder carries what is needed to fix the mistake, in words that are true for the layout.
 // The resolver below is written from the words' meaning, independently of the generator's code:
 // it reads a reminder's clean text and picks the objects it describes.
-#include "reminders.h"
+#include "participant/reminders.h"
 
 #include <gtest/gtest.h>
 
@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-namespace h2r::instructor {
+namespace h2r::participant {
 namespace {
 
 // ---------------------------------------------------------------- fixtures
@@ -1056,4 +1056,4 @@ TEST(Reminders, Samples) {
 }
 
 }  // namespace
-}  // namespace h2r::instructor
+}  // namespace h2r::participant

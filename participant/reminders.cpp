@@ -1,4 +1,4 @@
-#include "reminders.h"
+#include "participant/reminders.h"
 
 #include <algorithm>
 #include <array>
@@ -8,7 +8,7 @@
 #include <initializer_list>
 #include <utility>
 
-namespace h2r::instructor {
+namespace h2r::participant {
 namespace {
 
 // Two positions closer than this along an axis are not told apart by "left", "nearest", ...
@@ -1523,4 +1523,4 @@ Split SplitOfFamily(std::string_view name, bool* known) {
   return Split::kTrain;
 }
 
-}  // namespace h2r::instructor
+}  // namespace h2r::participant

@@ -1,4 +1,4 @@
-// h2r-instructor's core: the human side of an episode. A participant of the simulated panel
+// The simulated participant panel (participant library; h2r-instructor is its edge on the bus):
 // watches the robot, notices the mistake once it shows (after a human reaction time, in sim
 // time), interrupts with a reminder in their own words, reports where the mistake is, and
 // reports trust before and after the robot's correction.
@@ -18,11 +18,11 @@
 #include <vector>
 
 #include "messages.h"
-#include "participant_trust.h"
-#include "reminders.h"
+#include "participant/trust_model.h"
+#include "participant/reminders.h"
 #include "sim/episode.h"
 
-namespace h2r::instructor {
+namespace h2r::participant {
 
 struct Config {
   uint64_t panel_seed = 1;             // the panel's individual differences
@@ -47,10 +47,10 @@ using WordSource = std::function<std::string(const ReminderContext& context,
 // The simulated panel's words: GenerateReminder with the configured split.
 WordSource GeneratedWords(Split split);
 
-class InstructorCore final {
+class SimulatedPanel final {
  public:
-  explicit InstructorCore(Config config, WordSource words = {});
-  ~InstructorCore();
+  explicit SimulatedPanel(Config config, WordSource words = {});
+  ~SimulatedPanel();
 
   void OnRequest(const EpisodeRequest& request, Outputs& out);
   void OnWorld(const WorldState& world, Outputs& out);
@@ -77,4 +77,4 @@ std::vector<uint32_t> FocusCells(Scenario scenario, uint64_t seed, const Pose& p
 // "p007" -> 7; any other name hashes to a stable index.
 uint64_t ParticipantIndex(const std::string& participant);
 
-}  // namespace h2r::instructor
+}  // namespace h2r::participant

@@ -1,13 +1,13 @@
-#include "instructor.h"
+#include "participant/simulated_panel.h"
 
 #include <algorithm>
 #include <cmath>
 
 #include "sim/render/camera.h"
 
-namespace h2r::instructor {
+namespace h2r::participant {
 
-struct InstructorCore::Watch {
+struct SimulatedPanel::Watch {
   EpisodeRequest request;
   sim::Layout layout;
   WritingStyle style;
@@ -24,11 +24,11 @@ WordSource GeneratedWords(Split split) {
                  std::mt19937_64& rng) { return GenerateReminder(context, style, split, rng).text; };
 }
 
-InstructorCore::InstructorCore(Config config, WordSource words)
+SimulatedPanel::SimulatedPanel(Config config, WordSource words)
     : config_(std::move(config)),
       words_(words ? std::move(words) : GeneratedWords(config_.reminder_split)) {}
 
-InstructorCore::~InstructorCore() = default;
+SimulatedPanel::~SimulatedPanel() = default;
 
 uint64_t ParticipantIndex(const std::string& participant) {
   if (participant.size() > 1 && participant[0] == 'p' &&
@@ -40,7 +40,7 @@ uint64_t ParticipantIndex(const std::string& participant) {
   return h;
 }
 
-void InstructorCore::OnRequest(const EpisodeRequest& request, Outputs&) {
+void SimulatedPanel::OnRequest(const EpisodeRequest& request, Outputs&) {
   if (episodes_.contains(request.episode_id)) return;
   const uint64_t index = ParticipantIndex(request.participant);
   // The participant is the same person in every episode; their moment-to-moment noise
@@ -62,7 +62,7 @@ void InstructorCore::OnRequest(const EpisodeRequest& request, Outputs&) {
   episodes_[request.episode_id] = std::move(w);
 }
 
-void InstructorCore::OnWorld(const WorldState& world, Outputs& out) {
+void SimulatedPanel::OnWorld(const WorldState& world, Outputs& out) {
   auto it = episodes_.find(world.episode_id);
   if (it == episodes_.end()) return;
   Watch& w = *it->second;
@@ -105,7 +105,7 @@ std::vector<uint32_t> FocusCells(Scenario scenario, uint64_t seed, const Pose& p
   return cells;
 }
 
-void InstructorCore::Alert(Watch& w, const WorldState& world, Outputs& out) {
+void SimulatedPanel::Alert(Watch& w, const WorldState& world, Outputs& out) {
   w.alerted = true;
   w.alert_sim_s = static_cast<double>(world.sim_time_ns) * 1e-9;
   const ReminderContext context{w.layout, w.request.mistake, world.plan};
@@ -158,7 +158,7 @@ void InstructorCore::Alert(Watch& w, const WorldState& world, Outputs& out) {
   out.trust.push_back(std::move(before));
 }
 
-void InstructorCore::OnOutcome(const EpisodeOutcome& outcome, Outputs& out) {
+void SimulatedPanel::OnOutcome(const EpisodeOutcome& outcome, Outputs& out) {
   auto it = episodes_.find(outcome.episode_id);
   if (it == episodes_.end()) return;
   Watch& w = *it->second;
@@ -185,4 +185,4 @@ void InstructorCore::OnOutcome(const EpisodeOutcome& outcome, Outputs& out) {
   episodes_.erase(it);
 }
 
-}  // namespace h2r::instructor
+}  // namespace h2r::participant

@@ -1,2 +1,0 @@
-h2r_add_test(reminders_test SOURCES reminders_test.cpp LIBS h2r_instructor_core)
-h2r_add_test(participant_trust_test SOURCES participant_trust_test.cpp LIBS h2r_instructor_core)
