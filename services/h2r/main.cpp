@@ -9,7 +9,7 @@
 #include "model_flag.h"
 #include "launch.h"
 #include "study.h"
-#include "trust_stats.h"
+#include "analysis/trust_stats.h"
 
 namespace {
 

@@ -21,7 +21,7 @@
 #include "bus/service_host.h"
 #include "score.h"
 #include "supervisor.h"
-#include "trust_stats.h"
+#include "analysis/trust_stats.h"
 
 namespace h2r::front {
 namespace {

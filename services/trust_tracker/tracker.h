@@ -32,7 +32,7 @@
 #include <vector>
 
 #include "messages.h"
-#include "trust_stats.h"
+#include "analysis/trust_stats.h"
 
 namespace h2r::trust {
 

@@ -11,6 +11,8 @@
 
 #include "launch.h"
 
+#include "tests/support/process.h"
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -27,14 +29,7 @@ fs::path Write(const std::string& name, const std::string& text) {
 
 // Runs a command; returns its exit status and stdout+stderr.
 std::pair<int, std::string> RunCommand(const std::string& command) {
-  std::string out;
-  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
-  if (!pipe) return {-1, ""};
-  std::array<char, 4096> buf;
-  size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), pipe)) > 0) out.append(buf.data(), n);
-  const int status = pclose(pipe);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+  return h2r::testing::RunCommand(command + " 2>&1");
 }
 
 TEST(Manifest, ShippedManifestsLoad) {

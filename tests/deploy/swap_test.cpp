@@ -16,75 +16,22 @@
 
 #include <nlohmann/json.hpp>
 
+#include "tests/support/process.h"
+
+namespace h2r {
 namespace {
 
 namespace fs = std::filesystem;
 using namespace std::chrono_literals;
 
-// Each test binary that joins DDS has a band of domains of its own (bus_test 1-20,
-// study_test 21-60, swap_test 61-100, netns_test 101-200, the recorder tests 201-230), so tests
-// that ctest runs side by side never share a domain; the process id spreads concurrent runs of
-// one binary over its band.
-int PrivateDomain(int offset) { return 61 + (getpid() * 11 + offset) % 40; }
+using testing::ServicesOnDomain;
+using testing::Slurp;
+using testing::Spawn;
+using testing::Stop;
+using testing::Wait;
 
-fs::path TempDir(const std::string& name) {
-  fs::path p = fs::temp_directory_path() / ("h2r-swap-" + std::to_string(getpid()) + "-" + name);
-  fs::remove_all(p);
-  return p;
-}
-
-pid_t Spawn(const std::vector<std::string>& args, const fs::path& log) {
-  const pid_t pid = fork();
-  if (pid == 0) {
-    setpgid(0, 0);
-    freopen(log.c_str(), "w", stderr);
-    freopen("/dev/null", "w", stdout);
-    std::vector<char*> argv;
-    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    execv(argv[0], argv.data());
-    _exit(127);
-  }
-  return pid;
-}
-
-int Wait(pid_t pid, std::chrono::seconds limit) {
-  const auto end = std::chrono::steady_clock::now() + limit;
-  while (std::chrono::steady_clock::now() < end) {
-    int status = 0;
-    if (waitpid(pid, &status, WNOHANG) == pid) return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    std::this_thread::sleep_for(50ms);
-  }
-  kill(pid, SIGKILL);
-  waitpid(pid, nullptr, 0);
-  return -1;
-}
-
-void Stop(pid_t pid) {
-  if (pid <= 0) return;
-  kill(pid, SIGTERM);
-  if (Wait(pid, 20s) < 0) kill(-pid, SIGKILL);
-}
-
-std::string Slurp(const fs::path& p) {
-  std::ifstream in(p);
-  return std::string(std::istreambuf_iterator<char>(in), {});
-}
-
-std::vector<pid_t> ServicesOnDomain(int domain, const std::string& name) {
-  std::vector<pid_t> pids;
-  for (const auto& entry : fs::directory_iterator("/proc")) {
-    const std::string pid = entry.path().filename();
-    if (pid.find_first_not_of("0123456789") != std::string::npos) continue;
-    std::string cmd = Slurp(entry.path() / "cmdline");
-    std::replace(cmd.begin(), cmd.end(), '\0', ' ');
-    if (cmd.find("/" + name + " ") != std::string::npos &&
-        cmd.find("--domain " + std::to_string(domain) + " ") != std::string::npos) {
-      pids.push_back(std::stoi(pid));
-    }
-  }
-  return pids;
-}
+int PrivateDomain(int offset) { return testing::PrivateDomain(61, 40, offset); }
+fs::path TempDir(const std::string& name) { return testing::TempPath("swap", name); }
 
 const std::string kBin = H2R_BIN_DIR;
 
@@ -221,3 +168,4 @@ TEST(Swap, OfflineAbOfTwoEncoders) {
 }
 
 }  // namespace
+}  // namespace h2r

@@ -12,70 +12,21 @@
 
 #include <nlohmann/json.hpp>
 
+#include "tests/support/process.h"
+
+namespace h2r {
 namespace {
 
 namespace fs = std::filesystem;
 using namespace std::chrono_literals;
 
-// Each test binary that joins DDS has a band of domains of its own (bus_test 1-20,
-// study_test 21-60, swap_test 61-100, netns_test 101-200, the recorder tests 201-230), so tests
-// that ctest runs side by side never share a domain; the process id spreads concurrent runs of
-// one binary over its band.
-int PrivateDomain(int offset) { return 21 + (getpid() * 7 + offset) % 40; }
+using testing::ServicesOnDomain;
+using testing::Slurp;
+using testing::Spawn;
+using testing::Wait;
 
-fs::path TempDir(const std::string& name) {
-  fs::path p = fs::temp_directory_path() / ("h2r-test-" + std::to_string(getpid()) + "-" + name);
-  fs::remove_all(p);
-  return p;
-}
-
-pid_t Spawn(const std::vector<std::string>& args, const fs::path& log) {
-  const pid_t pid = fork();
-  if (pid == 0) {
-    freopen(log.c_str(), "w", stderr);
-    freopen("/dev/null", "w", stdout);
-    std::vector<char*> argv;
-    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    execv(argv[0], argv.data());
-    _exit(127);
-  }
-  return pid;
-}
-
-// Waits for `pid` at most `limit`; kills it after that. Returns its exit code (-1: killed).
-int Wait(pid_t pid, std::chrono::seconds limit) {
-  const auto end = std::chrono::steady_clock::now() + limit;
-  while (std::chrono::steady_clock::now() < end) {
-    int status = 0;
-    if (waitpid(pid, &status, WNOHANG) == pid) return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    std::this_thread::sleep_for(50ms);
-  }
-  kill(pid, SIGKILL);
-  waitpid(pid, nullptr, 0);
-  return -1;
-}
-
-std::string Slurp(const fs::path& p) {
-  std::ifstream in(p);
-  return std::string(std::istreambuf_iterator<char>(in), {});
-}
-
-// Services still running on `domain` (started with --domain D).
-std::vector<pid_t> ServicesOnDomain(int domain) {
-  std::vector<pid_t> pids;
-  for (const auto& entry : fs::directory_iterator("/proc")) {
-    const std::string name = entry.path().filename();
-    if (name.find_first_not_of("0123456789") != std::string::npos) continue;
-    std::string cmd = Slurp(entry.path() / "cmdline");
-    std::replace(cmd.begin(), cmd.end(), '\0', ' ');
-    if (cmd.find("/h2r-") != std::string::npos &&
-        cmd.find("--domain " + std::to_string(domain) + " ") != std::string::npos) {
-      pids.push_back(std::stoi(name));
-    }
-  }
-  return pids;
-}
+int PrivateDomain(int offset) { return testing::PrivateDomain(21, 40, offset); }
+fs::path TempDir(const std::string& name) { return testing::TempPath("test", name); }
 
 std::vector<std::string> StudyArgs(int domain, const fs::path& out, const std::string& grid) {
   return {std::string(H2R_BIN_DIR) + "/h2r", "study", "--participants", "1", "--grid", grid,
@@ -85,8 +36,9 @@ std::vector<std::string> StudyArgs(int domain, const fs::path& out, const std::s
 TEST(Study, OneParticipantFullGridThroughEightProcesses) {
   const int domain = PrivateDomain(0);
   const fs::path out = TempDir("full");
-  const pid_t pid = Spawn(StudyArgs(domain, out, "full"), TempDir("full.log"));
-  ASSERT_EQ(Wait(pid, 600s), 0) << Slurp(TempDir("full.log"));
+  const fs::path log = TempDir("full.log");
+  const pid_t pid = Spawn(StudyArgs(domain, out, "full"), log);
+  ASSERT_EQ(Wait(pid, 600s), 0) << Slurp(log);
   const auto report = nlohmann::json::parse(Slurp(out / "report.json"));
   ASSERT_EQ(report["episodes"].size(), 8u);
   std::set<std::string> cases;
@@ -133,10 +85,11 @@ TEST(Study, TwoStudiesOnTwoDomainsDoNotMix) {
   const fs::path o1 = TempDir("a"), o2 = TempDir("b");
   auto args2 = StudyArgs(d2, o2, "paper");
   args2[args2.size() - 1] = "8";  // another seed: other episode ids
-  const pid_t p1 = Spawn(StudyArgs(d1, o1, "paper"), TempDir("a.log"));
-  const pid_t p2 = Spawn(args2, TempDir("b.log"));
-  ASSERT_EQ(Wait(p1, 600s), 0) << Slurp(TempDir("a.log"));
-  ASSERT_EQ(Wait(p2, 600s), 0) << Slurp(TempDir("b.log"));
+  const fs::path log1 = TempDir("a.log"), log2 = TempDir("b.log");
+  const pid_t p1 = Spawn(StudyArgs(d1, o1, "paper"), log1);
+  const pid_t p2 = Spawn(args2, log2);
+  ASSERT_EQ(Wait(p1, 600s), 0) << Slurp(log1);
+  ASSERT_EQ(Wait(p2, 600s), 0) << Slurp(log2);
   for (const auto& [dir, prefix] : {std::pair{o1, std::string("s7-")}, {o2, std::string("s8-")}}) {
     const auto report = nlohmann::json::parse(Slurp(dir / "report.json"));
     EXPECT_EQ(report["episodes"].size(), 4u);
@@ -181,3 +134,4 @@ TEST(Study, KilledServiceIsNamedAndNothingHangs) {
 }
 
 }  // namespace
+}  // namespace h2r

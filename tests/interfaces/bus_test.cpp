@@ -7,6 +7,7 @@
 
 #include "bus/cyclone_bus.h"
 #include "bus/memory_bus.h"
+#include "tests/support/process.h"
 
 namespace h2r::bus {
 namespace {
@@ -144,11 +145,11 @@ TEST(MemoryBus, WakeReturnsABlockedSpin) {
   EXPECT_LT(std::chrono::steady_clock::now() - start, 5s);
 }
 
-// Each test binary that joins DDS has a band of domains of its own (bus_test 1-20,
+// This binary's band of DDS domains (see tests/support/process.h: bus_test 1-20,
 // study_test 21-60, swap_test 61-100, netns_test 101-200, the recorder tests 201-230), so tests
 // that ctest runs side by side never share a domain; the process id spreads concurrent runs of
 // one binary over its band.
-uint32_t PrivateDomain(uint32_t offset) { return 1 + (getpid() + offset) % 20; }
+uint32_t PrivateDomain(uint32_t offset) { return h2r::testing::PrivateDomain(1, 20, offset); }
 
 template <typename Pred>
 bool SpinUntil(Bus& a, Bus& b, Pred done, std::chrono::milliseconds limit = 10s) {

@@ -14,16 +14,12 @@
 #include "model/model.h"
 #include "model/synthetic.h"
 #include "model/train.h"
+#include "tests/support/process.h"
 
 namespace h2r::model {
 namespace {
 
-std::string TempDir(const std::string& name) {
-  const auto dir = std::filesystem::temp_directory_path() /
-                   ("h2r_model_test_" + std::to_string(getpid()) + "_" + name);
-  std::filesystem::remove_all(dir);
-  return dir.string();
-}
+std::string TempDir(const std::string& name) { return testing::TempPath("model", name).string(); }
 
 TEST(Dataset, WriteReadRoundTrip) {
   const std::string dir = TempDir("dataset");

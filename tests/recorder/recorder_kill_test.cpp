@@ -22,7 +22,7 @@
 
 #include "bus/cyclone_bus.h"
 #include "mcap/reader.h"
-#include "process_util.h"
+#include "reference_readers.h"
 
 namespace h2r::recorder {
 namespace {
@@ -170,7 +170,7 @@ TEST(RecorderKill, RecoverRestoresNinetyNinePercentOfWhatWasSentBeforeSigkill) {
   ASSERT_EQ(kill(recorder, SIGKILL), 0);  // ... the recorder dies mid-episode
   const Numbers sent = pub.sent();        // everything published before the kill
   play("ep-2", 1500, 50);                 // and the publisher goes on for a while
-  EXPECT_EQ(testing::WaitFor(recorder, 5s), -1) << "the recorder must have died of SIGKILL";
+  EXPECT_EQ(testing::Wait(recorder, 5s), -1) << "the recorder must have died of SIGKILL";
 
   uint64_t sent_total = 0;
   for (const auto& [topic, numbers] : sent) sent_total += numbers.size();
@@ -182,10 +182,9 @@ TEST(RecorderKill, RecoverRestoresNinetyNinePercentOfWhatWasSentBeforeSigkill) {
     const fs::path in = out / (name + ".mcap");
     const fs::path fixed = dir / (name + ".recovered.mcap");
     ASSERT_TRUE(fs::exists(in)) << in;
-    int rc = 0;
-    const std::string said = testing::RunCommand(std::string(H2R_BIN_DIR) + "/h2r recover '" +
-                                                     in.string() + "' '" + fixed.string() + "'",
-                                                 &rc);
+    const auto [rc, said] =
+        testing::RunCommand(std::string(H2R_BIN_DIR) + "/h2r recover '" +
+                                                     in.string() + "' '" + fixed.string() + "'");
     ASSERT_EQ(rc, 0) << said;
     std::cout << said;
     auto reader = mcap::Reader::Open(fixed.string());
@@ -225,9 +224,8 @@ TEST(RecorderKill, RecoverRestoresNinetyNinePercentOfWhatWasSentBeforeSigkill) {
   if (const std::string why = testing::ReferenceReadersMissing(); !why.empty()) {
     std::cout << "reference readers not run: " << why << "\n";
   } else {
-    int rc = 0;
-    const std::string output =
-        testing::RunCommand(testing::ReferenceReaderCommand(recovered_files), &rc);
+    const auto [rc, output] =
+        testing::RunCommand(testing::ReferenceReaderCommand(recovered_files));
     EXPECT_EQ(rc, 0) << output;
     std::istringstream lines(output);
     std::string line;

@@ -19,7 +19,7 @@
 
 #include "bus/topics.h"
 #include "mcap/reader.h"
-#include "process_util.h"
+#include "reference_readers.h"
 
 namespace h2r::recorder {
 namespace {
@@ -79,7 +79,7 @@ class StudyRecordings : public ::testing::Test {
          "--domain", std::to_string(testing::PrivateDomain(10)), "--out",
          (*dir_ / "study").string(), "--seed", "5"},
         log);
-    study_rc_ = testing::WaitFor(pid, 600s);
+    study_rc_ = testing::Wait(pid, 600s);
     if (study_rc_ != 0) std::cerr << Slurp(log);
   }
   static void TearDownTestSuite() {
@@ -116,9 +116,8 @@ TEST_F(StudyRecordings, EveryEpisodeHasAFileTheReferenceReadersCountLikeInfo) {
   // h2r info --json of every file.
   std::map<std::string, nlohmann::json> info;
   for (const std::string& f : files) {
-    int rc = 0;
-    const std::string out =
-        testing::RunCommand(std::string(H2R_BIN_DIR) + "/h2r info --json '" + f + "'", &rc);
+    const auto [rc, out] =
+        testing::RunCommand(std::string(H2R_BIN_DIR) + "/h2r info --json '" + f + "'");
     ASSERT_EQ(rc, 0) << out;
     info[f] = nlohmann::json::parse(out);
     EXPECT_TRUE(info[f]["indexed"].get<bool>()) << f;
@@ -142,8 +141,8 @@ TEST_F(StudyRecordings, EveryEpisodeHasAFileTheReferenceReadersCountLikeInfo) {
   if (const std::string why = testing::ReferenceReadersMissing(); !why.empty()) {
     GTEST_SKIP() << "reference readers not run: " << why;
   }
-  int rc = 0;
-  const std::string output = testing::RunCommand(testing::ReferenceReaderCommand(files), &rc);
+  const auto [rc, output] =
+      testing::RunCommand(testing::ReferenceReaderCommand(files));
   EXPECT_EQ(rc, 0) << output;
   std::istringstream lines(output);
   std::string line;
@@ -196,9 +195,9 @@ TEST_F(StudyRecordings, ReplayOntoAnotherDomainRecordsTheSamePayloadsInOrder) {
     const pid_t replay = testing::Spawn({std::string(H2R_BIN_DIR) + "/h2r", "replay", original,
                                          "--rate", "1", "--domain", std::to_string(domain)},
                                         out / "replay.log");
-    const int replay_rc = testing::WaitFor(replay, 300s);
+    const int replay_rc = testing::Wait(replay, 300s);
     kill(recorder, SIGTERM);
-    const int recorder_rc = testing::WaitFor(recorder, 30s);
+    const int recorder_rc = testing::Wait(recorder, 30s);
     const std::string replay_log = Slurp(out / "replay.log");
     ASSERT_EQ(replay_rc, 0) << replay_log;
     EXPECT_EQ(replay_log.find("warning"), std::string::npos) << replay_log;

@@ -15,6 +15,7 @@
 
 #include "h2r_samples.h"
 #include "mcap/writer.h"
+#include "reference_readers.h"
 
 namespace h2r::recorder {
 namespace {
@@ -69,20 +70,6 @@ void WriteRecording(const std::string& path, const mcap::WriterOptions& options,
   ASSERT_TRUE(writer.Close().ok());
 }
 
-std::string RunCommand(const std::string& command, int* exit_code) {
-  std::string output;
-  FILE* pipe = ::popen(command.c_str(), "r");
-  if (pipe == nullptr) {
-    *exit_code = -1;
-    return output;
-  }
-  char buffer[4096];
-  while (size_t n = std::fread(buffer, 1, sizeof(buffer), pipe)) output.append(buffer, n);
-  const int status = ::pclose(pipe);
-  *exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return output;
-}
-
 TEST(ReferenceReaders, CycloneSamplesDecodeInMcapCoreAndOmgidl) {
   const fs::path js_dir = fs::path(H2R_SOURCE_DIR) / "tests/recorder/js";
   if (!fs::exists(js_dir / "node_modules/@mcap/core")) {
@@ -90,9 +77,9 @@ TEST(ReferenceReaders, CycloneSamplesDecodeInMcapCoreAndOmgidl) {
                  << " is absent: run `npm ci` in " << js_dir
                  << " to check recordings against the reference MCAP readers";
   }
-  int rc = 0;
-  RunCommand("node --version", &rc);
-  if (rc != 0) GTEST_SKIP() << "node is not installed: cannot run the reference readers";
+  if (testing::RunCommand("node --version").first != 0) {
+    GTEST_SKIP() << "node is not installed: cannot run the reference readers";
+  }
 
   const fs::path dir = fs::temp_directory_path() / ("h2r_mcap_ref_" + std::to_string(::getpid()));
   fs::create_directories(dir);
@@ -129,7 +116,7 @@ TEST(ReferenceReaders, CycloneSamplesDecodeInMcapCoreAndOmgidl) {
   }
   const std::string command = "node '" + (js_dir / "read_mcap.mjs").string() + "' --expect '" +
                               expect_path.string() + "'" + files + " 2>&1";
-  const std::string output = RunCommand(command, &rc);
+  const auto [rc, output] = testing::RunCommand(command);
   EXPECT_EQ(rc, 0) << command << "\n" << output;
 
   // One JSON line per file, in order, with the right counts and no decode errors.

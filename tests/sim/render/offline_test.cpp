@@ -9,16 +9,14 @@
 
 #include "sim/assets.h"
 #include "sim/episode.h"
+#include "tests/support/process.h"
 
 namespace h2r::render {
 namespace {
 
 std::filesystem::path TempDir() {
-  std::random_device entropy;
-  const auto dir = std::filesystem::temp_directory_path() /
-                   ("h2r-render-offline-" + std::to_string(entropy()) + std::to_string(entropy()));
-  std::filesystem::create_directories(dir);
-  return dir;
+  static int count = 0;
+  return h2r::testing::FreshTempDir("render-offline", std::to_string(++count));
 }
 
 TEST(OfflineTest, SnapshotWritesTheRobotAndObserverViews) {

@@ -1,6 +1,6 @@
 // Tests of the trust analysis: Mann-Whitney against SciPy's golden vectors, CSV reading and its
 // refusals (with line numbers), the Table I analysis, eq. 2, the Fig. 4 PNG and the CLI body.
-#include "trust_stats.h"
+#include "analysis/trust_stats.h"
 
 #include <gtest/gtest.h>
 
@@ -13,6 +13,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
 
+#include "tests/support/process.h"
+
 namespace h2r::trust {
 namespace {
 
@@ -20,7 +22,7 @@ namespace {
 
 TEST(MannWhitneyTest, MatchesScipyGoldenVectors) {
   const std::string path =
-      std::string(H2R_SOURCE_DIR) + "/tests/services/trust_tracker/mannwhitney_golden.json";
+      std::string(H2R_SOURCE_DIR) + "/tests/analysis/mannwhitney_golden.json";
   std::ifstream in(path);
   ASSERT_TRUE(in) << path;
   const nlohmann::json golden = nlohmann::json::parse(in);
@@ -46,7 +48,7 @@ TEST(MannWhitneyTest, MatchesScipyGoldenVectors) {
 // The whole Table I of a small study, against numpy / scipy (make_golden.py's "analysis").
 TEST(AnalyzeTest, MatchesScipyOnAGoldenStudy) {
   const std::string path =
-      std::string(H2R_SOURCE_DIR) + "/tests/services/trust_tracker/mannwhitney_golden.json";
+      std::string(H2R_SOURCE_DIR) + "/tests/analysis/mannwhitney_golden.json";
   std::ifstream in(path);
   ASSERT_TRUE(in) << path;
   const nlohmann::json golden = nlohmann::json::parse(in)["analysis"];
@@ -393,13 +395,7 @@ TEST(MixtureDensityTest, IsEquationTwo) {
 
 // ---------- Fig. 4 and the CLI body ----------
 
-std::filesystem::path TempDir() {
-  auto dir =
-      std::filesystem::temp_directory_path() /
-      ("h2r_trust_stats_test_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()));
-  std::filesystem::create_directories(dir);
-  return dir;
-}
+std::filesystem::path TempDir() { return h2r::testing::FreshTempDir("trust-stats", "curves"); }
 
 TEST(CurvesPngTest, WritesOnePanelPerCase) {
   std::vector<TrustRow> rows;

@@ -1,4 +1,4 @@
-#include "trust_stats.h"
+#include "analysis/trust_stats.h"
 
 #include <algorithm>
 #include <charconv>

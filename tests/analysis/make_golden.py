@@ -2,7 +2,7 @@
 """Writes mannwhitney_golden.json: Mann-Whitney U test vectors from SciPy, for trust_stats_test.
 
 Run with Debian's python3-scipy (the interpreter at /usr/bin/python3):
-    /usr/bin/python3 tests/services/trust_tracker/make_golden.py
+    /usr/bin/python3 tests/analysis/make_golden.py
 Every vector is scipy.stats.mannwhitneyu(x, y) with its defaults (two-sided, use_continuity=True,
 method='auto'). 'method' records which p-value computation 'auto' picked, by the rule of
 scipy/stats/_mannwhitneyu.py::_mwu_choose_method (exact iff min(n1, n2) <= 8 and no ties).
@@ -121,7 +121,7 @@ def main():
     add("ties_unequal_3_vs_200", [2, 2, 5], levels(rng, 200, after))
 
     out = {"scipy_version": scipy.__version__, "numpy_version": np.__version__,
-           "generator": "tests/services/trust_tracker/make_golden.py", "vectors": vectors,
+           "generator": "tests/analysis/make_golden.py", "vectors": vectors,
            "analysis": study_analysis(rng, before_k, before_f, after)}
     path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "mannwhitney_golden.json")
     with open(path, "w") as f:
