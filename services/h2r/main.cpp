@@ -8,6 +8,7 @@
 #include "model/train.h"
 #include "model_flag.h"
 #include "launch.h"
+#include "sheets.h"
 #include "study.h"
 #include "trust_stats.h"
 
@@ -161,6 +162,10 @@ int main(int argc, char** argv) {
   bool eval_json = false;
   eval_cmd->add_flag("--json", eval_json, "print one JSON line (the only output format)");
 
+  // h2r sheets
+  front::SheetsOptions sheets;
+  CLI::App* sheets_cmd = front::AddSheetsCommand(app, &sheets);
+
   // h2r info / recover / score / replay
   std::string info_file;
   bool info_json = false;
@@ -198,6 +203,7 @@ int main(int argc, char** argv) {
 
   if (auto code = bus::ParseCommandLine(app, argc, argv)) return *code;
   if (info_cmd->parsed()) return front::RunInfo(info_file, info_json);
+  if (sheets_cmd->parsed()) return front::RunSheets(sheets);
   if (recover_cmd->parsed()) return front::RunRecover(recover_in, recover_out);
   if (score_cmd->parsed()) {
     if (!compare_dirs.empty()) {

@@ -118,7 +118,7 @@ std::vector<EpisodeRequest> PlanStudy(const StudyOptions& o) {
 }
 
 bool PlanFromReminders(const StudyOptions& o, std::vector<EpisodeRequest>* plan,
-                       std::string* error) {
+                       std::string* error, std::map<std::string, nlohmann::json>* kept) {
   std::ifstream in(o.reminders_file);
   if (!in) {
     *error = o.reminders_file + ": cannot open";
@@ -168,6 +168,16 @@ bool PlanFromReminders(const StudyOptions& o, std::vector<EpisodeRequest>* plan,
     r.correction_deadline_s = o.correction_deadline_s;
     r.episode_id = study_id + "-line" + Pad(line_no, 4) + "-" + std::string(Name(*sc)) + "-" +
                    std::string(Name(*mi));
+    if (kept) {
+      nlohmann::json rest = nlohmann::json::object();
+      for (const auto& [key, value] : j.items()) {
+        if (key != "scenario" && key != "mistake" && key != "seed" && key != "text" &&
+            key != "participant") {
+          rest[key] = value;
+        }
+      }
+      if (!rest.empty()) (*kept)[r.episode_id] = std::move(rest);
+    }
     plan->push_back(std::move(r));
   }
   if (plan->empty()) {
@@ -198,6 +208,17 @@ std::string MetricCell(const nlohmann::json& v, bool percent = true) {
   if (percent) std::snprintf(buf, sizeof(buf), "%.2f %%", v.get<double>() * 100);
   else std::snprintf(buf, sizeof(buf), "%.3f", v.get<double>());
   return buf;
+}
+
+}  // namespace
+
+void AttachReminderFields(const std::map<std::string, nlohmann::json>& kept,
+                          nlohmann::json* report) {
+  for (auto& e : (*report)["episodes"]) {
+    if (!e.contains("episode_id") || !e["episode_id"].is_string()) continue;
+    auto it = kept.find(e["episode_id"].get<std::string>());
+    if (it != kept.end()) e["reminder_fields"] = it->second;
+  }
 }
 
 std::string ReportMarkdown(const nlohmann::json& report, const std::string& trust_md) {
@@ -253,18 +274,44 @@ std::string ReportMarkdown(const nlohmann::json& report, const std::string& trus
     md << "\n## Failures by reason\n\n| reason | episodes |\n|---|---|\n";
     for (const auto& [r, n] : reasons) md << "| " << r << " | " << n << " |\n";
   }
+  // A human-written set: how each writer's words did.
+  std::map<std::string, std::vector<const nlohmann::json*>> by_writer;
+  for (const auto& e : report["episodes"]) {
+    if (e.contains("reminder_fields") && e["reminder_fields"].contains("writer")) {
+      const auto& w = e["reminder_fields"]["writer"];
+      by_writer[w.is_string() ? w.get<std::string>() : w.dump()].push_back(&e);
+    }
+  }
+  if (!by_writer.empty()) {
+    md << "\n## By writer\n\n| writer | episodes | attention transfer | failure avoidance |\n"
+          "|---|---|---|---|\n";
+    for (const auto& [writer, es] : by_writer) {
+      size_t n = 0, avoided = 0, annotated = 0, transferred = 0;
+      for (const nlohmann::json* e : es) {
+        ++n;
+        avoided += (*e)["success"].get<bool>();
+        if ((*e)["attention_transferred"].is_boolean()) {
+          ++annotated;
+          transferred += (*e)["attention_transferred"].get<bool>();
+        }
+      }
+      md << "| " << writer << " | " << n << " | "
+         << MetricCell(annotated ? nlohmann::json(double(transferred) / annotated)
+                                 : nlohmann::json())
+         << " | " << MetricCell(nlohmann::json(double(avoided) / n)) << " |\n";
+    }
+  }
   for (const auto& note : report["notes"]) md << "\n> " << note.get<std::string>() << "\n";
   return md.str();
 }
 
-}  // namespace
-
 int RunStudy(const StudyOptions& o) {
   bus::ShutdownSignal shutdown;  // first: every thread after it inherits the blocked mask
   std::vector<EpisodeRequest> plan;
+  std::map<std::string, nlohmann::json> reminder_fields;  // by episode id
   std::string error;
   if (!o.reminders_file.empty()) {
-    if (!PlanFromReminders(o, &plan, &error)) {
+    if (!PlanFromReminders(o, &plan, &error, &reminder_fields)) {
       std::cerr << "h2r study: " << error << "\n";
       return bus::kExitUsage;
     }
@@ -539,6 +586,7 @@ int RunStudy(const StudyOptions& o) {
   for (const EpisodeRequest& r : plan) order.push_back(r.episode_id);
   const std::vector<EpisodeRecord> records = collector.Records(order);
   nlohmann::json report = Score(records);
+  AttachReminderFields(reminder_fields, &report);
   std::vector<trust::TrustRow> rows;
   for (const EpisodeRecord& r : records) {
     for (const TrustReport& t : r.trust) {

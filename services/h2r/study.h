@@ -1,8 +1,11 @@
 // `h2r study`: the trust-repair study end to end, over the bus.
 #pragma once
 
+#include <map>
 #include <string>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 #include "messages.h"
 
@@ -37,8 +40,21 @@ int CaseNumber(Scenario scenario, Mistake mistake);
 std::vector<EpisodeRequest> PlanStudy(const StudyOptions& options);
 // Episodes from a JSONL file of {"scenario", "mistake", "seed", "text"}; false with *error
 // naming the line when a line is bad.
+// Every other field of a line (a human-written set's "writer" and "sheet", ...) goes, when
+// `kept` is given, into (*kept)[episode_id]; RunStudy copies it into that episode of
+// report.json as "reminder_fields".
 bool PlanFromReminders(const StudyOptions& options, std::vector<EpisodeRequest>* plan,
-                       std::string* error);
+                       std::string* error,
+                       std::map<std::string, nlohmann::json>* kept = nullptr);
+
+// Copies `kept` (PlanFromReminders) into report.json's episodes, by episode id.
+void AttachReminderFields(const std::map<std::string, nlohmann::json>& kept,
+                          nlohmann::json* report);
+
+// report.md of a study's report.json (with `trust_md`, the trust analysis as Markdown): the
+// correction loop's figures, a table by scenario and mistake, and, when episodes carry a
+// "writer" in their reminder_fields, a table by writer.
+std::string ReportMarkdown(const nlohmann::json& report, const std::string& trust_md);
 
 // Runs the study; writes out_dir/report.json, report.md, trust.csv, trust_curves.png and
 // (through the recorder) out_dir/recordings/. Returns the exit code.
