@@ -88,6 +88,11 @@ std::string Readme(const SheetsOptions& o, const std::map<std::string, int>& per
         "your own words, as you would say it to a person. Say it however comes naturally; "
         "nothing is wrong as long as a person would understand it. Do not look at what other "
         "writers wrote, and do not read the project's reminder generator.\n\n"
+     << "What you may notice: a peach-coloured shape at the bottom edge of some kitchen "
+        "pictures is part of you (your own body), not an object; in the factory, the chipped "
+        "gear's missing teeth can be hard to make out, and the arm's shadow darkens the gears "
+        "under it. Write what you would say from what you can see; if you cannot tell which "
+        "gear is meant, say so in your words as you would to a person.\n\n"
      << "`index.html` shows every sheet (briefing, what went wrong, both pictures) on one page. "
         "Give each reminder as one line of JSON: "
         "`{\"sheet\": \"k-wr-003\", \"scenario\": ..., \"mistake\": ..., \"seed\": ..., "
@@ -111,7 +116,8 @@ std::string Readme(const SheetsOptions& o, const std::map<std::string, int>& per
      << " (seed_base + 8 x attempt + cell). Every study episode's seed and every dataset "
         "episode's seed is a hash taken modulo 1000000007, plus 1, so at most "
      << kLargestStudySeed
-     << " (services/h2r/study.cpp PlanStudy, services/h2r/dataset.cpp Simulate)";
+     << " (services/h2r/study.cpp PlanStudy, services/h2r/dataset.cpp Simulate; the layouts the "
+        "bag-of-words encoder is fitted on, services/language_encoder/encoder_core.cpp, too)";
   if (o.seed_base > kLargestStudySeed) {
     md << ": these seeds are disjoint from every study and every dataset, and no model is "
           "trained on these scenes.\n";

@@ -22,8 +22,9 @@
 namespace h2r::front {
 
 // Study and dataset episode seeds are all in [1, 1000000007] (a hash modulo 1000000007,
-// plus 1: services/h2r/study.cpp PlanStudy, services/h2r/dataset.cpp Simulate), so sheets
-// made from this base up use seeds no study and no dataset uses.
+// plus 1: services/h2r/study.cpp PlanStudy, services/h2r/dataset.cpp Simulate, and the
+// bag-of-words encoder's fitting layouts), so sheets made from this base up use seeds no
+// study and no dataset uses.
 inline constexpr uint64_t kSheetSeedBase = 3000000000ull;
 inline constexpr uint64_t kLargestStudySeed = 1000000007ull;
 
