@@ -65,7 +65,8 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 64));
   study_cmd->add_option("--reminders", study.reminders_file,
                         "JSONL of {scenario, mistake, seed, text}: run exactly these episodes "
-                        "with these words")
+                        "with these words (other fields, e.g. writer and sheet, are kept in "
+                        "report.json)")
       ->check(CLI::ExistingFile);
   study_cmd->add_option("--model", study.model, "model checkpoint for encoder and fusion, or "
                                                 "'none'");

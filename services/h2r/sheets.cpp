@@ -93,7 +93,7 @@ std::string Readme(const SheetsOptions& o, const std::map<std::string, int>& per
         "gear's missing teeth can be hard to make out, and the arm's shadow darkens the gears "
         "under it. Write what you would say from what you can see; if you cannot tell which "
         "gear is meant, say so in your words as you would to a person.\n\n"
-     << "`index.html` shows every sheet (briefing, what went wrong, both pictures) on one page. "
+     << "`index.html` shows every sheet (briefing, what went wrong, the three pictures) on one page. "
         "Give each reminder as one line of JSON: "
         "`{\"sheet\": \"k-wr-003\", \"scenario\": ..., \"mistake\": ..., \"seed\": ..., "
         "\"text\": \"your words\", \"writer\": \"your initials\"}` (scenario, mistake and seed "
@@ -367,7 +367,8 @@ int RunSheets(const SheetsOptions& o) {
         ++made;
         ++per_cell[cell_name];
         if (o.progress) {
-          std::fprintf(stderr, "\rh2r sheets: [%4zu/%zu] %s seed %llu, frames at %.2f, %.2f, %.2f s",
+          std::fprintf(stderr,
+                       "\rh2r sheets: [%4zu/%zu] %s seed %llu, frames at %.2f, %.2f, %.2f s",
                        sheets.size(), total, name.c_str(),
                        static_cast<unsigned long long>(seed), times[0].get<double>(),
                        times[1].get<double>(), times[2].get<double>());

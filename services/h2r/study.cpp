@@ -227,8 +227,13 @@ std::string ReportMarkdown(const nlohmann::json& report, const std::string& trus
   const auto& m = report["metrics"];
   md << "# H2R-AT trust-repair study\n\n";
   md << "Command: `" << st["command"].get<std::string>() << "`  \n";
-  md << "Episodes: " << m["episodes"] << " (" << st["participants"] << " participants, grid "
-     << st["grid"].get<std::string>() << ", seed " << st["seed"] << ", concurrency "
+  md << "Episodes: " << m["episodes"] << " (";
+  if (st.contains("reminders") && st["reminders"].is_string()) {
+    md << "one per line of " << st["reminders"].get<std::string>();
+  } else {
+    md << st["participants"] << " participants, grid " << st["grid"].get<std::string>();
+  }
+  md << ", seed " << st["seed"] << ", concurrency "
      << st["concurrency"] << "), wall time " << Duration(st["wall_time_s"].get<double>())
      << ", " << MetricCell(st["episodes_per_minute"], false) << " episodes per minute.\n\n";
   const auto& models = report["model_versions"];
@@ -599,9 +604,12 @@ int RunStudy(const StudyOptions& o) {
   const trust::TrustAnalysis analysis = trust::Analyze(rows);
   report["trust"] = trust::ToJson(analysis);
   std::ostringstream command;
-  command << "h2r study --participants " << o.participants << " --grid " << o.grid << " --seed "
-          << o.seed << " --concurrency " << o.concurrency;
-  if (!o.reminders_file.empty()) command << " --reminders " << o.reminders_file;
+  if (o.reminders_file.empty()) {
+    command << "h2r study --participants " << o.participants << " --grid " << o.grid;
+  } else {
+    command << "h2r study --reminders " << o.reminders_file;  // participants and grid unused
+  }
+  command << " --seed " << o.seed << " --concurrency " << o.concurrency;
   report["study"] = {
       {"command", command.str()},
       {"participants", o.participants},
@@ -623,6 +631,7 @@ int RunStudy(const StudyOptions& o) {
          {"to_s", g.open ? nlohmann::json() : nlohmann::json(std::chrono::duration<double>(g.to - t0).count())}});
   }
   report["study"]["service_gaps"] = gap_list;
+  if (!o.reminders_file.empty()) report["study"]["reminders"] = o.reminders_file;
   report["services"] = service_list;
   report["model_versions"] = model_versions;
   report["notes"] = notes;

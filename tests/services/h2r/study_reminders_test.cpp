@@ -69,13 +69,15 @@ TEST(StudyReminders, AHumanWrittenSetIsReadWithItsWritersAndSheets) {
   }
   report["study"] = {{"command", "h2r study --reminders x"}, {"participants", 3},
                      {"grid", "paper"}, {"seed", 1}, {"concurrency", 1},
-                     {"wall_time_s", 10.0}, {"episodes_per_minute", 18.0}};
+                     {"wall_time_s", 10.0}, {"episodes_per_minute", 18.0},
+                     {"reminders", "human-dev.jsonl"}};
   report["model_versions"] = nlohmann::json::array({"m"});
   report["services"] = nlohmann::json::array();
   report["notes"] = nlohmann::json::array();
   const std::string md = ReportMarkdown(report, "");
   EXPECT_NE(md.find("| kitchen/wrong_region | 2 | – | – | 50.00 % |"), std::string::npos) << md;
   EXPECT_NE(md.find("| factory/wrong_pose | 1 | – | – | 100.00 % |"), std::string::npos) << md;
+  EXPECT_NE(md.find("Episodes: 3 (one per line of human-dev.jsonl"), std::string::npos) << md;
   EXPECT_NE(md.find("## By writer"), std::string::npos) << md;
   EXPECT_NE(md.find("| ab | 1 | – | 100.00 % |"), std::string::npos) << md;
   EXPECT_NE(md.find("| cd | 2 | – | 50.00 % |"), std::string::npos) << md;
