@@ -28,6 +28,12 @@ std::unique_ptr<Model> Model::FromCheckpoint(Checkpoint checkpoint,
   SerializeCheckpoint(checkpoint, &m->checksum_);
   m->checkpoint_ = std::move(checkpoint);
   m->lexicon_ = std::move(lexicon);
+  if (m->lexicon_ != nullptr && m->lexicon_->vectors() != nullptr) {
+    VocabularyNeighbours::Options options;
+    options.known_end = KnownWordsEnd(m->checkpoint_.vocab, *m->lexicon_);
+    m->neighbours_ = std::make_unique<VocabularyNeighbours>(
+        m->lexicon_->vectors(), m->checkpoint_.vocab, options, m->lexicon_.get());
+  }
   return m;
 }
 
@@ -44,7 +50,7 @@ Encoding Model::Encode(std::string_view text) const {
   e.status = check.status;
   e.detail = check.detail;
   if (check.status != Status::kOk) return e;
-  MappedText mapped = MapToVocabulary(text, checkpoint_.vocab, lexicon_.get());
+  MappedText mapped = MapToVocabulary(text, checkpoint_.vocab, lexicon_.get(), neighbours_.get());
   e.tokens = std::move(mapped.tokens);
   e.ids = std::move(mapped.ids);
   e.unknown_words = std::move(mapped.unknown);

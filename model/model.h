@@ -16,6 +16,7 @@
 #include "interfaces/messages.h"
 #include "model/checkpoint.h"
 #include "model/tokenizer.h"
+#include "model/word_vectors.h"
 
 namespace h2r::model {
 
@@ -74,10 +75,12 @@ void TuneAllocator();
 
 class Model final {
  public:
-  // Loads a checkpoint and the system dictionaries; null with *error naming file/field.
+  // Loads a checkpoint and the system dictionaries (and word vectors, Lexicon::Paths); null with
+  // *error naming file/field.
   static std::unique_ptr<Model> Load(const std::string& path, std::string* error,
                                      const Lexicon::Paths& lexicon = {});
   // From an in-memory checkpoint (training, tests). `lexicon` may be null: no dictionaries.
+  // The lexicon's word vectors, if any, are indexed over the checkpoint's vocabulary here.
   static std::unique_ptr<Model> FromCheckpoint(Checkpoint checkpoint,
                                                std::unique_ptr<Lexicon> lexicon);
 
@@ -94,11 +97,14 @@ class Model final {
   const Vocabulary& vocabulary() const { return checkpoint_.vocab; }
   const Checkpoint& checkpoint() const { return checkpoint_; }
   const Lexicon* lexicon() const { return lexicon_.get(); }
+  // The vocabulary's word vectors, or null without vectors (pass to MapToVocabulary).
+  const VocabularyNeighbours* neighbours() const { return neighbours_.get(); }
 
  private:
   Model() = default;
   Checkpoint checkpoint_;
   std::unique_ptr<Lexicon> lexicon_;
+  std::unique_ptr<VocabularyNeighbours> neighbours_;  // over lexicon_'s vectors
   uint64_t checksum_ = 0;
 };
 

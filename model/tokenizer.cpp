@@ -1,5 +1,7 @@
 #include "model/tokenizer.h"
 
+#include "model/word_vectors.h"
+
 #include <fcntl.h>
 #include <unistd.h>
 
@@ -303,6 +305,18 @@ Lexicon::Lexicon(const Paths& paths) {
   }
   desc << "; wordnet: " << loaded << " of 4 parts of speech";
   if (loaded < 4) desc << " (missing under " << paths.wordnet_dir << ")";
+  // Word vectors (model/word_vectors.h), made at build time.
+  if (paths.word_vectors.empty()) {
+    desc << "; word vectors: none";
+  } else {
+    std::string error;
+    vectors_ = WordVectors::Load(paths.word_vectors, &error);
+    if (vectors_ != nullptr) {
+      desc << "; word vectors: " << vectors_->Size() << " words x " << vectors_->Dim();
+    } else {
+      desc << "; word vectors: " << error;
+    }
+  }
   describe_ = desc.str();
 }
 
@@ -553,48 +567,108 @@ int ClosestBySpelling(const std::string& word, const Vocabulary& vocab, int max_
   return best_d <= max_distance ? best : -1;
 }
 
-int FirstInVocabulary(const std::vector<std::string>& words, const Vocabulary& vocab) {
+// The first of `words` in the vocabulary below index `end`.
+int FirstInVocabulary(const std::vector<std::string>& words, const Vocabulary& vocab, int end) {
   for (const auto& w : words) {
-    if (const int id = vocab.Find(w); id >= 2) return id;
+    if (const int id = vocab.Find(w); id >= 2 && id < end) return id;
   }
   return -1;
 }
 }  // namespace
 
-MappedText MapToVocabulary(std::string_view text, const Vocabulary& vocab,
-                           const Lexicon* lexicon) {
+int KnownWordsEnd(const Vocabulary& vocab, const Lexicon& lexicon) {
+  if (!lexicon.HasDictionary() && !lexicon.HasWordNet()) return vocab.Size();
+  constexpr int kWindow = 20;
+  const auto english = [&](int id) {
+    return lexicon.IsEnglish(vocab.Words()[static_cast<size_t>(id)]);
+  };
+  // not_english over the window [i, i + kWindow), slid one word at a time.
+  int not_english = 0;
+  const int n = vocab.Size();
+  for (int j = 2; j < std::min(n, 2 + kWindow); ++j) not_english += english(j) ? 0 : 1;
+  for (int i = 2; i + kWindow <= n; ++i) {
+    if (2 * not_english >= kWindow) {
+      while (english(i)) ++i;  // the window's first typo starts the tail
+      return i;
+    }
+    not_english += (english(i + kWindow) ? 0 : 1) - (english(i) ? 0 : 1);
+  }
+  return n;
+}
+
+MappedText MapToVocabulary(std::string_view text, const Vocabulary& vocab, const Lexicon* lexicon,
+                           const VocabularyNeighbours* neighbours) {
   MappedText out;
   out.tokens = Tokenize(text);
+  const VectorOrder order =
+      neighbours != nullptr ? neighbours->options().order : VectorOrder::kLast;
+  // With vectors, replacements by meaning stay among the words the model knows as themselves.
+  const int known = neighbours != nullptr ? neighbours->KnownEnd() : vocab.Size();
   for (const std::string& tok : out.tokens) {
     int id = vocab.Find(tok);
     if (id >= 0) {
       out.ids.push_back(id);
       continue;
     }
+    Replacement how;
+    const auto found = [&](int candidate, const char* via, float similarity = 0.0f) {
+      if (id >= 0 || candidate < 0) return;
+      id = candidate;
+      how = {via, similarity};
+    };
+    const auto nearest = [&] {
+      if (neighbours == nullptr || id >= 0) return;
+      const VocabularyNeighbours::Match m = neighbours->Nearest(tok);
+      found(m.id, "vector", m.similarity);
+    };
     const bool ascii_word = std::all_of(tok.begin(), tok.end(), [](unsigned char c) {
       return c < 0x80;
     });
     const bool english = lexicon != nullptr && lexicon->IsEnglish(tok);
     const int max_d = tok.size() <= 4 ? 1 : 2;
     // 1. Base forms (plural, past tense, ...).
-    if (lexicon != nullptr) id = FirstInVocabulary(lexicon->BaseForms(tok), vocab);
+    if (lexicon != nullptr) found(FirstInVocabulary(lexicon->BaseForms(tok), vocab, known), "base form");
     // 2. Misspellings first for non-words; synonyms first for real English words.
-    if (id < 0 && !english && ascii_word) id = ClosestBySpelling(tok, vocab, max_d);
-    if (id < 0 && lexicon != nullptr) {
-      id = FirstInVocabulary(lexicon->Synonyms(tok), vocab);
-      if (id < 0) {
-        for (const auto& base : lexicon->BaseForms(tok)) {
-          if ((id = FirstInVocabulary(lexicon->Synonyms(base), vocab)) >= 0) break;
+    if (id < 0 && !english && ascii_word) found(ClosestBySpelling(tok, vocab, max_d), "spelling");
+    if (order == VectorOrder::kBeforeWordNet) nearest();
+    if (id < 0 && lexicon != nullptr && order == VectorOrder::kRankWordNet) {
+      // WordNet's candidates in the vocabulary, the most similar by the vectors first.
+      std::vector<std::string> words = lexicon->Synonyms(tok);
+      for (const auto& base : lexicon->BaseForms(tok)) {
+        for (auto& w : lexicon->Synonyms(base)) words.push_back(std::move(w));
+      }
+      for (auto& w : lexicon->Hypernyms(tok)) words.push_back(std::move(w));
+      int best = -1;
+      float best_s = VocabularyNeighbours::kNoVector;
+      for (const std::string& w : words) {
+        const int c = vocab.Find(w);
+        if (c < 2 || c >= known) continue;
+        const float sim = neighbours->Similarity(tok, c);
+        if (best < 0 || sim > best_s) {
+          best = c;
+          best_s = sim;
         }
+      }
+      found(best, "synonym", std::max(best_s, 0.0f));
+      nearest();
+    }
+    if (id < 0 && lexicon != nullptr) {
+      found(FirstInVocabulary(lexicon->Synonyms(tok), vocab, known), "synonym");
+      for (const auto& base : lexicon->BaseForms(tok)) {
+        found(FirstInVocabulary(lexicon->Synonyms(base), vocab, known), "synonym");
       }
     }
     if (id < 0 && english && ascii_word && tok.size() >= 4 && !lexicon->InWordNet(tok)) {
-      id = ClosestBySpelling(tok, vocab, 1);
+      found(ClosestBySpelling(tok, vocab, 1), "spelling");
     }
-    if (id < 0 && lexicon != nullptr) id = FirstInVocabulary(lexicon->Hypernyms(tok), vocab);
-    if (id < 0) id = Vocabulary::kUnk;
+    if (id < 0 && lexicon != nullptr) {
+      found(FirstInVocabulary(lexicon->Hypernyms(tok), vocab, known), "hypernym");
+    }
+    nearest();
+    found(Vocabulary::kUnk, "unknown");
     out.ids.push_back(id);
     out.unknown.push_back({tok, vocab.Words()[static_cast<size_t>(id)]});
+    out.how.push_back(how);
   }
   return out;
 }

@@ -1,9 +1,10 @@
 // Text side of the model: input checks, tokenisation, the vocabulary, and unknown-word handling
 // (morphology, WordNet synonyms and hypernyms, spelling correction against the vocabulary,
-// helped by Debian's hunspell word list).
+// helped by Debian's hunspell word list, and GloVe word vectors: model/word_vectors.h).
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <string_view>
 #include <unordered_map>
@@ -25,6 +26,13 @@ std::vector<std::string> Tokenize(std::string_view text);
 // Byte offset of the first invalid UTF-8 sequence (overlong forms, surrogates and code points
 // above U+10FFFF are invalid), or -1 when `text` is valid.
 int64_t FirstInvalidUtf8(std::string_view text);
+
+class WordVectors;
+class VocabularyNeighbours;
+
+// Where the build put the word vector file: $H2R_WORD_VECTORS when set ("" or "none": no
+// vectors), else the path CMake compiled in (build/share/h2r/...).
+std::string DefaultWordVectorsPath();
 
 // Word-to-index table built from training text. Index 0 is "<pad>", 1 is "<unk>".
 class Vocabulary final {
@@ -56,6 +64,7 @@ class Lexicon final {
   struct Paths {
     std::string hunspell_dic = "/usr/share/hunspell/en_US.dic";
     std::string wordnet_dir = "/usr/share/wordnet";  // Debian package wordnet-base
+    std::string word_vectors = DefaultWordVectorsPath();  // "" for none
   };
   // An empty lexicon: nothing is known.
   Lexicon();
@@ -82,7 +91,10 @@ class Lexicon final {
   bool InWordNet(std::string_view word) const;
   bool HasDictionary() const { return !dictionary_.empty(); }
   bool HasWordNet() const;
-  // "hunspell: 49k words; wordnet: 4 parts of speech" or what is missing.
+  // The word vectors, or null when none were loaded (no path, or a file that would not load:
+  // Describe() says why).
+  const WordVectors* vectors() const { return vectors_.get(); }
+  // "hunspell: 49k words; wordnet: 4 parts of speech; word vectors: ..." or what is missing.
   std::string Describe() const;
 
  private:
@@ -93,14 +105,32 @@ class Lexicon final {
   std::unordered_set<std::string> dictionary_;
   std::vector<Part> parts_;  // noun, verb, adj, adv (those that loaded)
   std::unordered_map<std::string, std::vector<std::string>> exceptions_;  // inflected -> bases
+  std::unique_ptr<WordVectors> vectors_;
   std::string describe_;
 };
+
+// How an out-of-vocabulary token was replaced.
+struct Replacement {
+  // "base form", "spelling", "synonym", "hypernym", "vector" or "unknown"
+  std::string via;
+  float similarity = 0.0f;  // the vectors' cosine, for "vector" (and ranked WordNet candidates)
+};
+
+// Where the vocabulary's typo tail begins. A vocabulary is sorted by training count, and the
+// generator's typos ("thhe", "cupp", and real words such as "hot" for "not" or "bear" for
+// "gear") are rarer than every word it spells right: the tail starts at the first word of the
+// first 20-word window in which at least half the words are neither in hunspell nor WordNet.
+// Words before it are known in their own sense (the default model: 186 of 2909); a replacement
+// chosen by meaning (base form, synonym, hypernym, vector) should be one of them. Without a
+// dictionary, vocab.Size().
+int KnownWordsEnd(const Vocabulary& vocab, const Lexicon& lexicon);
 
 // Result of mapping tokens onto the vocabulary.
 struct MappedText {
   std::vector<std::string> tokens;   // after Tokenize
   std::vector<int> ids;              // one vocabulary index per token
   std::vector<TokenMapping> unknown; // each out-of-vocabulary token and what it became
+  std::vector<Replacement> how;      // parallel to `unknown`
 };
 
 // Maps every token to a vocabulary index. An unknown token is replaced, in this order, by a
@@ -110,8 +140,13 @@ struct MappedText {
 // are spelling-corrected only at distance 1, with 4+ letters, and only when WordNet lacks
 // them, so "stop" never becomes "top" nor "and" "hand". Ties go to the
 // more frequent (lower index) vocabulary word.
-// `lexicon` may be null (edit distance only).
-MappedText MapToVocabulary(std::string_view text, const Vocabulary& vocab, const Lexicon* lexicon);
+// With `neighbours` (word vectors over this vocabulary) a word with a vector is also replaced by
+// its nearest vocabulary word when the cosine reaches the threshold, at the point of the chain
+// that neighbours->options().order names (VectorOrder: by default only where everything above
+// failed, so every word the chain mapped before maps the same). A vocabulary word is always
+// itself. `lexicon` and `neighbours` may be null (edit distance only).
+MappedText MapToVocabulary(std::string_view text, const Vocabulary& vocab, const Lexicon* lexicon,
+                           const VocabularyNeighbours* neighbours = nullptr);
 
 // Optimal-string-alignment (Damerau-Levenshtein) distance, or max_distance + 1 once it is
 // certain to exceed max_distance.

@@ -181,7 +181,8 @@ model::Encoding BowEncoder::Encode(std::string_view text) const {
   e.status = check.status;
   e.detail = check.detail;
   if (check.status != Status::kOk) return e;
-  model::MappedText mapped = model::MapToVocabulary(text, model_.vocabulary(), model_.lexicon());
+  model::MappedText mapped = model::MapToVocabulary(text, model_.vocabulary(), model_.lexicon(),
+                                                      model_.neighbours());
   e.tokens = std::move(mapped.tokens);
   e.ids = std::move(mapped.ids);
   e.unknown_words = std::move(mapped.unknown);
