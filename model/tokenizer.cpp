@@ -602,8 +602,10 @@ MappedText MapToVocabulary(std::string_view text, const Vocabulary& vocab, const
   out.tokens = Tokenize(text);
   const VectorOrder order =
       neighbours != nullptr ? neighbours->options().order : VectorOrder::kLast;
-  // With vectors, replacements by meaning stay among the words the model knows as themselves.
-  const int known = neighbours != nullptr ? neighbours->KnownEnd() : vocab.Size();
+  // Where WordNet's replacements may come from (VocabularyNeighbours::Options::restrict_wordnet).
+  const int known = neighbours != nullptr && neighbours->options().restrict_wordnet
+                        ? neighbours->KnownEnd()
+                        : vocab.Size();
   for (const std::string& tok : out.tokens) {
     int id = vocab.Find(tok);
     if (id >= 0) {
@@ -627,7 +629,9 @@ MappedText MapToVocabulary(std::string_view text, const Vocabulary& vocab, const
     const bool english = lexicon != nullptr && lexicon->IsEnglish(tok);
     const int max_d = tok.size() <= 4 ? 1 : 2;
     // 1. Base forms (plural, past tense, ...).
-    if (lexicon != nullptr) found(FirstInVocabulary(lexicon->BaseForms(tok), vocab, known), "base form");
+    if (lexicon != nullptr) {
+      found(FirstInVocabulary(lexicon->BaseForms(tok), vocab, known), "base form");
+    }
     // 2. Misspellings first for non-words; synonyms first for real English words.
     if (id < 0 && !english && ascii_word) found(ClosestBySpelling(tok, vocab, max_d), "spelling");
     if (order == VectorOrder::kBeforeWordNet) nearest();
@@ -642,7 +646,7 @@ MappedText MapToVocabulary(std::string_view text, const Vocabulary& vocab, const
       float best_s = VocabularyNeighbours::kNoVector;
       for (const std::string& w : words) {
         const int c = vocab.Find(w);
-        if (c < 2 || c >= known) continue;
+        if (c < 2 || c >= neighbours->KnownEnd()) continue;
         const float sim = neighbours->Similarity(tok, c);
         if (best < 0 || sim > best_s) {
           best = c;

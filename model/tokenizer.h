@@ -120,7 +120,7 @@ struct Replacement {
 // generator's typos ("thhe", "cupp", and real words such as "hot" for "not" or "bear" for
 // "gear") are rarer than every word it spells right: the tail starts at the first word of the
 // first 20-word window in which at least half the words are neither in hunspell nor WordNet.
-// Words before it are known in their own sense (the default model: 186 of 2909); a replacement
+// Words before it are known in their own sense (the default model: 185 of 2909); a replacement
 // chosen by meaning (base form, synonym, hypernym, vector) should be one of them. Without a
 // dictionary, vocab.Size().
 int KnownWordsEnd(const Vocabulary& vocab, const Lexicon& lexicon);
@@ -143,8 +143,9 @@ struct MappedText {
 // With `neighbours` (word vectors over this vocabulary) a word with a vector is also replaced by
 // its nearest vocabulary word when the cosine reaches the threshold, at the point of the chain
 // that neighbours->options().order names (VectorOrder: by default only where everything above
-// failed, so every word the chain mapped before maps the same). A vocabulary word is always
-// itself. `lexicon` and `neighbours` may be null (edit distance only).
+// failed, so every word the chain mapped before maps the same; options().restrict_wordnet also
+// keeps the chain's replacements by meaning off the vocabulary's typo tail). A vocabulary word
+// is always itself. `lexicon` and `neighbours` may be null (edit distance only).
 MappedText MapToVocabulary(std::string_view text, const Vocabulary& vocab, const Lexicon* lexicon,
                            const VocabularyNeighbours* neighbours = nullptr);
 

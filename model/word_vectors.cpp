@@ -5,10 +5,9 @@
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <unordered_map>
-
-#include <nlohmann/json.hpp>
 
 #include "model/checkpoint.h"  // Fnv1a64
 
@@ -224,8 +223,7 @@ bool ReadWinkJson(const std::string& path, int max_words, WordTable* out, std::s
 bool WriteWordVectors(const std::string& path, const WordTable& table, std::string* error) {
   const size_t n = table.words.size();
   const int dim = table.dim;
-  if (dim < 1 || table.values.size() != n * static_cast<size_t>(dim) || n == 0 ||
-      n > 0x7fffffffu) {
+  if (dim < 1 || table.values.size() != n * static_cast<size_t>(dim) || n == 0 || n > 0x7fffffffu) {
     *error = "word table: " + std::to_string(n) + " words, dim " + std::to_string(dim) + ", " +
              std::to_string(table.values.size()) + " values";
     return false;
@@ -372,10 +370,9 @@ std::string_view WordVectors::Word(int row) const {
 }
 
 int WordVectors::Find(std::string_view word) const {
-  const auto it = std::lower_bound(sorted_.begin(), sorted_.end(), word,
-                                   [&](uint32_t row, std::string_view key) {
-                                     return Word(static_cast<int>(row)) < key;
-                                   });
+  const auto it = std::lower_bound(
+      sorted_.begin(), sorted_.end(), word,
+      [&](uint32_t row, std::string_view key) { return Word(static_cast<int>(row)) < key; });
   if (it == sorted_.end() || Word(static_cast<int>(*it)) != word) return -1;
   return static_cast<int>(*it);
 }
@@ -445,6 +442,9 @@ VocabularyNeighbours::VocabularyNeighbours(const WordVectors* vectors, const Voc
     }
   }
 }
+
+VocabularyNeighbours::VocabularyNeighbours(const WordVectors* vectors, const Vocabulary& vocab)
+    : VocabularyNeighbours(vectors, vocab, Options{}, nullptr) {}
 
 bool VocabularyNeighbours::Unit(std::string_view word, std::vector<float>* u) const {
   if (vectors_ == nullptr || ids_.empty()) return false;

@@ -18,8 +18,8 @@
 //   values       N*D i8   symmetric int8: scales[i] = max |v| / 127
 //   checksum     u64      FNV-1a 64 over every byte before it
 // int8 with one scale per row: a cosine needs only the int8 values (the scale cancels), the
-// rounding moves a cosine by about 0.003 (tests/model/word_vectors_test), and 100,000 words
-// take 10.5 MB instead of 40 MB as f32 or 20 MB as f16.
+// rounding moves a cosine by 0.0007 on average and 0.0043 at most (20,000 random pairs; `convert`
+// prints it), and 100,000 words take 11.9 MB instead of 41 MB as f32 or 21 MB as f16.
 #pragma once
 
 #include <cstdint>
@@ -103,8 +103,13 @@ class VocabularyNeighbours final {
     float min_margin = 0.05f;
     VectorOrder order = VectorOrder::kLast;
     // Only vocabulary indices below this are candidates (KnownWordsEnd: the typo tail's words
-    // mean something else to the model); also bounds MapToVocabulary's replacements by meaning.
+    // mean something else to the model).
     int known_end = std::numeric_limits<int>::max();
+    // Also keep MapToVocabulary's base forms, WordNet synonyms and hypernyms below known_end
+    // ("snatch" -> "grab", not the tail's "bit"). Off by default: it changes what the
+    // generator's held-out words map to, and moved 2 of 1200 held-out samples the wrong way
+    // (docs/word-vectors.md).
+    bool restrict_wordnet = false;
   };
   struct Match {
     int id = -1;              // vocabulary index, -1 when none
@@ -114,6 +119,8 @@ class VocabularyNeighbours final {
   // `lexicon` (may be null) tells which candidates are synonyms of each other (min_margin).
   VocabularyNeighbours(const WordVectors* vectors, const Vocabulary& vocab, Options options,
                        const Lexicon* lexicon = nullptr);
+  // Default options, no lexicon.
+  VocabularyNeighbours(const WordVectors* vectors, const Vocabulary& vocab);
 
   // The vocabulary word nearest to `word` at or above min_similarity and min_margin ahead of
   // the nearest candidate that is not its synonym (ties to the lower index); -1 when `word` has
@@ -139,9 +146,9 @@ class VocabularyNeighbours final {
   const WordVectors* vectors_ = nullptr;
   Options options_;
   int known_end_ = 0;
-  std::vector<int> ids_;           // covered vocabulary indices
-  std::vector<int> row_of_id_;     // vocabulary index -> position in ids_, or -1
-  std::vector<float> unit_;        // (Covered(), D) unit vectors
+  std::vector<int> ids_;                    // covered vocabulary indices
+  std::vector<int> row_of_id_;              // vocabulary index -> position in ids_, or -1
+  std::vector<float> unit_;                 // (Covered(), D) unit vectors
   std::vector<std::vector<int>> synonyms_;  // per covered word: positions in ids_ of synonyms
 };
 

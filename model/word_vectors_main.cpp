@@ -8,9 +8,11 @@
 // replacements a person would accept (docs/word-vectors.md).
 #include <CLI/CLI.hpp>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <random>
 #include <sstream>
 
 #include "model/checkpoint.h"
@@ -91,6 +93,9 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.0, 2.0));
   map->add_option("--probe", probe_path, "TSV: WORD ACCEPTED[,ACCEPTED...] (- : stays unknown)");
   map->add_option("--best", best, "nearest vocabulary words to print")->check(CLI::Range(0, 50));
+  bool restrict_wordnet = false;
+  map->add_flag("--restrict-wordnet", restrict_wordnet,
+                "WordNet's replacements too stay off the vocabulary's typo tail");
   bool all_words = false;
   map->add_flag("--all-words", all_words,
                 "candidates from the whole vocabulary, its typo tail too (KnownWordsEnd)");
@@ -115,10 +120,36 @@ int main(int argc, char** argv) {
       std::cerr << "h2r-word-vectors convert: " << error << "\n";
       return 1;
     }
-    const double s =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     std::cerr << "h2r-word-vectors: wrote " << table.words.size() << " words x " << table.dim
               << " to " << out_path << " in " << Fixed(s, 1) << " s\n";
+    // What int8 costs: cosines of seeded random pairs, float against the file's.
+    const auto written = WordVectors::Load(out_path, &error);
+    if (written == nullptr) {
+      std::cerr << "h2r-word-vectors convert: reading back: " << error << "\n";
+      return 1;
+    }
+    std::mt19937_64 rng(1);
+    std::uniform_int_distribution<int> pick(0, written->Size() - 1);
+    double sum = 0.0, worst = 0.0;
+    constexpr int kPairs = 20000;
+    for (int k = 0; k < kPairs; ++k) {
+      const int a = pick(rng), b = pick(rng);
+      const float* x = &table.values[static_cast<size_t>(a) * table.dim];
+      const float* y = &table.values[static_cast<size_t>(b) * table.dim];
+      double xy = 0, xx = 0, yy = 0;
+      for (int d = 0; d < table.dim; ++d) {
+        xy += double(x[d]) * y[d];
+        xx += double(x[d]) * x[d];
+        yy += double(y[d]) * y[d];
+      }
+      const double exact = xx > 0 && yy > 0 ? xy / std::sqrt(xx * yy) : 0.0;
+      const double err = std::abs(exact - written->Cosine(a, b));
+      sum += err;
+      worst = std::max(worst, err);
+    }
+    std::cerr << "h2r-word-vectors: int8 cosine error over " << kPairs << " random pairs: mean "
+              << Fixed(sum / kPairs, 4) << ", max " << Fixed(worst, 4) << "\n";
     return 0;
   }
   if (vectors_path.empty()) {
@@ -162,6 +193,7 @@ int main(int argc, char** argv) {
                                                    : VectorOrder::kRankWordNet;
   if (!all_words) options.known_end = KnownWordsEnd(ck.vocab, lexicon);
   options.min_margin = margin;
+  options.restrict_wordnet = restrict_wordnet;
   const VocabularyNeighbours nb(vectors.get(), ck.vocab, options, &lexicon);
   std::cerr << "vocabulary: " << ck.vocab.Size() << " words, " << nb.KnownEnd()
             << " before its typo tail, " << nb.Covered() << " of them with a vector; "
@@ -187,8 +219,8 @@ int main(int argc, char** argv) {
     const MappedText before = MapToVocabulary(p.word, ck.vocab, &lexicon, nullptr);
     const auto t0 = std::chrono::steady_clock::now();
     const MappedText after = MapToVocabulary(p.word, ck.vocab, &lexicon, &nb);
-    query_us += std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0)
-                    .count();
+    query_us +=
+        std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
     ++queries;
     const auto text = [&](const MappedText& m) {
       std::string s;
@@ -229,11 +261,11 @@ int main(int argc, char** argv) {
     const int n = right[0] + wrong[0] + unknown[0];
     std::cout << "probe " << probe_path << ": " << n << " words; order " << order_name
               << ", threshold " << Fixed(threshold, 2) << ", margin " << Fixed(margin, 2)
-              << "\n"
-              << "  without vectors: right " << right[0] << ", wrong " << wrong[0]
-              << ", unknown " << unknown[0] << "\n"
-              << "  with vectors:    right " << right[1] << ", wrong " << wrong[1]
-              << ", unknown " << unknown[1] << "\n";
+              << (restrict_wordnet ? ", WordNet kept off the typo tail" : "") << "\n"
+              << "  without vectors: right " << right[0] << ", wrong " << wrong[0] << ", unknown "
+              << unknown[0] << "\n"
+              << "  with vectors:    right " << right[1] << ", wrong " << wrong[1] << ", unknown "
+              << unknown[1] << "\n";
   }
   if (queries > 0) {
     std::cerr << "mean MapToVocabulary time with vectors: " << Fixed(query_us / queries, 1)

@@ -1,5 +1,5 @@
 // h2r-bench-model: latency of the inference path, printed as one JSON line.
-//   h2r-bench-model [--model FILE] [--iterations N] [--width W --height H]
+//   h2r-bench-model [--model FILE] [--iterations N] [--width W --height H] [--text T ...]
 // Without --model, a model with the default architecture and random weights is used (latency
 // does not depend on the weights). Frames are camera-sized (default 640x480) and include the
 // resize to the network input.
@@ -41,6 +41,8 @@ int main(int argc, char** argv) {
   app.add_option("--iterations", iterations, "timed calls per measurement");
   app.add_option("--width", width, "frame width");
   app.add_option("--height", height, "frame height");
+  std::vector<std::string> custom_texts;
+  app.add_option("--text", custom_texts, "reminder to encode (repeat; default: three fixed ones)");
   CLI11_PARSE(app, argc, argv);
   TuneAllocator();
   std::unique_ptr<Model> model;
@@ -62,12 +64,14 @@ int main(int argc, char** argv) {
   std::vector<uint8_t> frame(static_cast<size_t>(width) * height * 3);
   std::mt19937_64 rng(1);
   for (auto& b : frame) b = static_cast<uint8_t>(rng());
-  const std::string texts[] = {"no, the blue cup on the left", "you're holding it wrong, grab it "
-                               "from the top", "put it behind the plaet"};
+  std::vector<std::string> texts = {"no, the blue cup on the left",
+                                    "you're holding it wrong, grab it from the top",
+                                    "put it behind the plaet"};
+  if (!custom_texts.empty()) texts = custom_texts;
   std::vector<double> enc, feat, fuse, alert, alert_cpu, feat_cpu;
   const RegionFeatures f = model->Features(frame.data(), width, height);
   for (int i = 0; i < iterations; ++i) {
-    const std::string& t = texts[i % 3];
+    const std::string& t = texts[static_cast<size_t>(i) % texts.size()];
     const double c0 = ThreadCpuMs();
     auto t0 = Clock::now();
     const Encoding e = model->Encode(t);

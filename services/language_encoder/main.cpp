@@ -46,6 +46,11 @@ int main(int argc, char** argv) {
     std::cerr << "h2r-language-encoder: " << error << "\n";
     return bus::kExitUsage;
   }
+  if (model != nullptr && model->lexicon() != nullptr) {
+    // What unknown words can be mapped with (docs/word-vectors.md): said once, so that a
+    // missing dictionary or vector file is not silent.
+    std::cerr << "h2r-language-encoder: " << model->lexicon()->Describe() << "\n";
+  }
   std::unique_ptr<encoder::BowEncoder> bow;
   std::string version = "h2r-language-encoder@" + bus::SoftwareVersion();
   if (kind == "bow") {
