@@ -583,17 +583,18 @@ int KnownWordsEnd(const Vocabulary& vocab, const Lexicon& lexicon) {
     return lexicon.IsEnglish(vocab.Words()[static_cast<size_t>(id)]);
   };
   // not_english over the window [i, i + kWindow), slid one word at a time.
-  int not_english = 0;
   const int n = vocab.Size();
-  for (int j = 2; j < std::min(n, 2 + kWindow); ++j) not_english += english(j) ? 0 : 1;
-  for (int i = 2; i + kWindow <= n; ++i) {
+  if (n - 2 < kWindow) return n;
+  int not_english = 0;
+  for (int j = 2; j < 2 + kWindow; ++j) not_english += english(j) ? 0 : 1;
+  for (int i = 2;; ++i) {
     if (2 * not_english >= kWindow) {
       while (english(i)) ++i;  // the window's first typo starts the tail
       return i;
     }
+    if (i + kWindow >= n) return n;
     not_english += (english(i + kWindow) ? 0 : 1) - (english(i) ? 0 : 1);
   }
-  return n;
 }
 
 MappedText MapToVocabulary(std::string_view text, const Vocabulary& vocab, const Lexicon* lexicon,

@@ -142,5 +142,27 @@ TEST(MapToVocabulary, RealWordsAreNotBentIntoVocabularyWords) {
   EXPECT_NE(m.ids[2], v.Find("top"));   // a WordNet word is never spelling-corrected
 }
 
+TEST(KnownWordsEnd, FindsWhereTheTypoTailStarts) {
+  if (!HaveSystemDictionaries()) GTEST_SKIP() << "hunspell en_US or wordnet-base not installed";
+  const Lexicon lex{Lexicon::Paths{}};
+  std::vector<std::string> words = {"<pad>", "<unk>"};
+  for (const char* w : {"the", "cup", "gear", "left", "right", "grab", "push", "blue", "red",
+                        "green", "plate", "bin", "stop", "wait", "handle", "top", "side",
+                        "small", "large", "dark", "silver", "broken"}) {
+    words.push_back(w);
+  }
+  // Shorter than a window, or all English: no tail.
+  EXPECT_EQ(KnownWordsEnd(Vocabulary::FromWords({"<pad>", "<unk>", "cup", "thhe"}), lex), 4);
+  EXPECT_EQ(KnownWordsEnd(Vocabulary::FromWords(words), lex), static_cast<int>(words.size()));
+  // Then the typos: the tail starts at the first of them.
+  const int typos_at = static_cast<int>(words.size());
+  for (const char* w : {"thhe", "cupp", "gaer", "lfet", "rgiht", "grabb", "pussh", "bleu", "rde",
+                        "gren", "plaet", "binn", "stpo", "wiat", "hnadle", "tpo", "sdie"}) {
+    words.push_back(w);
+  }
+  EXPECT_EQ(KnownWordsEnd(Vocabulary::FromWords(words), lex), typos_at);
+  EXPECT_EQ(KnownWordsEnd(Vocabulary::FromWords(words), Lexicon{}), static_cast<int>(words.size()));
+}
+
 }  // namespace
 }  // namespace h2r::model
