@@ -14,6 +14,7 @@ packages=(
   wordnet-base hunspell-en-us
   python3-scipy
   iproute2 procps
+  libboost-dev chromium-headless-shell
 )
 
 missing=()

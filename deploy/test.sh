@@ -7,5 +7,10 @@ root="$(cd "$(dirname "$0")/.." && pwd)"
 if [ -f "$root/tests/recorder/js/package.json" ]; then
   (cd "$root/tests/recorder/js" && npm ci --no-audit --no-fund --loglevel=error)
 fi
+# The console's browser test drives Debian's Chromium with puppeteer-core (never a download).
+if [ -f "$root/tests/services/console/js/package.json" ]; then
+  (cd "$root/tests/services/console/js" &&
+     PUPPETEER_SKIP_DOWNLOAD=1 npm ci --no-audit --no-fund --loglevel=error)
+fi
 cd "$root/build"
 ctest --output-on-failure -j "${H2R_TEST_JOBS:-2}" --timeout 900

@@ -2,7 +2,7 @@
 foreach(dir interfaces sim sim/render model recorder
             participant services/simulator services/renderer services/language_encoder
             services/attention_fusion services/corrector services/trust_tracker services/recorder
-            services/h2r integration deploy)
+            services/h2r services/console integration deploy)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

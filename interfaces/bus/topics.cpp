@@ -132,6 +132,8 @@ void FromC(const Seq& in, std::vector<T>& out) {
   F(label_names)
 #define REMINDER(F) \
   F(episode_id) F(sim_time_ns) F(published_wall_ns) F(participant) F(text) F(language)
+#define INTERRUPTION(F) \
+  F(episode_id) F(sim_time_ns) F(published_wall_ns) F(participant) F(frame_world_seq) F(cause)
 #define HUMAN_ANNOTATION(F)                                                                  \
   F(episode_id) F(sim_time_ns) F(participant) F(mistake) F(grid_cols) F(grid_rows)          \
   F(focus_cells) F(focus_object) F(expected) F(reaction_time_s)
@@ -187,6 +189,7 @@ H2R_DEFINE_CONVERT(ReminderEncoding, h2r_ReminderEncoding, REMINDER_ENCODING)
 H2R_DEFINE_CONVERT(AttentionMap, h2r_AttentionMap, ATTENTION_MAP)
 H2R_DEFINE_CONVERT(CorrectionCommand, h2r_CorrectionCommand, CORRECTION_COMMAND)
 H2R_DEFINE_CONVERT(ServiceHeartbeat, h2r_ServiceHeartbeat, SERVICE_HEARTBEAT)
+H2R_DEFINE_CONVERT(Interruption, h2r_Interruption, INTERRUPTION)
 
 // --- the table ---------------------------------------------------------------------------
 
@@ -227,6 +230,7 @@ H2R_TOPIC(ReminderEncoding, Qos::kControl)
 H2R_TOPIC(AttentionMap, Qos::kControl)
 H2R_TOPIC(CorrectionCommand, Qos::kControl)
 H2R_TOPIC(ServiceHeartbeat, Qos::kLiveness)
+H2R_TOPIC(Interruption, Qos::kControl)
 
 const std::vector<const TopicInfo*>& AllTopics() {
   static const std::vector<const TopicInfo*> all = {
@@ -234,7 +238,7 @@ const std::vector<const TopicInfo*>& AllTopics() {
       &Topic<WorldState>(),       &Topic<CameraImage>(),       &Topic<SegmentationImage>(),
       &Topic<Reminder>(),         &Topic<HumanAnnotation>(),   &Topic<TrustReport>(),
       &Topic<TrustEstimate>(),    &Topic<ReminderEncoding>(),  &Topic<AttentionMap>(),
-      &Topic<CorrectionCommand>(), &Topic<ServiceHeartbeat>()};
+      &Topic<CorrectionCommand>(), &Topic<ServiceHeartbeat>(), &Topic<Interruption>()};
   return all;
 }
 

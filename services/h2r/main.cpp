@@ -77,6 +77,16 @@ int main(int argc, char** argv) {
                         "wall seconds a cleanly stopped service may take to be replaced "
                         "(live swap) before the study stops")
       ->check(CLI::Range(0.0, 3600.0));
+  study_cmd->add_flag("--console", study.console,
+                      "real people: h2r-console serves a page in the browser in place of the "
+                      "simulated instructor; each participant starts their own episodes "
+                      "(docs/console.md)");
+  study_cmd->add_option("--listen", study.listen,
+                        "with --console: ADDR:PORT the console serves on (default "
+                        "127.0.0.1:8080; beyond 127.0.0.1 it asks for an access code)");
+  study_cmd->add_option("--access-code", study.access_code,
+                        "with --console: the participants' access code (default: random "
+                        "beyond 127.0.0.1)");
 
   // h2r launch
   front::LaunchOptions launch;
@@ -231,7 +241,18 @@ int main(int argc, char** argv) {
   if (study_cmd->parsed()) {
     study.domain = domain;
     study.launch = !no_launch;
-    if (study.participants == 0) study.participants = kDefaultParticipants;
+    if (!study.console && (study_cmd->count("--listen") || study_cmd->count("--access-code"))) {
+      std::cerr << "h2r study: --listen and --access-code need --console\n";
+      return bus::kExitUsage;
+    }
+    if (study.console && !study.reminders_file.empty()) {
+      std::cerr << "h2r study: --console and --reminders exclude each other (people write "
+                   "their own words)\n";
+      return bus::kExitUsage;
+    }
+    // People take their time: one participant by default, and an episode may last minutes.
+    if (study.participants == 0) study.participants = study.console ? 1 : kDefaultParticipants;
+    if (study.console && !study_cmd->count("--episode-timeout")) study.episode_timeout_s = 900;
     study.services = SplitList(study_services);
     return front::RunStudy(study);
   }

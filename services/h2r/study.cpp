@@ -19,6 +19,7 @@
 #include "bus/cli.h"
 #include "bus/cyclone_bus.h"
 #include "bus/service_host.h"
+#include "console_study.h"
 #include "score.h"
 #include "supervisor.h"
 #include "trust_stats.h"
@@ -284,7 +285,15 @@ int RunStudy(const StudyOptions& o) {
 
   // The services, as supervised children.
   Supervisor supervisor;
-  const std::vector<std::string> services = o.services.empty() ? AllServices() : o.services;
+  std::vector<std::string> services = o.services.empty() ? AllServices() : o.services;
+  ConsoleStudy console;
+  if (o.console) {
+    services = ConsoleServices(services);
+    if (!PrepareConsoleStudy(o, plan, &console, &error)) {
+      std::cerr << "h2r study: " << error << "\n";
+      return bus::kExitFailure;
+    }
+  }
   if (o.launch) {
     const std::string bin = BinDir();
     for (const std::string& name : services) {
@@ -296,6 +305,9 @@ int RunStudy(const StudyOptions& o) {
       }
       if (!o.model.empty() && (name == "h2r-language-encoder" || name == "h2r-attention-fusion")) {
         spec.argv.insert(spec.argv.end(), {"--model", o.model});
+      }
+      if (o.console) {
+        for (std::string& a : ConsoleServiceArgs(name, o, console)) spec.argv.push_back(a);
       }
       spec.log_path = (fs::path(o.out_dir) / "logs" / (name + ".log")).string();
       if (!supervisor.Start(spec, &error)) {
@@ -328,6 +340,11 @@ int RunStudy(const StudyOptions& o) {
   bus->Subscribe<AttentionMap>([&](const AttentionMap& m) { collector.Add(m); });
   bus->Subscribe<CorrectionCommand>([&](const CorrectionCommand& m) { collector.Add(m); });
   bus->Subscribe<TrustReport>([&](const TrustReport& m) { collector.Add(m); });
+  // A console study: the participants start the episodes (h2r-console requests them).
+  std::vector<EpisodeRequest> console_started;
+  if (o.console) {
+    bus->Subscribe<EpisodeRequest>([&](const EpisodeRequest& r) { console_started.push_back(r); });
+  }
   bus->Advertise<EpisodeRequest>();
 
   // Which required services are missing, or dead (with why). A service whose every instance
@@ -429,6 +446,15 @@ int RunStudy(const StudyOptions& o) {
   }
   // A moment for the services to discover each other, not only us.
   for (int i = 0; i < 25; ++i) bus->Spin(std::chrono::milliseconds(20));
+  if (o.console && !AnnounceConsole(console, 10.0, std::cerr)) {
+    std::cerr << "h2r study: h2r-console did not say where it listens; see " << o.out_dir
+              << "/logs/h2r-console.log\n";
+    supervisor.StopAll();
+    return bus::kExitFailure;
+  }
+  // Episodes in the order they ran (a console study renames them after the entered ids).
+  std::vector<std::string> ran;
+  const double trust_grace_s = o.console ? o.episode_timeout_s : kTrustGrace_s;
 
   // Episodes, at most `concurrency` in flight, each on the least loaded simulator.
   std::map<std::string, InFlight> in_flight;
@@ -475,9 +501,13 @@ int RunStudy(const StudyOptions& o) {
       std::vector<std::string> ids;
       for (const auto& [id, f] : in_flight) ids.push_back(id);
       for (const std::string& id : ids) finish(id, stop_reason);
-      while (next < plan.size()) {
-        collector.Add(plan[next]);
-        collector.Get(plan[next].episode_id).failure = "not run: " + stop_reason;
+      // What never started (a console study: the planned ids of episodes nobody started).
+      for (size_t i = 0; i < plan.size() && next < plan.size(); ++i) {
+        const EpisodeRequest& p = o.console ? plan[i] : plan[next];
+        if (o.console && collector.Find(p.episode_id)) continue;
+        ran.push_back(p.episode_id);
+        collector.Add(p);
+        collector.Get(p.episode_id).failure = "not run: " + stop_reason;
         ++next;
         ++done;
       }
@@ -486,7 +516,18 @@ int RunStudy(const StudyOptions& o) {
     }
     bool in_gap = false;
     for (const Gap& g : gaps) in_gap |= g.open;
-    while (!in_gap && static_cast<int>(in_flight.size()) < o.concurrency && next < plan.size()) {
+    for (EpisodeRequest& r : console_started) {
+      if (in_flight.contains(r.episode_id) || collector.Find(r.episode_id) || next >= plan.size()) {
+        continue;
+      }
+      ++next;
+      collector.Add(r);
+      ran.push_back(r.episode_id);
+      in_flight[r.episode_id] = {r, Clock::now(), std::nullopt};
+    }
+    console_started.clear();
+    while (!o.console && !in_gap && static_cast<int>(in_flight.size()) < o.concurrency &&
+           next < plan.size()) {
       EpisodeRequest r = plan[next++];
       std::string best;
       for (const auto& [inst, s] : seen) {
@@ -496,6 +537,7 @@ int RunStudy(const StudyOptions& o) {
       r.simulator_id = best;
       ++sim_load[best];
       collector.Add(r);
+      ran.push_back(r.episode_id);
       bus->Publish(r);
       in_flight[r.episode_id] = {r, Clock::now(), std::nullopt};
     }
@@ -510,7 +552,7 @@ int RunStudy(const StudyOptions& o) {
         for (const TrustReport& t : rec->trust) after |= t.phase == TrustPhase::kAfter;
       }
       if (f.outcome_at &&
-          (after || std::chrono::duration<double>(now - *f.outcome_at).count() > kTrustGrace_s)) {
+          (after || std::chrono::duration<double>(now - *f.outcome_at).count() > trust_grace_s)) {
         ended.emplace_back(id, "");
       } else if (std::chrono::duration<double>(now - f.started).count() > o.episode_timeout_s) {
         ended.emplace_back(id, "timeout: no outcome within " +
@@ -535,9 +577,7 @@ int RunStudy(const StudyOptions& o) {
   }
 
   // The report: one scoring path with `h2r score`.
-  std::vector<std::string> order;
-  for (const EpisodeRequest& r : plan) order.push_back(r.episode_id);
-  const std::vector<EpisodeRecord> records = collector.Records(order);
+  const std::vector<EpisodeRecord> records = collector.Records(ran);
   nlohmann::json report = Score(records);
   std::vector<trust::TrustRow> rows;
   for (const EpisodeRecord& r : records) {
@@ -554,6 +594,7 @@ int RunStudy(const StudyOptions& o) {
   command << "h2r study --participants " << o.participants << " --grid " << o.grid << " --seed "
           << o.seed << " --concurrency " << o.concurrency;
   if (!o.reminders_file.empty()) command << " --reminders " << o.reminders_file;
+  if (o.console) command << " --console --listen " << o.listen;
   report["study"] = {
       {"command", command.str()},
       {"participants", o.participants},

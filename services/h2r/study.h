@@ -27,6 +27,11 @@ struct StudyOptions {
   std::string reminders_file;      // --reminders FILE.jsonl: exactly these episodes
   std::string model;               // passed to the encoder and fusion ("" : their default)
   std::vector<std::string> services;  // launch only these ("" : all eight)
+  // --console: real people in browsers take the simulated instructor's place
+  // (console_study.h); the participants start their episodes.
+  bool console = false;
+  std::string listen = "127.0.0.1:8080";  // where h2r-console serves
+  std::string access_code;                // "" : h2r-console's default
 };
 
 // The paper's case number of (scenario, mistake): 1..4 as in the paper, 5..8 for the rest

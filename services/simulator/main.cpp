@@ -54,7 +54,7 @@ int RunOffline(const std::string& scenario, const std::string& mistake, uint64_t
 
 int main(int argc, char** argv) {
   CLI::App app{"h2r-simulator: the ODE world, the arm, the task and its mistakes.\n"
-               "Reads EpisodeRequest, Reminder, CorrectionCommand, and CameraImage and "
+               "Reads EpisodeRequest, Interruption, Reminder, CorrectionCommand, and CameraImage and "
                "ServiceHeartbeat (to keep in step with a live renderer); writes WorldState, "
                "EpisodeStatus, EpisodeOutcome."};
   bus::CommonFlags flags;
@@ -90,7 +90,9 @@ int main(int argc, char** argv) {
       !file->Get("sync_with_renderer", &config.sync_with_renderer, &error) ||
       !file->Get("camera_rate_hz", &config.camera_rate_hz, &error) ||
       !file->Get("camera_frames_ahead", &config.camera_frames_ahead, &error) ||
-      !file->Get("frame_wait_s", &config.frame_wait_s, &error) || !file->Finish(&error)) {
+      !file->Get("frame_wait_s", &config.frame_wait_s, &error) ||
+      !file->Get("interruption_wait_s", &config.interruption_wait_s, &error) ||
+      !file->Finish(&error)) {
     std::cerr << "h2r-simulator: " << error << "\n";
     return bus::kExitUsage;
   }
@@ -125,6 +127,10 @@ int main(int argc, char** argv) {
   };
   bus.Subscribe<EpisodeRequest>([&](const EpisodeRequest& m) {
     core.OnRequest(m, WallNowNs(), out);
+    flush();
+  });
+  bus.Subscribe<Interruption>([&](const Interruption& m) {
+    core.OnInterruption(m, WallNowNs(), out);
     flush();
   });
   bus.Subscribe<Reminder>([&](const Reminder& m) {

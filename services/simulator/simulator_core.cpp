@@ -26,6 +26,12 @@ struct SimulatorCore::Running {
   std::vector<std::string> served_by;
   std::string note;            // why the robot did what it did after the pause
   bool held = false;           // the corrector asked for a safe stop
+  // A person at the console: stopped the arm (interrupted), is typing (awaiting_words until
+  // words_deadline_wall_ns), or is asked a question after a hold (asked, then awaiting_words).
+  bool interrupted = false;
+  bool awaiting_words = false;
+  bool asked = false;
+  int64_t words_deadline_wall_ns = 0;
   // Flow control with the renderer.
   int64_t frame_ns = -1;       // sim time of the newest frame delivered, -1: none yet
   int64_t sync_base_ns = -1;   // sim time from which frames were first awaited, -1: not yet
@@ -68,19 +74,38 @@ void SimulatorCore::Start(const EpisodeRequest& request, int64_t wall_ns, Output
   Publish(ref, out);
 }
 
+void SimulatorCore::OnInterruption(const Interruption& interruption, int64_t wall_ns,
+                                   Outputs& out) {
+  auto it = running_.find(interruption.episode_id);
+  if (it == running_.end()) return;
+  Running& r = *it->second;
+  if (r.reminder_received || r.awaiting_words || r.episode->done()) return;
+  r.interrupted = true;
+  r.awaiting_words = true;
+  r.words_deadline_wall_ns = wall_ns + static_cast<int64_t>(config_.interruption_wait_s * 1e9);
+  r.episode->Pause();
+  PublishStatus(r, "paused by " + interruption.participant + " (" + interruption.cause + ")", out);
+  Publish(r, out);
+}
+
 void SimulatorCore::OnReminder(const Reminder& reminder, int64_t wall_ns, Outputs& out) {
   auto it = running_.find(reminder.episode_id);
   if (it == running_.end()) return;
   Running& r = *it->second;
-  if (r.reminder_received || r.episode->done()) return;  // one interruption per episode
+  if (r.episode->done()) return;
+  const bool answer = r.asked && r.awaiting_words;  // the person answers the robot's question
+  if (r.reminder_received && !answer) return;  // one interruption per episode
+  r.awaiting_words = false;
+  r.held = false;
   r.reminder_received = true;
-  r.alert_sim_time_s = static_cast<double>(reminder.sim_time_ns) * 1e-9;
+  if (!answer) r.alert_sim_time_s = static_cast<double>(reminder.sim_time_ns) * 1e-9;
   r.reminder_published_wall_ns = reminder.published_wall_ns;
   r.deadline_wall_ns =
       wall_ns + static_cast<int64_t>(r.request.correction_deadline_s * 1e9);
   r.waiting_for_correction = true;
   r.episode->Pause();
-  PublishStatus(r, "paused by the human's reminder", out);
+  PublishStatus(r, answer ? "the person answered the robot's question"
+                          : "paused by the human's reminder", out);
   Publish(r, out);
 }
 
@@ -103,6 +128,15 @@ void SimulatorCore::OnCorrection(const CorrectionCommand& command, int64_t wall_
     r.note = "robot held still: " +
              (command.reason.empty() ? std::string(Name(command.status)) : command.reason);
     PublishStatus(r, r.note, out);
+    if (r.interrupted && !r.asked) {
+      // A person is there: the robot asks back (the console shows its question) and waits
+      // for their answer, a second Reminder.
+      r.asked = true;
+      r.awaiting_words = true;
+      r.words_deadline_wall_ns =
+          wall_ns + static_cast<int64_t>(config_.interruption_wait_s * 1e9);
+      return;
+    }
     Finish(r, wall_ns, out);
     running_.erase(it);
     return;
@@ -147,6 +181,18 @@ void SimulatorCore::Advance(double sim_budget_s, int64_t wall_ns, Outputs& out) 
   for (auto& [id, rp] : running_) {
     Running& r = *rp;
     sim::Episode& ep = *r.episode;
+    if (r.awaiting_words) {
+      if (wall_ns < r.words_deadline_wall_ns) continue;  // the person is typing
+      r.awaiting_words = false;
+      if (r.asked) {  // nobody answered the robot's question: it stays held
+        done.push_back(id);
+        continue;
+      }
+      r.note = "no words within " + std::to_string(config_.interruption_wait_s) +
+               " s of the stop; the robot carried on";
+      ep.Resume();
+      PublishStatus(r, r.note, out);
+    }
     if (r.waiting_for_correction) {
       if (wall_ns >= r.deadline_wall_ns) {
         r.waiting_for_correction = false;

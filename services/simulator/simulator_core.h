@@ -1,7 +1,8 @@
 // h2r-simulator's core: runs episodes of the sim library for the study, one step function
 // per input, no DDS and no clock (wall times come in as arguments).
 //
-// Reads:  EpisodeRequest (start an episode), Reminder (the human interrupts: pause),
+// Reads:  EpisodeRequest (start an episode), Interruption (a person stopped the arm: pause and
+//         wait for their words), Reminder (the human interrupts: pause),
 //         CorrectionCommand (apply the fix, resume), CameraImage (flow control: which world
 //         state the renderer has shown), ServiceHeartbeat (whether a renderer is alive).
 // Writes: WorldState (at world_rate_hz of sim time), EpisodeStatus (every phase change),
@@ -39,6 +40,10 @@ struct Config {
   double camera_rate_hz = 15.0;    // the renderer's frame rate, sim time
   int camera_frames_ahead = 2;     // camera periods the physics may run past the newest frame
   double frame_wait_s = 0.5;       // longest wall wait for one frame
+  // A person at the console (an Interruption) stops the arm before they type: it waits this
+  // many wall seconds for their Reminder (and again for their answer when the robot holds and
+  // asks), then carries on with its plan.
+  double interruption_wait_s = 120.0;
 };
 
 // What one call produced, to publish in this order.
@@ -55,7 +60,11 @@ class SimulatorCore final {
 
   // Accepts the request if it names this simulator (or none); queued when busy.
   void OnRequest(const EpisodeRequest& request, int64_t wall_ns, Outputs& out);
-  // Pauses the episode's arm: the human has interrupted it.
+  // Pauses the episode's arm at once and waits up to interruption_wait_s for the person's
+  // Reminder; the correction deadline starts with the Reminder. Ignored once a Reminder came.
+  void OnInterruption(const Interruption& interruption, int64_t wall_ns, Outputs& out);
+  // Pauses the episode's arm: the human has interrupted it. After an Interruption, a hold (the
+  // robot unsure) waits for a second Reminder, the person's answer to the robot's question.
   void OnReminder(const Reminder& reminder, int64_t wall_ns, Outputs& out);
   // Applies the correction (or holds, or resumes) and measures the promptness.
   void OnCorrection(const CorrectionCommand& command, int64_t wall_ns, Outputs& out);

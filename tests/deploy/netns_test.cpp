@@ -56,11 +56,12 @@ TEST(MultiHost, ThreeNamespacesSameOutcomesAsOneHost) {
   const fs::path out = fs::temp_directory_path() / ("h2r-netns-test-" + std::to_string(getpid()));
   fs::remove_all(out);
   // Each test binary that joins DDS has a band of domains of its own (bus_test 1-20,
-  // study_test 21-60, swap_test 61-100, netns_test 101-200, the recorder tests 201-230), so tests
+  // study_test 21-60, swap_test 61-100, netns_test 101-160, the console tests 161-200, the
+  // recorder tests 201-230), so tests
   // that ctest runs side by side never share a domain; the process id spreads concurrent runs of
   // one binary over its band.
   // The demo uses `domain` for three hosts and domain + 1 for one.
-  const int domain = 101 + 2 * (getpid() % 50);
+  const int domain = 101 + 2 * (getpid() % 30);  // 101-160; the console tests have 161-200
   // A known race outside the deployment: on a loaded machine the first frames of a freshly
   // started renderer can miss the first alert ("no camera frame at or before the alert"),
   // on one host as on three. A difference caused by it gets one more try; any other fails.
