@@ -180,15 +180,6 @@ struct Reminder {
   std::string language = "en";
 };
 
-struct Interruption {
-  std::string episode_id;
-  int64_t sim_time_ns = 0;
-  int64_t published_wall_ns = 0;
-  std::string participant;
-  uint64_t frame_world_seq = 0;
-  std::string cause;
-};
-
 struct HumanAnnotation {
   std::string episode_id;
   int64_t sim_time_ns = 0;

@@ -6,6 +6,7 @@
 #include "dds/dds.h"
 #include "dds/ddsi/ddsi_cdrstream.h"
 #include "h2r.h"
+#include "interruption.h"
 
 extern "C" const char kH2rIdlText[];  // generated from h2r.idl by CMake
 

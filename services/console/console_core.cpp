@@ -1,6 +1,7 @@
 #include "console_core.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <sstream>
 

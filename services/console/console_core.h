@@ -29,6 +29,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "interruption.h"
 #include "messages.h"
 #include "sim/episode.h"
 

@@ -3,8 +3,10 @@
 
 #include <atomic>
 #include <deque>
+#include <optional>
 #include <thread>
 #include <unordered_map>
+#include <utility>  // before Boost 1.74: its asio/awaitable.hpp uses std::exchange unincluded
 
 #include <boost/asio.hpp>
 #include <boost/beast/core.hpp>

@@ -1,5 +1,6 @@
 #include "console_study.h"
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -34,12 +35,19 @@ bool PrepareConsoleStudy(const StudyOptions& o, const std::vector<EpisodeRequest
   c->address_file = (dir / "address.json").string();
   c->simulator_config = (dir / "simulator.yaml").string();
   c->renderer_config = (dir / "renderer.yaml").string();
+  c->recorder_config = (dir / "recorder.yaml").string();
   fs::remove(c->address_file, ec);
   std::ofstream(c->plan_path) << console::PlanToJson(study_id, slots).dump(2) << "\n";
-  // People watch in real time; the renderer draws their view too.
-  std::ofstream(c->simulator_config) << "max_real_time_factor: 1\n";
-  std::ofstream(c->renderer_config) << "observer: true\n";
-  for (const std::string& f : {c->plan_path, c->simulator_config, c->renderer_config}) {
+  // People watch in real time, each participant on an episode of their own at once.
+  const int at_once = std::clamp(static_cast<int>(slots.size()), 1, 8);
+  std::ofstream(c->simulator_config) << "max_real_time_factor: 1\nmax_concurrent_episodes: "
+                                     << at_once << "\n";
+  std::ofstream(c->renderer_config) << "observer: true\n";  // the people's view too
+  // A person rates their trust after the outcome in their own time: the episode's file stays
+  // open for it (the recorder closes every file when the study stops it).
+  std::ofstream(c->recorder_config) << "close_after_s: " << o.episode_timeout_s << "\n";
+  for (const std::string& f :
+       {c->plan_path, c->simulator_config, c->renderer_config, c->recorder_config}) {
     if (!fs::exists(f)) {
       *error = "cannot write " + f;
       return false;
@@ -65,6 +73,7 @@ std::vector<std::string> ConsoleServiceArgs(const std::string& service, const St
   }
   if (service == "h2r-simulator") return {"--config", c.simulator_config};
   if (service == "h2r-renderer") return {"--config", c.renderer_config};
+  if (service == "h2r-recorder") return {"--config", c.recorder_config};
   return {};
 }
 

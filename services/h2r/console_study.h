@@ -19,6 +19,7 @@ struct ConsoleStudy {
   std::string address_file;      // where h2r-console writes its URL and codes
   std::string simulator_config;  // real time (max_real_time_factor 1)
   std::string renderer_config;   // the observer camera on
+  std::string recorder_config;   // a file stays open until the person's last rating
 };
 
 // Writes the plan and the configurations. False with *error when a file cannot be written.

@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "interruption.h"
 #include "messages.h"
 #include "sim/episode.h"
 

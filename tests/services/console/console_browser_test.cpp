@@ -211,9 +211,9 @@ TEST(ConsoleBrowser, HostileClientsAreRefusedCountedAndTheServiceServesOn) {
   RequireTools();
   const int domain = PrivateDomain(1);
   const fs::path dir = TempDir("hostile");
-  // A plan of two places; no other service is needed for what a client may send.
+  // A plan of four places; no other service is needed for what a client may send.
   nlohmann::json plan = {{"study_id", "s1"}, {"slots", nlohmann::json::array()}};
-  for (const char* p : {"p001", "p002", "p003"}) {
+  for (const char* p : {"p001", "p002", "p003", "p004"}) {
     plan["slots"].push_back(
         {{"participant", p},
          {"episodes", {{{"episode_id", std::string("s1-") + p + "-kitchen-wrong_action"},

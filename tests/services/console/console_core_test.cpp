@@ -93,7 +93,10 @@ TEST_F(Fixture, AnEnteredIdRenamesTheEpisodesAndStartPublishesTheRequest) {
   ASSERT_EQ(token.size(), 64u);
   Outbox out = Send(1, {{"type", "hello"}, {"code", "K3Y"}});
   EXPECT_EQ(LastTo(out, 1, "refused")["reason"], "wrong_phase");
-  core.OnHeartbeat({.instance = "simA", .service = "h2r-simulator"}, t);
+  ServiceHeartbeat hb;
+  hb.instance = "simA";
+  hb.service = "h2r-simulator";
+  core.OnHeartbeat(hb, t);
   out = Send(1, {{"type", "start"}, {"token", token}, {"episode", "s7-ada-kitchen-wrong_region"}});
   ASSERT_EQ(out.requests.size(), 1u);
   EXPECT_EQ(out.requests[0].participant, "ada");
@@ -155,6 +158,9 @@ TEST_F(Fixture, OneEpisodeThroughEveryPhase) {
   w.sim_time_ns = 2 * kSecond;
   w.objects = layout.objects;
   w.places = layout.places;
+  for (const ObjectInfo& o : layout.objects) {  // the robot goes for another cup: the mistake
+    if (o.category == "cup" && o.id != layout.truth.target_object) w.plan.target_object = o.id;
+  }
   core.OnWorld(w);
   core.OnFrame(Frame(id, 2 * kSecond, 200));
   core.OnFrame(Frame(id, 2 * kSecond + kSecond / 15, 207));
@@ -197,6 +203,7 @@ TEST_F(Fixture, OneEpisodeThroughEveryPhase) {
   ASSERT_EQ(out.annotations.size(), 1u);
   EXPECT_EQ(out.annotations[0].mistake, Mistake::kWrongRegion);
   EXPECT_EQ(out.annotations[0].expected.kind, CorrectionKind::kRetarget);
+  EXPECT_EQ(out.annotations[0].focus_object, w.plan.target_object);  // no click: the truth
   EXPECT_FALSE(out.annotations[0].focus_cells.empty());
   // The robot is unsure: its question; the answer is a second reminder.
   CorrectionCommand hold;

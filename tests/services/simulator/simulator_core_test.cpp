@@ -171,3 +171,130 @@ TEST(SimulatorFlowControl, FramesOfOtherEpisodesAreIgnored) {
 
 }  // namespace
 }  // namespace h2r::simulator
+
+// A person at the console: the Interruption pauses the arm at once (no correction deadline yet),
+// the Reminder that follows starts the deadline, and without words the arm carries on.
+namespace h2r::simulator {
+namespace {
+
+Config PersonConfig() {
+  Config c = TestConfig();
+  c.sync_with_renderer = false;
+  c.interruption_wait_s = 1.0;
+  return c;
+}
+
+bool LastPaused(const Outputs& out) { return !out.status.empty() && out.status.back().paused; }
+
+TEST(SimulatorInterruption, PausesAtOnceAndWaitsForTheWordsNotTheDeadline) {
+  SimulatorCore core(PersonConfig());
+  Outputs out;
+  EpisodeRequest r = Request("e1");
+  r.correction_deadline_s = 0.1;
+  core.OnRequest(r, 0, out);
+  core.Advance(0.5, 1 * kMs, out);
+  Interruption stop;
+  stop.episode_id = "e1";
+  stop.participant = "ada";
+  stop.cause = "stop_button";
+  stop.sim_time_ns = 400 * kMs;
+  out = {};
+  core.OnInterruption(stop, 10 * kMs, out);
+  ASSERT_TRUE(LastPaused(out));
+  const int64_t held_at = out.world.back().sim_time_ns;
+  // Typing for 0.6 s of wall time (past the correction deadline): the arm holds still.
+  out = {};
+  core.Advance(0.5, 600 * kMs, out);
+  EXPECT_TRUE(out.world.empty()) << "moved while the person typed";
+  Reminder words;
+  words.episode_id = "e1";
+  words.sim_time_ns = stop.sim_time_ns;
+  words.published_wall_ns = 650 * kMs;
+  words.text = "the other cup";
+  out = {};
+  core.OnReminder(words, 650 * kMs, out);
+  EXPECT_TRUE(LastPaused(out));
+  // Now the correction deadline runs: 0.1 s later the robot carries on with its plan.
+  out = {};
+  core.Advance(0.5, 800 * kMs, out);
+  ASSERT_FALSE(out.world.empty());
+  EXPECT_GT(out.world.back().sim_time_ns, held_at);
+  bool carried_on = false;
+  for (const EpisodeStatus& s : out.status) carried_on |= s.detail.find("no correction") != std::string::npos;
+  EXPECT_TRUE(carried_on);
+}
+
+TEST(SimulatorInterruption, WithoutWordsTheArmCarriesOnAndMayBeStoppedAgain) {
+  SimulatorCore core(PersonConfig());
+  Outputs out;
+  core.OnRequest(Request("e1"), 0, out);
+  core.Advance(0.3, 1 * kMs, out);
+  Interruption stop;
+  stop.episode_id = "e1";
+  out = {};
+  core.OnInterruption(stop, 10 * kMs, out);
+  ASSERT_TRUE(LastPaused(out));
+  out = {};
+  core.Advance(0.3, 500 * kMs, out);
+  EXPECT_TRUE(out.world.empty());
+  out = {};
+  core.Advance(0.3, 1100 * kMs, out);  // 1 s without words
+  EXPECT_FALSE(out.world.empty());
+  EXPECT_FALSE(out.status.empty() || out.status.back().paused);
+  out = {};
+  core.OnInterruption(stop, 1200 * kMs, out);
+  EXPECT_TRUE(LastPaused(out)) << "a second stop after the arm carried on";
+}
+
+TEST(SimulatorInterruption, AHoldAfterAStopWaitsForTheAnswer) {
+  SimulatorCore core(PersonConfig());
+  Outputs out;
+  EpisodeRequest r = Request("e1");
+  r.mistake = Mistake::kWrongRegion;
+  r.correction_deadline_s = 5;
+  core.OnRequest(r, 0, out);
+  core.Advance(0.3, 1 * kMs, out);
+  Interruption stop;
+  stop.episode_id = "e1";
+  core.OnInterruption(stop, 10 * kMs, out);
+  Reminder words;
+  words.episode_id = "e1";
+  words.text = "the blue one";
+  core.OnReminder(words, 20 * kMs, out);
+  CorrectionCommand hold;
+  hold.episode_id = "e1";
+  hold.status = Status::kLowConfidence;
+  hold.choice.kind = CorrectionKind::kHold;
+  out = {};
+  core.OnCorrection(hold, 30 * kMs, out);
+  EXPECT_TRUE(out.outcomes.empty()) << "the robot asked; the episode is not over";
+  // The answer, a second reminder, and a second correction: still within the episode.
+  words.text = "the blue mug on my left";
+  out = {};
+  core.OnReminder(words, 500 * kMs, out);
+  EXPECT_TRUE(LastPaused(out));
+  out = {};
+  core.OnCorrection(hold, 520 * kMs, out);  // unsure again: now it stays held
+  ASSERT_EQ(out.outcomes.size(), 1u);
+  EXPECT_EQ(out.outcomes[0].reason, "held");
+  EXPECT_TRUE(out.outcomes[0].reminder_received);
+}
+
+TEST(SimulatorInterruption, TheSimulatedPanelsHoldStillEndsTheEpisode) {
+  SimulatorCore core(PersonConfig());
+  Outputs out;
+  core.OnRequest(Request("e1"), 0, out);
+  Reminder words;
+  words.episode_id = "e1";
+  core.OnReminder(words, 20 * kMs, out);
+  CorrectionCommand hold;
+  hold.episode_id = "e1";
+  hold.choice.kind = CorrectionKind::kHold;
+  out = {};
+  core.OnCorrection(hold, 30 * kMs, out);
+  ASSERT_EQ(out.outcomes.size(), 1u);  // no person to answer a question: held, as before
+  EXPECT_EQ(out.outcomes[0].reason, "held");
+}
+
+}  // namespace
+}  // namespace h2r::simulator
