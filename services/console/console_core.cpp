@@ -705,6 +705,7 @@ void ConsoleCore::SendState(int slot, Outbox& out) {
   const bool all_done = episodes_.at(slots_[slot].episodes.back().episode_id).phase == Phase::kDone;
   out.to_client.emplace_back(
       p.conn, nlohmann::json{{"type", "state"},
+                             {"seq", ++state_seq_},
                              {"participant", p.id},
                              {"current", p.current},
                              {"finished", all_done},

@@ -195,6 +195,9 @@ class ConsoleCore final {
   std::mt19937_64 rng_;
   uint64_t refused_[kNumRefusals] = {};
   std::vector<TrustReport> trust_log_;
+  // Numbers every state sent: the web thread and the bus thread both send, so a page may get
+  // two in the other order; it keeps the newest.
+  uint64_t state_seq_ = 0;
 };
 
 }  // namespace h2r::console

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <thread>
 
 #include <nlohmann/json.hpp>
@@ -75,6 +76,32 @@ std::vector<std::string> ConsoleServiceArgs(const std::string& service, const St
   if (service == "h2r-renderer") return {"--config", c.renderer_config};
   if (service == "h2r-recorder") return {"--config", c.recorder_config};
   return {};
+}
+
+std::vector<EpisodeRequest> NotStarted(const std::vector<EpisodeRequest>& plan,
+                                       const std::vector<EpisodeRequest>& started) {
+  std::map<std::string, std::string> renamed;  // planned participant -> the id they entered
+  std::vector<bool> ran(plan.size(), false);
+  for (const EpisodeRequest& s : started) {
+    for (size_t i = 0; i < plan.size(); ++i) {
+      if (plan[i].seed == s.seed && plan[i].case_number == s.case_number) {
+        ran[i] = true;
+        renamed[plan[i].participant] = s.participant;
+      }
+    }
+  }
+  std::vector<EpisodeRequest> left;
+  for (size_t i = 0; i < plan.size(); ++i) {
+    if (ran[i]) continue;
+    EpisodeRequest r = plan[i];
+    if (auto it = renamed.find(r.participant); it != renamed.end() && it->second != r.participant) {
+      r.participant = it->second;
+      r.episode_id = r.study_id + "-" + r.participant + "-" + std::string(Name(r.scenario)) + "-" +
+                     std::string(Name(r.mistake));
+    }
+    left.push_back(std::move(r));
+  }
+  return left;
 }
 
 bool AnnounceConsole(const ConsoleStudy& c, double wait_s, std::ostream& out) {

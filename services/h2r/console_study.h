@@ -31,6 +31,11 @@ std::vector<std::string> ConsoleServices(std::vector<std::string> services);
 std::vector<std::string> ConsoleServiceArgs(const std::string& service,
                                             const StudyOptions& options,
                                             const ConsoleStudy& console);
+// The planned episodes nobody started, named as the console would have named them: a
+// participant who entered their own id has their episodes renamed after it (a started request
+// is matched to its planned episode by seed and case).
+std::vector<EpisodeRequest> NotStarted(const std::vector<EpisodeRequest>& plan,
+                                       const std::vector<EpisodeRequest>& started);
 // Prints where participants and the researcher connect (and the access codes when the console
 // listens beyond 127.0.0.1), once the console has written its address (up to `wait_s`).
 bool AnnounceConsole(const ConsoleStudy& console, double wait_s, std::ostream& out);

@@ -341,7 +341,7 @@ int RunStudy(const StudyOptions& o) {
   bus->Subscribe<CorrectionCommand>([&](const CorrectionCommand& m) { collector.Add(m); });
   bus->Subscribe<TrustReport>([&](const TrustReport& m) { collector.Add(m); });
   // A console study: the participants start the episodes (h2r-console requests them).
-  std::vector<EpisodeRequest> console_started;
+  std::vector<EpisodeRequest> console_started, console_ran;
   if (o.console) {
     bus->Subscribe<EpisodeRequest>([&](const EpisodeRequest& r) { console_started.push_back(r); });
   }
@@ -501,10 +501,10 @@ int RunStudy(const StudyOptions& o) {
       std::vector<std::string> ids;
       for (const auto& [id, f] : in_flight) ids.push_back(id);
       for (const std::string& id : ids) finish(id, stop_reason);
-      // What never started (a console study: the planned ids of episodes nobody started).
-      for (size_t i = 0; i < plan.size() && next < plan.size(); ++i) {
-        const EpisodeRequest& p = o.console ? plan[i] : plan[next];
-        if (o.console && collector.Find(p.episode_id)) continue;
+      // What never started (a console study: the episodes nobody started).
+      std::vector<EpisodeRequest> left(plan.begin() + static_cast<long>(next), plan.end());
+      if (o.console) left = NotStarted(plan, console_ran);
+      for (const EpisodeRequest& p : left) {
         ran.push_back(p.episode_id);
         collector.Add(p);
         collector.Get(p.episode_id).failure = "not run: " + stop_reason;
@@ -523,6 +523,7 @@ int RunStudy(const StudyOptions& o) {
       ++next;
       collector.Add(r);
       ran.push_back(r.episode_id);
+      console_ran.push_back(r);
       in_flight[r.episode_id] = {r, Clock::now(), std::nullopt};
     }
     console_started.clear();

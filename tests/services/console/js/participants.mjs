@@ -72,8 +72,11 @@ async function runPerson(browser, index, person) {
   const page = await browser.newPage();
   await page.setViewport({ width: 1280, height: 800 });
   page.on("pageerror", (e) => person.errors.push(String(e)));
+  person.console = [];
+  page.on("console", (m) => { person.console.push(m.text()); if (person.console.length > 200) person.console.shift(); });
   person.page = page;
   await page.goto(url);
+  await page.evaluate(() => { window.h2rDebug = true; });
   if (person.wanted) await page.type("#pid", person.wanted);
   await page.click("#join-btn");
   await waitFor(page, "welcome", () => page.evaluate(() => !document.getElementById("view").hidden), 10000);
@@ -204,7 +207,12 @@ for (let i = 0; i < people; ++i) {
     });
   };
 }
-const runs = persons.map((p, i) => runPerson(browser, i, p).catch((e) => { p.failure = String(e.stack || e); }));
+const runs = persons.map((p, i) => runPerson(browser, i, p).catch(async (e) => {
+  p.failure = String(e.stack || e);
+  // What the page last knew, for the failure's message.
+  try { p.failure += "\nlast state: " + JSON.stringify(await p.page.evaluate(() => window.h2rState())); } catch (x) {}
+  p.failure += "\npage log:\n" + (p.console || []).slice(-30).join("\n");
+}));
 await Promise.all(runs);
 // The researcher's page, with every participant's words on it.
 const monitor = await browser.newPage();
