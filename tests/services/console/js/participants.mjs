@@ -141,6 +141,7 @@ async function runPerson(browser, index, person) {
       }
       if (index === 0 && k === 0) await shot(page, "participant-stopped.png");
       await page.click("#send");
+      if (index === 0 && k === 2) { await sleep(1200); await shot(monitor, "monitor.png"); }
       const after = await waitFor(page, "the robot's answer", async () => {
         const s = await currentView(page);
         const e = s.episodes[s.current];
@@ -207,6 +208,14 @@ for (let i = 0; i < people; ++i) {
     });
   };
 }
+// The researcher's page, open all along (it polls once a second): every participant's words.
+const monitor = await browser.newPage();
+await monitor.setViewport({ width: 1400, height: 760 });
+await monitor.goto(new URL("/monitor", url).href);
+if (monitorCode) {
+  await monitor.type("#code", monitorCode);
+  await monitor.click("#code-box button");
+}
 const runs = persons.map((p, i) => runPerson(browser, i, p).catch(async (e) => {
   p.failure = String(e.stack || e);
   // What the page last knew, for the failure's message.
@@ -214,19 +223,11 @@ const runs = persons.map((p, i) => runPerson(browser, i, p).catch(async (e) => {
   p.failure += "\npage log:\n" + (p.console || []).slice(-30).join("\n");
 }));
 await Promise.all(runs);
-// The researcher's page, with every participant's words on it.
-const monitor = await browser.newPage();
-await monitor.setViewport({ width: 1400, height: 720 });
-await monitor.goto(new URL("/monitor", url).href);
-if (monitorCode) {
-  await monitor.type("#code", monitorCode);
-  await monitor.click("#code-box button");
-}
-await sleep(1500);
+// The researcher's page polled its last state before the study ended (it ends, and the
+// console with it, with the last rating).
 const monitorText = await monitor.evaluate(() => document.getElementById("rows").textContent);
 const monitorPwned = await monitor.evaluate(() => window.__pwned === undefined ? null : window.__pwned);
 const monitorScripts = await monitor.evaluate(() => document.querySelectorAll("#rows script, #rows img").length);
-await shot(monitor, "monitor.png");
 const result = {
   browser: CHROMIUM,
   monitor: { text: monitorText, pwned: monitorPwned, injected_elements: monitorScripts },
