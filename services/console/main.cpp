@@ -1,8 +1,11 @@
 // h2r-console: real people in the human's place, in a browser (services/console/console_core.h).
+#include <condition_variable>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <mutex>
 #include <random>
+#include <thread>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -274,7 +277,37 @@ int main(int argc, char** argv) {
     std::lock_guard lock(mu);
     core.OnWorld(w);
   });
-  // Camera frames as raw CDR: the writer's source stamp is when the frame was rendered.
+  // Camera frames as raw CDR: the writer's source stamp is when the frame was rendered. JPEG
+  // encoding runs on a thread of its own, so the bus thread (the robot's pauses and answers)
+  // never waits for it; an episode's newer frame replaces one still waiting to be encoded.
+  struct PendingFrame {
+    CameraImage image;
+    int64_t rendered_wall_ns = 0;
+    std::vector<uint64_t> to;
+  };
+  std::mutex frames_mu;
+  std::condition_variable frames_cv;
+  std::map<std::string, PendingFrame> pending;  // by episode
+  bool frames_quit = false;
+  std::thread encoder([&] {
+    while (true) {
+      std::unique_lock lock(frames_mu);
+      frames_cv.wait(lock, [&] { return frames_quit || !pending.empty(); });
+      if (frames_quit) return;
+      PendingFrame f = std::move(pending.begin()->second);
+      pending.erase(pending.begin());
+      lock.unlock();
+      bool ok = false;
+      std::string frame = PackFrame(f.image, f.rendered_wall_ns, jpeg_quality, &ok);
+      if (!ok) {
+        host->CountDropped();
+        continue;
+      }
+      for (size_t i = 0; i < f.to.size(); ++i) {
+        server->SendFrame(f.to[i], i + 1 == f.to.size() ? std::move(frame) : frame);
+      }
+    }
+  });
   bus.SubscribeCdr(bus::Topic<CameraImage>(), [&](bus::CdrSample sample) {
     CameraImage image;
     std::string why;
@@ -285,15 +318,13 @@ int main(int argc, char** argv) {
       to = core.OnFrame(image);
     }
     if (to.empty()) return;
-    bool ok = false;
-    std::string frame = PackFrame(image, sample.source_wall_ns, jpeg_quality, &ok);
-    if (!ok) {
-      host->CountDropped();
-      return;
+    {
+      std::lock_guard lock(frames_mu);
+      const std::string episode = image.episode_id;
+      if (pending.contains(episode)) host->CountDropped();  // the encoder is behind
+      pending[episode] = {std::move(image), sample.source_wall_ns, std::move(to)};
     }
-    for (size_t i = 0; i < to.size(); ++i) {
-      server->SendFrame(to[i], i + 1 == to.size() ? std::move(frame) : frame);
-    }
+    frames_cv.notify_one();
   });
   bus.Subscribe<CorrectionCommand>([&](const CorrectionCommand& c) {
     with_core([&](console::Outbox& out) { core.OnCorrection(c, out); });
@@ -306,6 +337,12 @@ int main(int argc, char** argv) {
     core.OnHeartbeat(hb, WallNowNs());
   });
   const int code = host->Run(std::chrono::milliseconds(100));
+  {
+    std::lock_guard lock(frames_mu);
+    frames_quit = true;
+  }
+  frames_cv.notify_one();
+  encoder.join();
   {
     std::lock_guard lock(mu);
     std::cerr << "h2r-console: " << core.episodes_done() << " of " << core.episodes_total()

@@ -251,7 +251,13 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
 
 void WebServer::Impl::Accept() {
   acceptor.async_accept(net::make_strand(ioc), [this](beast::error_code ec, tcp::socket socket) {
-    if (!ec) std::make_shared<HttpSession>(*this, std::move(socket))->Read();
+    if (!ec) {
+      // Small messages (a pause, the robot's answer) go out at once, not after the browser's
+      // delayed ACK of the frame before them (Nagle: ~40 ms).
+      beast::error_code ignored;
+      socket.set_option(tcp::no_delay(true), ignored);
+      std::make_shared<HttpSession>(*this, std::move(socket))->Read();
+    }
     if (acceptor.is_open()) Accept();
   });
 }
