@@ -50,8 +50,10 @@ process.on("exit", stopAll);
 
 let result;
 try {
-  for (let i = 0; i < 100 && !fs.existsSync(path.join(dir, "address.json")); ++i) await sleep(100);
-  const url = JSON.parse(fs.readFileSync(path.join(dir, "address.json"))).url;
+  let url = "";
+  for (let i = 0; i < 200 && !url; ++i) {  // the console writes it once it listens
+    try { url = JSON.parse(fs.readFileSync(path.join(dir, "address.json"))).url; } catch (e) { await sleep(100); }
+  }
   await sleep(3000);  // discovery between the three
   const browser = await launch();
   const page = await browser.newPage();
