@@ -9,7 +9,7 @@
 #include "participant/simulated_panel.h"
 #include "sim/render/camera.h"
 #include "sim/scenario.h"
-#include "trust_stats.h"
+#include "analysis/trust_stats.h"
 
 namespace h2r::console {
 namespace {
