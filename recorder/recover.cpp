@@ -96,7 +96,7 @@ class Recovery {
   Status EnsureWriter();
   Status AddSchema(const mcap::Schema& schema);
   Status AddChannel(const mcap::Channel& channel);
-  Status WriteMessage(const mcap::Message& message);
+  Status WriteMessage(const mcap::Message& message, bool in_chunk);
   // Decodes a complete chunk and, if it is sound, copies its records; false if it is bad.
   bool CopyChunk(const mcap::Chunk& chunk, ByteOffset at, Status* fatal);
   uint64_t EstimateMessages(uint64_t uncompressed_size) const;
@@ -134,7 +134,8 @@ Status Recovery::EnsureWriter() {
 Status Recovery::AddSchema(const mcap::Schema& schema) {
   if (schema.id == 0 || schema_map_.contains(schema.id)) return Status::Ok();
   if (Status s = EnsureWriter(); !s.ok()) return s;
-  auto id = writer_->AddSchema(schema.name, schema.encoding, schema.data);
+  // Ids are kept: tools and notes that name a channel or schema by id still hold.
+  auto id = writer_->AddSchema(schema.id, schema.name, schema.encoding, schema.data);
   if (!id.ok()) return id.status();
   schema_map_[schema.id] = id.value();
   return Status::Ok();
@@ -144,17 +145,18 @@ Status Recovery::AddChannel(const mcap::Channel& channel) {
   if (channel_map_.contains(channel.id)) return Status::Ok();
   if (Status s = EnsureWriter(); !s.ok()) return s;
   const auto schema = schema_map_.find(channel.schema_id);
-  auto id = writer_->AddChannel(schema == schema_map_.end() ? 0 : schema->second, channel.topic,
-                                channel.message_encoding, channel.metadata);
+  auto id = writer_->AddChannel(channel.id, schema == schema_map_.end() ? 0 : schema->second,
+                                channel.topic, channel.message_encoding, channel.metadata);
   if (!id.ok()) return id.status();
   channel_map_[channel.id] = id.value();
   return Status::Ok();
 }
 
-Status Recovery::WriteMessage(const mcap::Message& message) {
+Status Recovery::WriteMessage(const mcap::Message& message, bool in_chunk) {
   mcap::Message m = message;
   m.channel_id = channel_map_.at(message.channel_id);
-  if (Status s = writer_->Write(m); !s.ok()) return s;
+  // What was chunked stays chunked; a loose message stays loose.
+  if (Status s = in_chunk ? writer_->Write(m) : writer_->WriteUnchunked(m); !s.ok()) return s;
   ++result_->messages_kept;
   kept_record_bytes_ += kRecordPrefixSize + 22 + message.data.size();
   return Status::Ok();
@@ -253,7 +255,8 @@ bool Recovery::CopyChunk(const mcap::Chunk& chunk, ByteOffset at, Status* fatal)
                                                     std::to_string(m.channel_id)));
     }
   }
-  // Emit in record order.
+  // Emit in record order; a chunk stored uncompressed stays so.
+  writer_->SetCompressChunks(!chunk.compression.empty());
   size_t si = 0, ci = 0, mi = 0;
   for (int kind : order) {
     Status s;
@@ -262,12 +265,17 @@ bool Recovery::CopyChunk(const mcap::Chunk& chunk, ByteOffset at, Status* fatal)
     } else if (kind == 1) {
       s = AddChannel(channels[ci++]);
     } else {
-      s = WriteMessage(messages[mi++].second);
+      s = WriteMessage(messages[mi++].second, /*in_chunk=*/true);
     }
     if (!s.ok()) {
       *fatal = s;
       return false;
     }
+  }
+  // One input chunk, one output chunk (a larger one than RecoverOptions::chunk_size is split).
+  if (Status s = writer_->Flush(); !s.ok()) {
+    *fatal = s;
+    return false;
   }
   ++result_->chunks_kept;
   return true;
@@ -317,11 +325,12 @@ void Recovery::Run(const std::string& in_path, const std::string& out_path) {
         if (n <= 16 &&
             in.Read(p + kRecordPrefixSize + mcap::kChunkFixedPrefix + 4, n, &name).ok()) {
           mcap::Compression c;
-          if (mcap::ParseCompression(std::string(name.begin(), name.end()), &c)) {
+          if (mcap::ParseCompression(std::string(name.begin(), name.end()), &c) &&
+              c != mcap::Compression::kNone) {
             options_.compression = c;
+            break;
           }
         }
-        break;
       }
       if (length > size) break;
       p += kRecordPrefixSize + length;
@@ -427,7 +436,7 @@ void Recovery::Run(const std::string& in_path, const std::string& out_path) {
                                                    std::to_string(x.channel_id));
             r.messages_lost_estimate += 1;
           } else {
-            r.status = WriteMessage(x);
+            r.status = WriteMessage(x, /*in_chunk=*/false);
           }
         }
         break;

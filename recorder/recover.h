@@ -2,9 +2,11 @@
 // no summary, no footer, a partly written chunk) into a valid, complete MCAP file.
 //
 // What is kept: every Schema, Channel, Metadata and Attachment record (CRC intact) outside
-// chunks, every loose Message record, and every complete chunk whose CRC holds (its messages are
-// re-chunked into the output). Reading stops at the first record that runs past the end of the
-// file, or at Data End.
+// chunks, every loose Message record, and every complete chunk whose CRC holds. The copy keeps
+// the input's layout: schema and channel ids are the input's, a loose message stays a loose
+// message, and each good input chunk becomes one output chunk (split only when larger than
+// RecoverOptions::chunk_size), stored uncompressed when it was. Reading stops at the first record
+// that runs past the end of the file, or at Data End.
 //
 // What is counted as lost, and how exactly:
 //  * a complete chunk that fails its CRC or does not decode: exact when its Message Index records
@@ -28,9 +30,10 @@
 namespace h2r::recorder {
 
 struct RecoverOptions {
-  /// Output chunk compression; default: that of the first good input chunk, else zstd.
+  /// Compression of the output's compressed chunks; default: that of the first input chunk, else
+  /// zstd. Input chunks stored uncompressed stay uncompressed.
   std::optional<mcap::Compression> compression;
-  /// Output chunk size (uncompressed bytes).
+  /// Largest output chunk (uncompressed bytes); a larger input chunk is split.
   uint64_t chunk_size = 4ull << 20;
 };
 

@@ -8,6 +8,7 @@
 #include <cerrno>
 #include <cstring>
 #include <queue>
+#include <set>
 
 #include "codec.h"
 #include "compression.h"
@@ -192,9 +193,20 @@ Status Reader::Init() {
   data_start_ = sizeof(kMagic) + kRecordPrefixSize + content.size();
 
   summary_status_ = ReadSummary();
-  // The scan finds messages outside chunks; without a summary it also rebuilds the index.
-  scan_status_ = Scan(/*open_chunks=*/!has_summary_);
+  // The scan finds messages outside chunks. Without a summary, or with one that does not repeat
+  // everything (the spec lets a writer leave out any group), it also opens the chunks and takes
+  // from the data section whatever the summary left out.
+  scan_status_ = Scan(/*open_chunks=*/!SummaryIsComplete());
   return Status::Ok();
+}
+
+bool Reader::SummaryIsComplete() const {
+  // Only Statistics say how much there is; without them nothing proves the groups are whole.
+  if (!has_summary_ || !statistics_.has_value()) return false;
+  const Statistics& st = *statistics_;
+  return schemas_.size() >= st.schema_count && channels_.size() >= st.channel_count &&
+         chunk_indexes_.size() >= st.chunk_count && metadata_.size() >= st.metadata_count &&
+         attachment_indexes_.size() >= st.attachment_count;
 }
 
 Status Reader::ReadSummary() {
@@ -308,6 +320,7 @@ Status Reader::ReadSummary() {
       });
   if (!s.ok()) return s;
   std::vector<Metadata> metadata;
+  std::vector<ByteOffset> metadata_offsets;
   for (const MetadataIndex& index : metadata_indexes) {
     Opcode opcode;
     std::vector<uint8_t> content;
@@ -319,6 +332,7 @@ Status Reader::ReadSummary() {
     Metadata m;
     if (Status e = Parse(content, index.offset + kRecordPrefixSize, &m); !e.ok()) return e;
     metadata.push_back(std::move(m));
+    metadata_offsets.push_back(index.offset);
   }
   schemas_ = std::move(schemas);
   channels_ = std::move(channels);
@@ -329,6 +343,7 @@ Status Reader::ReadSummary() {
   chunk_indexes_ = std::move(chunks);
   attachment_indexes_ = std::move(attachments);
   metadata_ = std::move(metadata);
+  metadata_offsets_ = std::move(metadata_offsets);
   has_summary_ = true;
   return Status::Ok();
 }
@@ -401,9 +416,15 @@ Status Reader::ReadChunk(const ChunkIndex& index, std::vector<uint8_t>* out) {
 }
 
 Status Reader::Scan(bool open_chunks) {
-  // Walks the data section record by record. With open_chunks (no summary) it rebuilds schemas,
-  // channels, chunk indexes, statistics and metadata; otherwise it only notes loose messages.
+  // Walks the data section record by record. With open_chunks (no summary, or one that leaves
+  // groups out) it rebuilds schemas, channels, chunk indexes, statistics, metadata and
+  // attachment indexes, adding to what the summary gave (what the summary has is kept, what it
+  // repeats is not added twice); otherwise it only notes loose messages.
   Statistics stats;
+  std::set<ByteOffset> known_chunks, known_metadata, known_attachments;
+  for (const ChunkIndex& c : chunk_indexes_) known_chunks.insert(c.chunk_start_offset);
+  for (ByteOffset o : metadata_offsets_) known_metadata.insert(o);
+  for (const AttachmentIndex& a : attachment_indexes_) known_attachments.insert(a.offset);
   const uint64_t size = source_->size();
   ByteOffset pos = data_start_;
   std::vector<uint8_t> content;
@@ -418,12 +439,36 @@ Status Reader::Scan(bool open_chunks) {
   };
   auto finish = [&](Status s) {
     if (open_chunks) {
-      stats.schema_count = static_cast<uint16_t>(std::min<size_t>(schemas_.size(), 0xFFFF));
-      stats.channel_count = static_cast<uint32_t>(channels_.size());
-      stats.chunk_count = static_cast<uint32_t>(chunk_indexes_.size());
-      stats.metadata_count = static_cast<uint32_t>(metadata_.size());
-      stats.attachment_count = static_cast<uint32_t>(attachment_indexes_.size());
-      statistics_ = stats;
+      // File order for what was merged in; the summary's Statistics, when it has them, stand.
+      std::stable_sort(chunk_indexes_.begin(), chunk_indexes_.end(),
+                       [](const ChunkIndex& a, const ChunkIndex& b) {
+                         return a.chunk_start_offset < b.chunk_start_offset;
+                       });
+      std::vector<size_t> order(metadata_.size());
+      for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+      std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+        return metadata_offsets_[a] < metadata_offsets_[b];
+      });
+      std::vector<Metadata> metadata;
+      std::vector<ByteOffset> offsets;
+      for (size_t i : order) {
+        metadata.push_back(std::move(metadata_[i]));
+        offsets.push_back(metadata_offsets_[i]);
+      }
+      metadata_ = std::move(metadata);
+      metadata_offsets_ = std::move(offsets);
+      std::stable_sort(attachment_indexes_.begin(), attachment_indexes_.end(),
+                       [](const AttachmentIndex& a, const AttachmentIndex& b) {
+                         return a.offset < b.offset;
+                       });
+      if (!statistics_.has_value()) {
+        stats.schema_count = static_cast<uint16_t>(std::min<size_t>(schemas_.size(), 0xFFFF));
+        stats.channel_count = static_cast<uint32_t>(channels_.size());
+        stats.chunk_count = static_cast<uint32_t>(chunk_indexes_.size());
+        stats.metadata_count = static_cast<uint32_t>(metadata_.size());
+        stats.attachment_count = static_cast<uint32_t>(attachment_indexes_.size());
+        statistics_ = stats;
+      }
     }
     return s;
   };
@@ -482,11 +527,16 @@ Status Reader::Scan(bool open_chunks) {
       }
       case Opcode::kMetadata: {
         Metadata x;
-        if (s = Parse(content, at, &x); s.ok()) metadata_.push_back(std::move(x));
+        if (known_metadata.contains(pos)) break;
+        if (s = Parse(content, at, &x); s.ok()) {
+          metadata_.push_back(std::move(x));
+          metadata_offsets_.push_back(pos);
+        }
         break;
       }
       case Opcode::kAttachment: {
         Attachment x;
+        if (known_attachments.contains(pos)) break;
         if (s = Parse(content, at, &x); s.ok()) {
           attachment_indexes_.push_back({pos, kRecordPrefixSize + length, x.log_time, x.create_time,
                                          x.data.size(), x.name, x.media_type});
@@ -513,7 +563,7 @@ Status Reader::Scan(bool open_chunks) {
           if (!e.ok()) return Status(e.code(), where + e.message());
           return e;
         });
-        if (!s.ok()) break;
+        if (!s.ok() || known_chunks.contains(pos)) break;
         ChunkIndex index;
         index.message_start_time = chunk.message_start_time;
         index.message_end_time = chunk.message_end_time;

@@ -1,5 +1,8 @@
 // MCAP reader. Opens a file (or an in-memory buffer), reads the summary through the footer when
-// there is a valid one, and otherwise falls back to a linear scan of the data section. Iterates
+// there is a valid one, and otherwise falls back to a linear scan of the data section. The spec
+// lets a writer leave any group out of the summary (schemas, channels, statistics, chunk,
+// metadata or attachment indexes): unless the summary's Statistics show it complete, the scan
+// also opens the chunks and adds from the data section whatever the summary left out. Iterates
 // all messages in log-time or file order with CRC checks.
 //
 // Robustness: every error is a Status naming the byte offset and what was wrong; corrupt input
@@ -72,9 +75,10 @@ class Reader final {
   const Status& scan_status() const { return scan_status_; }
   const std::map<SchemaId, Schema>& schemas() const { return schemas_; }
   const std::map<ChannelId, Channel>& channels() const { return channels_; }
-  /// From the summary; without a summary, computed by the linear scan (of what it could read).
+  /// From the summary; without Statistics there, computed by the linear scan (of what it read).
   const std::optional<Statistics>& statistics() const { return statistics_; }
-  /// From the summary, or rebuilt from the chunks the scan found (no message index offsets).
+  /// From the summary, and the chunks the scan found that it does not index (those without
+  /// message index offsets), in file order.
   const std::vector<ChunkIndex>& chunk_indexes() const { return chunk_indexes_; }
   const std::vector<Metadata>& metadata() const { return metadata_; }
   const std::vector<AttachmentIndex>& attachment_indexes() const { return attachment_indexes_; }
@@ -89,6 +93,7 @@ class Reader final {
   Reader(std::unique_ptr<Source> source, const ReaderOptions& options);
   Status Init();
   Status ReadSummary();
+  bool SummaryIsComplete() const;  // its Statistics' counts are all matched by its groups
   Status Scan(bool open_chunks);
   Status ReadRecordAt(ByteOffset offset, Opcode* opcode, std::vector<uint8_t>* content);
   Status DecodeChunk(const Chunk& chunk, ByteOffset at, std::vector<uint8_t>* out);
@@ -111,6 +116,7 @@ class Reader final {
   std::optional<Statistics> statistics_;
   std::vector<ChunkIndex> chunk_indexes_;
   std::vector<Metadata> metadata_;
+  std::vector<ByteOffset> metadata_offsets_;  // of each Metadata record, parallel to metadata_
   std::vector<AttachmentIndex> attachment_indexes_;
   struct LooseMessage {
     Timestamp log_time;

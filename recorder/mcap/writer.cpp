@@ -82,55 +82,112 @@ Result<SchemaId> Writer::AddSchema(std::string_view name, std::string_view encod
 Result<SchemaId> Writer::AddSchema(std::string_view name, std::string_view encoding,
                                    std::span<const uint8_t> data) {
   if (Status s = CheckOpen(); !s.ok()) return s;
-  for (const Schema& existing : schemas_) {
+  for (const auto& [id, existing] : schemas_) {
     if (existing.name == name && existing.encoding == encoding &&
         std::equal(existing.data.begin(), existing.data.end(), data.begin(), data.end())) {
-      return existing.id;
+      return id;
     }
   }
-  if (schemas_.size() >= 0xFFFF) {
-    return Status(StatusCode::kInvalidArgument, "too many schemas (65535 at most)");
-  }
+  const uint32_t next = schemas_.empty() ? 1u : schemas_.rbegin()->first + 1u;
+  if (next > 0xFFFF) return Status(StatusCode::kInvalidArgument, "too many schemas (65535 at most)");
+  return AddSchema(static_cast<SchemaId>(next), name, encoding, data);
+}
+
+Result<SchemaId> Writer::AddSchema(SchemaId id, std::string_view name, std::string_view encoding,
+                                   std::span<const uint8_t> data) {
+  if (Status s = CheckOpen(); !s.ok()) return s;
+  if (id == 0) return Status(StatusCode::kInvalidArgument, "AddSchema: schema id 0 is reserved");
   if (data.size() > 0xFFFFFFFFull) {
     return Status(StatusCode::kInvalidArgument, "schema data exceeds 4 GiB");
   }
-  Schema schema{static_cast<SchemaId>(schemas_.size() + 1), std::string(name),
-                std::string(encoding), std::vector<uint8_t>(data.begin(), data.end())};
+  if (auto it = schemas_.find(id); it != schemas_.end()) {
+    const Schema& existing = it->second;
+    if (existing.name == name && existing.encoding == encoding &&
+        std::equal(existing.data.begin(), existing.data.end(), data.begin(), data.end())) {
+      return id;
+    }
+    return Status(StatusCode::kInvalidArgument,
+                  "AddSchema: schema id " + std::to_string(id) + " is taken by another schema");
+  }
+  Schema schema{id, std::string(name), std::string(encoding),
+                std::vector<uint8_t>(data.begin(), data.end())};
   scratch_.clear();
   AppendSchema(schema, &scratch_);
   if (Status s = WriteBytes(scratch_); !s.ok()) return s;
-  schemas_.push_back(std::move(schema));
-  return schemas_.back().id;
+  schemas_.emplace(id, std::move(schema));
+  return id;
 }
 
 Result<ChannelId> Writer::AddChannel(SchemaId schema_id, std::string_view topic,
                                      std::string_view message_encoding,
                                      const KeyValueMap& metadata) {
   if (Status s = CheckOpen(); !s.ok()) return s;
-  if (schema_id > schemas_.size()) {
+  const uint32_t next = channels_.empty() ? 0u : channels_.rbegin()->first + 1u;
+  if (next > 0xFFFF) {
+    return Status(StatusCode::kInvalidArgument, "too many channels (65536 at most)");
+  }
+  return AddChannel(static_cast<ChannelId>(next), schema_id, topic, message_encoding, metadata);
+}
+
+Result<ChannelId> Writer::AddChannel(ChannelId id, SchemaId schema_id, std::string_view topic,
+                                     std::string_view message_encoding,
+                                     const KeyValueMap& metadata) {
+  if (Status s = CheckOpen(); !s.ok()) return s;
+  if (schema_id != 0 && !schemas_.contains(schema_id)) {
     return Status(
         StatusCode::kInvalidArgument,
         "AddChannel(" + std::string(topic) + "): unknown schema id " + std::to_string(schema_id));
   }
-  if (channels_.size() > 0xFFFF) {
-    return Status(StatusCode::kInvalidArgument, "too many channels (65536 at most)");
+  Channel channel{id, schema_id, std::string(topic), std::string(message_encoding), metadata};
+  if (auto it = channels_.find(id); it != channels_.end()) {
+    const Channel& e = it->second;
+    if (e.schema_id == schema_id && e.topic == topic && e.message_encoding == message_encoding &&
+        e.metadata == metadata) {
+      return id;
+    }
+    return Status(StatusCode::kInvalidArgument,
+                  "AddChannel(" + std::string(topic) + "): channel id " + std::to_string(id) +
+                      " is taken by " + e.topic);
   }
-  Channel channel{static_cast<ChannelId>(channels_.size()), schema_id, std::string(topic),
-                  std::string(message_encoding), metadata};
   scratch_.clear();
   AppendChannel(channel, &scratch_);
   if (Status s = WriteBytes(scratch_); !s.ok()) return s;
-  channels_.push_back(std::move(channel));
-  return channels_.back().id;
+  channels_.emplace(id, std::move(channel));
+  return id;
 }
 
 Status Writer::Write(const Message& message) {
   if (Status s = CheckOpen(); !s.ok()) return s;
-  if (message.channel_id >= channels_.size()) {
+  if (!channels_.contains(message.channel_id)) {
     return Status(StatusCode::kInvalidArgument,
                   "Write: unknown channel id " + std::to_string(message.channel_id));
   }
   // Statistics cover every message, chunked or not.
+  CountMessage(message);
+
+  if (!options_.chunked) {
+    scratch_.clear();
+    AppendMessage(message, &scratch_);
+    return WriteBytes(scratch_);
+  }
+  return AppendToChunk(message);
+}
+
+Status Writer::WriteUnchunked(const Message& message) {
+  if (Status s = CheckOpen(); !s.ok()) return s;
+  if (!channels_.contains(message.channel_id)) {
+    return Status(StatusCode::kInvalidArgument,
+                  "WriteUnchunked: unknown channel id " + std::to_string(message.channel_id));
+  }
+  // The open chunk goes first, so the file keeps the order of the calls.
+  if (Status s = FlushChunk(); !s.ok()) return s;
+  CountMessage(message);
+  scratch_.clear();
+  AppendMessage(message, &scratch_);
+  return WriteBytes(scratch_);
+}
+
+void Writer::CountMessage(const Message& message) {
   if (statistics_.message_count == 0 || message.log_time < statistics_.message_start_time) {
     statistics_.message_start_time = message.log_time;
   }
@@ -138,12 +195,9 @@ Status Writer::Write(const Message& message) {
   ++statistics_.message_count;
   ++statistics_.channel_message_counts[message.channel_id];
   ++stats_.messages;
+}
 
-  if (!options_.chunked) {
-    scratch_.clear();
-    AppendMessage(message, &scratch_);
-    return WriteBytes(scratch_);
-  }
+Status Writer::AppendToChunk(const Message& message) {
   // Chunked: append to the open chunk and index the record's offset inside it.
   if (chunk_messages_ == 0 || message.log_time < chunk_start_) chunk_start_ = message.log_time;
   chunk_end_ = chunk_messages_ == 0 ? message.log_time : std::max(chunk_end_, message.log_time);
@@ -265,10 +319,10 @@ Status Writer::Close() {
     }
   };
   group(Opcode::kSchema, [&] {
-    for (const Schema& x : schemas_) AppendSchema(x, &summary);
+    for (const auto& [id, x] : schemas_) AppendSchema(x, &summary);
   });
   group(Opcode::kChannel, [&] {
-    for (const Channel& x : channels_) AppendChannel(x, &summary);
+    for (const auto& [id, x] : channels_) AppendChannel(x, &summary);
   });
   statistics_.schema_count = static_cast<uint16_t>(schemas_.size());
   statistics_.channel_count = static_cast<uint32_t>(channels_.size());

@@ -82,12 +82,24 @@ class Writer final {
                              std::span<const uint8_t> data);
   Result<SchemaId> AddSchema(std::string_view name, std::string_view encoding,
                              std::string_view data);
-  /// Registers a channel and writes its record; returns its id (0, 1, ...). `schema_id` is 0 or
-  /// an id from AddSchema.
+  /// Registers a schema under the given id (not 0), as a copying tool keeps its input's ids.
+  /// The same record again returns `id`; a different one under a taken id fails.
+  Result<SchemaId> AddSchema(SchemaId id, std::string_view name, std::string_view encoding,
+                             std::span<const uint8_t> data);
+  /// Registers a channel and writes its record; returns its id (0, 1, ..., one past the largest
+  /// id so far). `schema_id` is 0 or a registered schema id.
   Result<ChannelId> AddChannel(SchemaId schema_id, std::string_view topic,
+                               std::string_view message_encoding, const KeyValueMap& metadata);
+  /// Registers a channel under the given id. The same channel again returns `id`; a different
+  /// one under a taken id fails.
+  Result<ChannelId> AddChannel(ChannelId id, SchemaId schema_id, std::string_view topic,
                                std::string_view message_encoding, const KeyValueMap& metadata);
   /// Appends a message; `channel_id` must come from AddChannel. The data is copied.
   Status Write(const Message& message);
+  /// Writes a Message record straight into the data section, outside any chunk, whatever the
+  /// options say (the open chunk is written first, so the file keeps the order of the calls).
+  /// For a copying tool that keeps loose messages loose.
+  Status WriteUnchunked(const Message& message);
   /// Writes a Metadata record (outside chunks) and indexes it in the summary.
   Status WriteMetadata(std::string_view name, const KeyValueMap& metadata);
   /// Writes an Attachment record (outside chunks) and indexes it in the summary.
@@ -112,6 +124,8 @@ class Writer final {
   // To the file; CRC'd while in the data section (`known_crc`: the bytes' CRC, already computed).
   Status WriteBytes(std::span<const uint8_t> bytes, std::optional<uint32_t> known_crc = {});
   Status FlushChunk();
+  Status AppendToChunk(const Message& message);
+  void CountMessage(const Message& message);  // statistics of every message written
   Status CheckOpen() const;
 
   int fd_ = -1;
@@ -124,8 +138,8 @@ class Writer final {
   Crc32 data_crc_;
   bool in_data_section_ = true;
 
-  std::vector<Schema> schemas_;
-  std::vector<Channel> channels_;
+  std::map<SchemaId, Schema> schemas_;
+  std::map<ChannelId, Channel> channels_;
   Statistics statistics_;
   std::vector<ChunkIndex> chunk_indexes_;
   std::vector<AttachmentIndex> attachment_indexes_;

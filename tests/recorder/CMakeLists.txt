@@ -63,3 +63,9 @@ set_tests_properties(study_recordings_test PROPERTIES LABELS integration TIMEOUT
 # The recorder core's drop accounting (no DDS traffic).
 h2r_add_test(test_recorder_drops SOURCES test_recorder_drops.cpp
   LIBS h2r_recorder_core h2r_recording_tools)
+
+# The official MCAP conformance suite (tests/recorder/conformance, MIT) against h2r info, the
+# reader (the path of h2r score and h2r replay), h2r recover, and the score and replay commands.
+h2r_add_test(test_mcap_conformance SOURCES test_mcap_conformance.cpp
+  LIBS h2r_recording_tools nlohmann_json::nlohmann_json)
+set_tests_properties(test_mcap_conformance PROPERTIES TIMEOUT 300)
