@@ -11,6 +11,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libcli11-dev nlohmann-json3-dev libyaml-cpp-dev
   libzstd-dev liblz4-dev zlib1g-dev
+  libboost-dev
   wordnet-base hunspell-en-us
   python3-scipy
   iproute2 procps

@@ -1,5 +1,5 @@
 # Tests mirror the source tree: tests/<folder>/ holds the tests of <folder>/.
-foreach(dir interfaces sim sim/render model recorder
+foreach(dir interfaces sim sim/render model recorder foxglove
             participant services/simulator services/renderer services/language_encoder
             services/attention_fusion services/corrector services/trust_tracker services/recorder
             services/h2r integration deploy)

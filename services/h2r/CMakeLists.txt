@@ -1,11 +1,15 @@
+# Boost.Beast (header-only, Debian libboost-dev) for `h2r bridge`, in foxglove_bridge.cpp alone.
+find_package(Boost 1.74 REQUIRED)
+
 # h2r: the front end (study, launch, recordings tools, model tools, trust statistics).
 add_library(h2r_front score.cpp supervisor.cpp study.cpp launch.cpp dataset.cpp
-            recordings.cpp)
+            recordings.cpp foxglove_bridge.cpp)
 target_include_directories(h2r_front PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(h2r_front PRIVATE H2R_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(h2r_front PUBLIC h2r_bus h2r_trust h2r_model h2r_participant h2r_render
-                                        h2r_recording_tools h2r_mcap
-                                        nlohmann_json::nlohmann_json)
+                                        h2r_recording_tools h2r_mcap h2r_foxglove
+                                        nlohmann_json::nlohmann_json
+                                 PRIVATE Boost::headers)
 
 add_executable(h2r main.cpp)
 target_include_directories(h2r PRIVATE ${PROJECT_SOURCE_DIR}/services)

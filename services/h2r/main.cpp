@@ -4,6 +4,7 @@
 #include "bus/cli.h"
 #include "bus/service_host.h"
 #include "dataset.h"
+#include "foxglove_bridge.h"
 #include "recordings.h"
 #include "model/train.h"
 #include "model_flag.h"
@@ -196,7 +197,28 @@ int main(int argc, char** argv) {
   replay_cmd->add_option("--domain", domain, "DDS domain (default: $H2R_DOMAIN or 0)")
       ->check(CLI::Range(0, 230));
 
+  // h2r bridge
+  front::BridgeOptions bridge;
+  bool bridge_no_views = false;
+  CLI::App* bridge_cmd = app.add_subcommand(
+      "bridge", "serve the bus live to Foxglove (Foxglove WebSocket protocol, "
+                "foxglove.websocket.v1): every h2r topic and the Foxglove views; clients may "
+                "publish h2r/Reminder (cdr, or json with episode_id and text)");
+  bridge_cmd->add_option("--address", bridge.address, "address to listen on")
+      ->capture_default_str();
+  bridge_cmd->add_option("--port", bridge.port, "TCP port (0: any free one)")
+      ->capture_default_str();
+  bridge_cmd->add_flag("--no-views", bridge_no_views,
+                       "offer only the h2r topics, not the Foxglove views");
+  bridge_cmd->add_option("--domain", domain, "DDS domain (default: $H2R_DOMAIN or 0)")
+      ->check(CLI::Range(0, 230));
+
   if (auto code = bus::ParseCommandLine(app, argc, argv)) return *code;
+  if (bridge_cmd->parsed()) {
+    bridge.domain = domain;
+    bridge.views = !bridge_no_views;
+    return front::RunBridge(bridge);
+  }
   if (info_cmd->parsed()) return front::RunInfo(info_file, info_json);
   if (recover_cmd->parsed()) return front::RunRecover(recover_in, recover_out);
   if (score_cmd->parsed()) {

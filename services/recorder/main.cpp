@@ -49,6 +49,10 @@ int main(int argc, char** argv) {
   app.add_option("--out", config.out_dir, "directory for the recordings (created if missing)");
   app.add_option("--compression", compression, "chunk compression: zstd|lz4|none")
       ->check(CLI::IsMember({"zstd", "lz4", "none"}));
+  bool no_views = false;
+  app.add_flag("--no-foxglove-views", no_views,
+               "do not write Foxglove's views (foxglove/camera/*, foxglove/scene, "
+               "foxglove/attention/*) beside the messages");
   if (auto code = bus::ParseCommandLine(app, argc, argv)) return *code;
   std::string error;
   auto file = bus::ConfigFile::Load(flags.config, &error);
@@ -58,10 +62,12 @@ int main(int argc, char** argv) {
       !file->Get("flush_after_s", &config.flush_after_s, &error) ||
       !file->Get("queue_bytes", &config.queue_bytes, &error) ||
       !file->Get("store_when_behind_bytes", &config.store_when_behind_bytes, &error) ||
+      !file->Get("foxglove_views", &config.foxglove_views, &error) ||
       !file->Finish(&error)) {
     std::cerr << "h2r-recorder: " << error << "\n";
     return bus::kExitUsage;
   }
+  if (no_views) config.foxglove_views = false;
   config.writer.compression = compression == "lz4"    ? mcap::Compression::kLz4
                               : compression == "none" ? mcap::Compression::kNone
                                                       : mcap::Compression::kZstd;

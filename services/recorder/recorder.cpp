@@ -16,6 +16,7 @@ struct Recorder::Episode {
   std::unique_ptr<mcap::Writer> writer;
   std::map<const bus::TopicInfo*, mcap::ChannelId> channels;
   std::map<const bus::TopicInfo*, uint32_t> sequence;
+  std::map<std::string, std::pair<mcap::ChannelId, uint32_t>> view_channels;  // id, next seq
   mcap::SchemaId schema_base = 0;
   std::map<std::string, mcap::SchemaId> schemas;
   mcap::KeyValueMap metadata;
@@ -49,7 +50,7 @@ std::string EpisodeIdOf(std::span<const uint8_t> cdr) {
   return std::string(s, len - 1);
 }
 
-Recorder::Recorder(Config config) : config_(std::move(config)) {
+Recorder::Recorder(Config config) : config_(std::move(config)), views_(config_.views) {
   writer_ = std::thread([this] { WriterLoop(); });
 }
 
@@ -256,6 +257,50 @@ void Recorder::Write(const bus::CdrSample& s) {
   } else if (s.topic == &bus::Topic<EpisodeOutcome>()) {
     ep->outcome_wall_ns = s.received_wall_ns;
   }
+  if (config_.foxglove_views) WriteViews(ep, s);
+}
+
+void Recorder::WriteViews(Episode* ep, const bus::CdrSample& s) {
+  // Foxglove's views of the cameras, the scene and the attention (foxglove/views.h), stamped
+  // as the message they come from.
+  std::vector<foxglove::ViewMessage> views;
+  std::string error;
+  if (s.topic == &bus::Topic<CameraImage>()) {
+    CameraImage m;
+    if (bus::DeserializeCdr(s.bytes, &m, &error)) views = views_.OnCameraImage(m);
+  } else if (s.topic == &bus::Topic<WorldState>()) {
+    WorldState m;
+    if (bus::DeserializeCdr(s.bytes, &m, &error)) views = views_.OnWorldState(m);
+  } else if (s.topic == &bus::Topic<AttentionMap>()) {
+    AttentionMap m;
+    if (bus::DeserializeCdr(s.bytes, &m, &error)) views = views_.OnAttentionMap(m);
+  } else if (s.topic == &bus::Topic<EpisodeOutcome>()) {
+    views_.Forget(ep->id);
+  }
+  for (const foxglove::ViewMessage& v : views) {
+    auto ch = ep->view_channels.find(v.topic);
+    if (ch == ep->view_channels.end()) {
+      auto schema = ep->writer->AddSchema(v.schema, "omgidl", foxglove::IdlText());
+      if (!schema.ok()) continue;
+      auto channel = ep->writer->AddChannel(schema.value(), v.topic, "cdr", {});
+      if (!channel.ok()) continue;
+      ch = ep->view_channels.emplace(v.topic, std::make_pair(channel.value(), 0u)).first;
+    }
+    mcap::Message m;
+    m.channel_id = ch->second.first;
+    m.sequence = ch->second.second++;
+    m.log_time = static_cast<mcap::Timestamp>(s.received_wall_ns);
+    m.publish_time = static_cast<mcap::Timestamp>(s.source_wall_ns);
+    m.data = v.cdr;
+    const mcap::Status st = ep->writer->Write(m);
+    std::lock_guard lock(mu_);
+    if (!st.ok()) {
+      ++totals_.errors;
+      continue;
+    }
+    ++totals_.views;
+    ++ep->messages;
+  }
 }
 
 std::chrono::nanoseconds Recorder::CloseDue(int64_t now_wall_ns, std::chrono::nanoseconds idle) {
@@ -284,6 +329,9 @@ void Recorder::Close(const std::string& episode_id) {
   // and drops of episode-less messages (heartbeats) while the file was open.
   std::map<std::string, uint64_t> counts;
   for (const auto& [topic, channel] : ep.channels) counts[std::string(topic->name)] = 0;
+  // Views are made from written messages, never queued: a dropped source message is counted on
+  // its own topic, and its view is simply not made.
+  for (const auto& [topic, channel] : ep.view_channels) counts[topic] = 0;
   {
     std::lock_guard lock(mu_);
     if (auto d = episode_drops_.find(episode_id); d != episode_drops_.end()) {

@@ -16,7 +16,9 @@
 // Reads:  every h2r topic, as raw CDR (no decode-encode round trip).
 // Writes: MCAP files: schema encoding omgidl (the IDL text), message encoding cdr, log time
 //         = reception, publish time = the writer's source timestamp. Heartbeats of services
-//         go into every open episode's file.
+//         go into every open episode's file. With Config::foxglove_views (the default), also
+//         Foxglove's views of the cameras, the scene and the attention (foxglove/views.h) on
+//         foxglove/... channels, with interfaces/foxglove.idl as their schema.
 #pragma once
 
 #include <chrono>
@@ -31,6 +33,7 @@
 
 #include "bus/bus.h"
 #include "mcap/writer.h"
+#include "views.h"
 
 namespace h2r::recorder {
 
@@ -49,6 +52,10 @@ struct Config {
   // compress.
   size_t store_when_behind_bytes = 16ull << 20;
   mcap::WriterOptions writer;          // zstd chunks by default
+  // Foxglove views (foxglove/views.h) written beside the messages they come from: a JPEG per
+  // camera frame, a scene update at 10 Hz of sim time, two images per attention map.
+  bool foxglove_views = true;
+  foxglove::ViewsConfig views;
   std::string software_version;
 };
 
@@ -60,6 +67,7 @@ struct Totals {
   uint64_t late = 0;     // arrived after their episode's file was closed (not written)
   uint64_t errors = 0;   // file write errors
   uint64_t stored_chunks = 0;  // chunks stored uncompressed because the writer was behind
+  uint64_t views = 0;          // foxglove view messages written
   std::map<std::string, uint64_t> dropped_by_topic;
 };
 
@@ -86,6 +94,7 @@ class Recorder final {
   struct Episode;
   void WriterLoop();
   void Write(const bus::CdrSample& s);
+  void WriteViews(Episode* ep, const bus::CdrSample& s);
   Episode* Open(const std::string& episode_id);
   void Close(const std::string& episode_id);
   // Closes every file whose outcome is close_after_s old; returns the time until the next one
@@ -109,6 +118,7 @@ class Recorder final {
   std::map<std::string, std::unique_ptr<Episode>> episodes_;  // writer thread only
   std::set<std::string> closed_;                              // writer thread only
   bool compress_ = true;  // writer thread only: false while behind (store_when_behind_bytes)
+  foxglove::Views views_;  // writer thread only
   std::thread writer_;
 };
 

@@ -69,3 +69,6 @@ h2r_add_test(test_recorder_drops SOURCES test_recorder_drops.cpp
 h2r_add_test(test_mcap_conformance SOURCES test_mcap_conformance.cpp
   LIBS h2r_recording_tools nlohmann_json::nlohmann_json)
 set_tests_properties(test_mcap_conformance PROPERTIES TIMEOUT 300)
+# The Foxglove views the recorder writes beside their sources (no DDS traffic).
+h2r_add_test(test_recorder_views SOURCES test_recorder_views.cpp
+  LIBS h2r_recorder_core h2r_recording_tools)
