@@ -22,6 +22,7 @@ trap cleanup EXIT
 
 run() {  # run MODE INDEX -> prints "MODE p50 episodes_per_minute"
   local mode=$1 i=$2 domain=$((180 + RANDOM % 20)) out="$work/$1-$2"
+  shift 2  # the rest: extra h2r study arguments
   mkdir -p "$out"
   local bridge_pid="" client_pid=""
   if [ "$mode" = on ]; then

@@ -17,7 +17,7 @@ trap cleanup EXIT
 
 run() {  # run on|off INDEX
   local mode=$1 i=$2 domain=$((180 + RANDOM % 20)) out="$work/$1-$2"
-  mkdir -p "$out"
+  mkdir -p "$out/logs"  # launch writes the recorder's config there
   local manifest="$out/manifest.yaml"
   if [ "$mode" = on ]; then
     cp "$root/deploy/manifests/one-host.yaml" "$manifest"

@@ -1,4 +1,10 @@
 // `h2r bridge`: serves the DDS bus to Foxglove (and any foxglove.websocket.v1 client) live.
+//
+// Reads:  every h2r topic, as raw CDR (forwarded as it is to the clients subscribed to it);
+//         CameraImage, WorldState and AttentionMap also become the Foxglove views
+//         (foxglove/views.h) while a client watches them.
+// Writes: h2r/Reminder, when a client publishes one (cdr, or json: episode_id, text).
+// Network: one TCP port, 127.0.0.1:8765 by default (docs/recordings.md).
 #pragma once
 
 #include <cstdint>

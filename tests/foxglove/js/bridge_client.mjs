@@ -91,4 +91,6 @@ client.on("message", ({ subscriptionId, data }) => {
   r.messages += 1;
   r.bytes += data.byteLength;
 });
+// Stopped from outside (the benchmark's watcher): report what arrived.
+process.on("SIGTERM", () => finish(errors === 0 ? 0 : 1));
 setTimeout(() => { if (!started) { console.error("no advertise from the server in 15 s"); finish(1); } }, 15000);
