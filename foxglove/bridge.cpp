@@ -9,7 +9,7 @@ using nlohmann::json;
 
 namespace {
 
-constexpr uint8_t kMessageData = 0x01;      // server -> client binary opcode
+constexpr uint8_t kMessageData = 0x01;        // server -> client binary opcode
 constexpr uint8_t kClientMessageData = 0x01;  // client -> server binary opcode
 constexpr int kWarning = 1;
 constexpr int kError = 2;
@@ -25,7 +25,9 @@ void PutLe(std::vector<uint8_t>& out, T v) {
 
 BridgeCore::BridgeCore(std::string name, std::vector<ServerChannel> channels,
                        std::map<std::string, std::set<std::string>> publishable)
-    : name_(std::move(name)), channels_(std::move(channels)), publishable_(std::move(publishable)) {}
+    : name_(std::move(name)),
+      channels_(std::move(channels)),
+      publishable_(std::move(publishable)) {}
 
 std::string BridgeCore::Status(int level, const std::string& message) {
   return json{{"op", "status"}, {"level", level}, {"message", message}}.dump();
@@ -85,8 +87,8 @@ BridgeReply BridgeCore::OnText(ClientId client, std::string_view text) {
           continue;
         }
         if (c->second.subscriptions.contains(id)) {
-          reply.text.push_back(Status(kWarning, "subscription " + std::to_string(id) +
-                                                    " is already in use"));
+          reply.text.push_back(
+              Status(kWarning, "subscription " + std::to_string(id) + " is already in use"));
           continue;
         }
         c->second.subscriptions[id] = channel;
@@ -141,9 +143,9 @@ BridgeReply BridgeCore::OnBinary(ClientId client, std::span<const uint8_t> frame
         Status(kError, "client channel " + std::to_string(channel) + " was not advertised"));
     return reply;
   }
-  reply.published = ClientMessage{client, adv->second.topic, adv->second.encoding,
-                                  adv->second.schema_name,
-                                  std::vector<uint8_t>(frame.begin() + 5, frame.end())};
+  reply.published =
+      ClientMessage{client, adv->second.topic, adv->second.encoding, adv->second.schema_name,
+                    std::vector<uint8_t>(frame.begin() + 5, frame.end())};
   return reply;
 }
 

@@ -78,7 +78,7 @@ class BridgeCore final {
 
  private:
   struct Client {
-    std::map<uint32_t, uint32_t> subscriptions;  // subscription id -> channel id
+    std::map<uint32_t, uint32_t> subscriptions;    // subscription id -> channel id
     std::map<uint32_t, ServerChannel> advertised;  // client channel id -> its channel
   };
   static std::string Status(int level, const std::string& message);

@@ -113,8 +113,8 @@ void PutEntity(CdrWriter& w, int64_t ns, const Entity& e) {
   if (!e.line.empty()) {
     w.U32(0);  // LINE_STRIP
     PutPose(w, Pose{});
-    w.F64(0.02);     // thickness, metres
-    w.Bool(false);   // scale_invariant
+    w.F64(0.02);    // thickness, metres
+    w.Bool(false);  // scale_invariant
     w.U32(static_cast<uint32_t>(e.line.size()));
     for (const Vec3& p : e.line) PutVector3(w, p.x, p.y, p.z);
     PutColor(w, e.line_color);
@@ -125,9 +125,9 @@ void PutEntity(CdrWriter& w, int64_t ns, const Entity& e) {
   w.U32(static_cast<uint32_t>(e.texts.size()));
   for (const auto& t : e.texts) {
     PutPose(w, t.pose);
-    w.Bool(true);   // billboard
-    w.F64(14.0);    // font_size, pixels when scale_invariant
-    w.Bool(true);   // scale_invariant
+    w.Bool(true);  // billboard
+    w.F64(14.0);   // font_size, pixels when scale_invariant
+    w.Bool(true);  // scale_invariant
     PutColor(w, {1, 1, 1, 1});
     w.String(t.text);
   }
@@ -181,7 +181,8 @@ std::vector<uint8_t> HeatOver(const cv::Mat& rgb, const std::vector<float>& grid
   double lo, hi;
   cv::minMaxLoc(g, &lo, &hi);
   cv::Mat norm;
-  g.convertTo(norm, CV_8U, hi > lo ? 255.0 / (hi - lo) : 0.0, hi > lo ? -lo * 255.0 / (hi - lo) : 0);
+  g.convertTo(norm, CV_8U, hi > lo ? 255.0 / (hi - lo) : 0.0,
+              hi > lo ? -lo * 255.0 / (hi - lo) : 0);
   cv::Mat big, heat_bgr, heat;
   cv::resize(norm, big, rgb.size(), 0, 0, cv::INTER_LINEAR);
   cv::applyColorMap(big, heat_bgr, cv::COLORMAP_JET);
@@ -194,8 +195,7 @@ std::vector<uint8_t> HeatOver(const cv::Mat& rgb, const std::vector<float>& grid
 }  // namespace
 
 std::vector<uint8_t> EncodeCompressedImage(int64_t sim_time_ns, std::string_view frame_id,
-                                           std::span<const uint8_t> data,
-                                           std::string_view format) {
+                                           std::span<const uint8_t> data, std::string_view format) {
   CdrWriter w;
   PutTime(w, sim_time_ns);
   w.String(frame_id);
@@ -210,8 +210,8 @@ std::vector<uint8_t> EncodeSceneUpdate(const WorldState& world) {
   for (const ObjectInfo& o : world.objects) {
     Entity e;
     e.id = "object/" + o.id;
-    e.metadata = {{"category", o.category}, {"color", o.color}, {"shape", o.shape},
-                  {"size", o.size}};
+    e.metadata = {
+        {"category", o.category}, {"color", o.color}, {"shape", o.shape}, {"size", o.size}};
     e.cubes.push_back({o.pose, o.extents, BodyColor(world, o.id, {0.7, 0.7, 0.7, 1.0})});
     Pose label = o.pose;
     label.position.z += o.extents.z * 0.5 + 0.04;
@@ -248,7 +248,8 @@ std::vector<uint8_t> EncodeSceneUpdate(const WorldState& world) {
                  q.w * turn.y - q.x * turn.z + q.y * turn.w + q.z * turn.x,
                  q.w * turn.z + q.x * turn.y - q.y * turn.x + q.z * turn.w};
     Pose p{world.end_effector.position, r};
-    arm.arrows.push_back({p, 0.12, world.gripper.closed ? Rgb{1, 0.2, 0.2, 1} : Rgb{0.2, 1, 0.2, 1}});
+    arm.arrows.push_back(
+        {p, 0.12, world.gripper.closed ? Rgb{1, 0.2, 0.2, 1} : Rgb{0.2, 1, 0.2, 1}});
   }
   arm.metadata.emplace_back("held_object", world.gripper.held_object);
   entities.push_back(std::move(arm));
@@ -269,13 +270,13 @@ std::vector<ViewMessage> Views::OnCameraImage(const CameraImage& image) {
   cv::Mat rgb;
   if (!ToRgb(image, &rgb)) return out;
   const std::string frame_id = image.camera + "_camera";
-  ViewMessage m{CameraTopic(image.camera), kCompressedImage, image.episode_id, image.sim_time_ns,
-                {}};
+  ViewMessage m{
+      CameraTopic(image.camera), kCompressedImage, image.episode_id, image.sim_time_ns, {}};
   if (image.encoding == "jpeg") {
     m.cdr = EncodeCompressedImage(image.sim_time_ns, frame_id, image.data, "jpeg");
   } else {
-    m.cdr = EncodeCompressedImage(image.sim_time_ns, frame_id, Jpeg(rgb, config_.jpeg_quality),
-                                  "jpeg");
+    m.cdr =
+        EncodeCompressedImage(image.sim_time_ns, frame_id, Jpeg(rgb, config_.jpeg_quality), "jpeg");
   }
   out.push_back(std::move(m));
   if (image.camera == "robot" && config_.frames_kept > 0) {
@@ -299,6 +300,10 @@ std::vector<ViewMessage> Views::OnWorldState(const WorldState& world) {
   auto clock = std::find_if(scene_clocks_.begin(), scene_clocks_.end(),
                             [&](const SceneClock& c) { return c.episode_id == world.episode_id; });
   if (clock == scene_clocks_.end()) {
+    // The scene's schedule outlives the episode's outcome (a state may come after it), so
+    // that the same messages in the same order always give the same scenes; the oldest
+    // episodes' schedules go.
+    if (scene_clocks_.size() >= kSceneClocksKept) scene_clocks_.erase(scene_clocks_.begin());
     scene_clocks_.push_back({world.episode_id, world.sim_time_ns});
     clock = scene_clocks_.end() - 1;
   }
@@ -306,8 +311,8 @@ std::vector<ViewMessage> Views::OnWorldState(const WorldState& world) {
   const auto period = static_cast<int64_t>(1e9 / std::max(config_.scene_rate_hz, 1e-3));
   clock->next_ns = world.sim_time_ns + period;
   std::vector<ViewMessage> out;
-  out.push_back({kSceneTopic, kSceneUpdate, world.episode_id, world.sim_time_ns,
-                 EncodeSceneUpdate(world)});
+  out.push_back(
+      {kSceneTopic, kSceneUpdate, world.episode_id, world.sim_time_ns, EncodeSceneUpdate(world)});
   return out;
 }
 
@@ -340,7 +345,6 @@ std::vector<ViewMessage> Views::OnAttentionMap(const AttentionMap& map) {
 
 void Views::Forget(const std::string& episode_id) {
   std::erase_if(frames_, [&](const Frame& f) { return f.episode_id == episode_id; });
-  std::erase_if(scene_clocks_, [&](const SceneClock& c) { return c.episode_id == episode_id; });
 }
 
 }  // namespace h2r::foxglove

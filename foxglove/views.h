@@ -49,10 +49,10 @@ struct ViewMessage {
 };
 
 struct ViewsConfig {
-  int jpeg_quality = 80;            ///< for rgb8 frames (JPEG frames pass through as they are)
-  double scene_rate_hz = 10.0;      ///< scene updates per second of sim time, per episode
-  size_t frames_kept = 16;          ///< robot frames kept per episode for the attention views
-  double heat_opacity = 0.55;       ///< of the heat map over the frame
+  int jpeg_quality = 80;        ///< for rgb8 frames (JPEG frames pass through as they are)
+  double scene_rate_hz = 10.0;  ///< scene updates per second of sim time, per episode
+  size_t frames_kept = 16;      ///< robot frames kept per episode for the attention views
+  double heat_opacity = 0.55;   ///< of the heat map over the frame
 };
 
 class Views final {
@@ -66,7 +66,9 @@ class Views final {
   std::vector<ViewMessage> OnWorldState(const WorldState& world);
   /// The two attention views, when the frame the fusion used is still kept and the map is sound.
   std::vector<ViewMessage> OnAttentionMap(const AttentionMap& map);
-  /// Drops what is kept for an episode (call on its EpisodeOutcome).
+  /// Drops the frames kept for an episode (call on its EpisodeOutcome). Its scene schedule is
+  /// kept (among the last kSceneClocksKept episodes'), so that states after the outcome follow
+  /// the same schedule: the same messages always give the same views, live or replayed.
   void Forget(const std::string& episode_id);
 
   /// Attention maps whose frame was no longer (or never) kept.
@@ -85,6 +87,8 @@ class Views final {
     int64_t next_ns = 0;
   };
 
+  static constexpr size_t kSceneClocksKept = 1024;
+
   ViewsConfig config_;
   std::deque<Frame> frames_;  // newest last, at most frames_kept per episode
   std::vector<SceneClock> scene_clocks_;
@@ -93,8 +97,7 @@ class Views final {
 
 /// Encodes a foxglove::CompressedImage.
 std::vector<uint8_t> EncodeCompressedImage(int64_t sim_time_ns, std::string_view frame_id,
-                                           std::span<const uint8_t> data,
-                                           std::string_view format);
+                                           std::span<const uint8_t> data, std::string_view format);
 /// Encodes the foxglove::SceneUpdate of a world state (see the header comment).
 std::vector<uint8_t> EncodeSceneUpdate(const WorldState& world);
 

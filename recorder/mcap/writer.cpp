@@ -89,7 +89,9 @@ Result<SchemaId> Writer::AddSchema(std::string_view name, std::string_view encod
     }
   }
   const uint32_t next = schemas_.empty() ? 1u : schemas_.rbegin()->first + 1u;
-  if (next > 0xFFFF) return Status(StatusCode::kInvalidArgument, "too many schemas (65535 at most)");
+  if (next > 0xFFFF) {
+    return Status(StatusCode::kInvalidArgument, "too many schemas (65535 at most)");
+  }
   return AddSchema(static_cast<SchemaId>(next), name, encoding, data);
 }
 

@@ -28,9 +28,9 @@
 #include <thread>
 #include <utility>
 
+#include "bridge.h"  // foxglove/
 #include "bus/cli.h"
 #include "bus/service_host.h"
-#include "bridge.h"  // foxglove/
 #include "views.h"  // foxglove/
 
 namespace h2r::front {
@@ -87,7 +87,8 @@ class Session final : public std::enable_shared_from_this<Session> {
 // The acceptor, the sessions and the protocol core; the bus side calls Publish* from its thread.
 class Server final {
  public:
-  Server(net::io_context& io, foxglove::BridgeCore core) : io_(io), acceptor_(io), core_(std::move(core)) {}
+  Server(net::io_context& io, foxglove::BridgeCore core)
+      : io_(io), acceptor_(io), core_(std::move(core)) {}
 
   bool Listen(const std::string& address, uint16_t port, std::string* error) {
     beast::error_code ec;
@@ -160,8 +161,8 @@ class Server final {
     foxglove::BridgeReply reply;
     {
       std::lock_guard lock(mu_);
-      reply = binary ? core_.OnBinary(s->id(),
-                                      {reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size()})
+      reply = binary ? core_.OnBinary(
+                           s->id(), {reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size()})
                      : core_.OnText(s->id(), bytes);
       if (reply.published) published_.push_back(std::move(*reply.published));
     }
@@ -194,10 +195,9 @@ class Server final {
 
 void Session::Start() {
   // The upgrade request first: the client must offer foxglove.websocket.v1.
-  http::async_read(ws_.next_layer(), buffer_, request_,
-                   [self = shared_from_this()](beast::error_code ec, size_t) {
-                     self->OnUpgradeRequest(ec);
-                   });
+  http::async_read(
+      ws_.next_layer(), buffer_, request_,
+      [self = shared_from_this()](beast::error_code ec, size_t) { self->OnUpgradeRequest(ec); });
 }
 
 void Session::OnUpgradeRequest(beast::error_code ec) {
@@ -290,8 +290,8 @@ bool ReminderFromJson(std::span<const uint8_t> bytes, Reminder* r, std::string* 
 }  // namespace
 
 int RunBridge(const BridgeOptions& o) {
-  setenv("CYCLONEDDS_URI", ("file://" + std::string(H2R_SOURCE_DIR) +
-                            "/deploy/cyclonedds/loopback.xml").c_str(), 0);
+  setenv("CYCLONEDDS_URI",
+         ("file://" + std::string(H2R_SOURCE_DIR) + "/deploy/cyclonedds/loopback.xml").c_str(), 0);
   // The channel table: every h2r topic, then the Foxglove views.
   std::vector<foxglove::ServerChannel> channels;
   std::map<const bus::TopicInfo*, uint32_t> topic_channel;
@@ -335,8 +335,7 @@ int RunBridge(const BridgeOptions& o) {
     io.run();
   });
   std::cerr << "h2r bridge: serving domain " << o.domain << " on ws://" << o.address << ":"
-            << server.port() << " (" << kSubprotocol << ", " << channels.size()
-            << " channels)\n";
+            << server.port() << " (" << kSubprotocol << ", " << channels.size() << " channels)\n";
 
   bus::Bus& bus = host->bus();
   bus.Advertise<Reminder>();

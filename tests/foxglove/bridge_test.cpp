@@ -56,10 +56,9 @@ TEST(Bridge, FoxgloveClientListsSubscribesAtCameraRateAndPublishesAReminder) {
       {std::string(H2R_BIN_DIR) + "/h2r-recorder", "--domain", std::to_string(domain), "--out",
        (dir / "rec").string(), "--config", (dir / "recorder.yaml").string()},
       dir / "recorder.log");
-  const pid_t bridge = recorder::testing::Spawn(
-      {std::string(H2R_BIN_DIR) + "/h2r", "bridge", "--domain", std::to_string(domain), "--port",
-       "0"},
-      dir / "bridge.log");
+  const pid_t bridge = recorder::testing::Spawn({std::string(H2R_BIN_DIR) + "/h2r", "bridge",
+                                                 "--domain", std::to_string(domain), "--port", "0"},
+                                                dir / "bridge.log");
   ASSERT_TRUE(recorder::testing::WaitForText(dir / "recorder.log", "h2r-recorder: recording", 60s))
       << Slurp(dir / "recorder.log");
   ASSERT_TRUE(recorder::testing::WaitForText(dir / "bridge.log", "serving domain", 60s))
@@ -82,8 +81,8 @@ TEST(Bridge, FoxgloveClientListsSubscribesAtCameraRateAndPublishesAReminder) {
       {"/bin/sh", "-c",
        "exec node '" + (kJs / "bridge_client.mjs").string() + "' " + url +
            " --subscribe h2r/CameraImage --subscribe foxglove/camera/robot --seconds 4"
-           " --reminder " + episode + " 'the cup on the left' > '" +
-           (dir / "client.json").string() + "'"},
+           " --reminder " +
+           episode + " 'the cup on the left' > '" + (dir / "client.json").string() + "'"},
       dir / "client.log");
   const auto end = std::chrono::steady_clock::now() + 25s;
   auto next = std::chrono::steady_clock::now();
@@ -108,7 +107,8 @@ TEST(Bridge, FoxgloveClientListsSubscribesAtCameraRateAndPublishesAReminder) {
   const auto result = nlohmann::json::parse(Slurp(dir / "client.json"));
   std::set<std::string> topics;
   for (const auto& c : result["channels"]) topics.insert(c["topic"]);
-  for (const bus::TopicInfo* t : bus::AllTopics()) EXPECT_TRUE(topics.contains(std::string(t->name)));
+  for (const bus::TopicInfo* t : bus::AllTopics())
+    EXPECT_TRUE(topics.contains(std::string(t->name)));
   for (const char* view : {"foxglove/camera/robot", "foxglove/scene", "foxglove/attention/second",
                            "foxglove/attention/target"}) {
     EXPECT_TRUE(topics.contains(view)) << view;

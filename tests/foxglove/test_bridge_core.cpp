@@ -12,11 +12,11 @@ namespace {
 using nlohmann::json;
 
 BridgeCore Core() {
-  return BridgeCore("test", {{1, "h2r/CameraImage", "cdr", "h2r::CameraImage", "module h2r {};",
-                              "omgidl"},
-                             {2, "foxglove/scene", "cdr", "foxglove::SceneUpdate",
-                              "module foxglove {};", "omgidl"}},
-                    {{"h2r/Reminder", {"cdr", "json"}}});
+  return BridgeCore(
+      "test",
+      {{1, "h2r/CameraImage", "cdr", "h2r::CameraImage", "module h2r {};", "omgidl"},
+       {2, "foxglove/scene", "cdr", "foxglove::SceneUpdate", "module foxglove {};", "omgidl"}},
+      {{"h2r/Reminder", {"cdr", "json"}}});
 }
 
 TEST(BridgeCore, GreetsWithServerInfoAndEveryChannel) {
@@ -51,12 +51,12 @@ TEST(BridgeCore, MessagesReachSubscribersOnlyWithTheirSubscriptionId) {
   const std::vector<uint8_t> want = {0x01, 40, 0, 0, 0, 8, 7, 6, 5, 4, 3, 2, 1, 0xAA, 0xBB};
   EXPECT_EQ(frames[0].second, want);
   // A second subscription id for the same id is refused; an unknown channel is refused.
-  EXPECT_EQ(core.OnText(1, R"({"op":"subscribe","subscriptions":[{"id":40,"channelId":2}]})")
-                .text.size(),
-            1u);
-  EXPECT_EQ(core.OnText(2, R"({"op":"subscribe","subscriptions":[{"id":1,"channelId":9}]})")
-                .text.size(),
-            1u);
+  EXPECT_EQ(
+      core.OnText(1, R"({"op":"subscribe","subscriptions":[{"id":40,"channelId":2}]})").text.size(),
+      1u);
+  EXPECT_EQ(
+      core.OnText(2, R"({"op":"subscribe","subscriptions":[{"id":1,"channelId":9}]})").text.size(),
+      1u);
   core.OnText(1, R"({"op":"unsubscribe","subscriptionIds":[40]})");
   EXPECT_FALSE(core.Subscribed(1));
   EXPECT_TRUE(core.OnMessage(1, 5, payload).empty());

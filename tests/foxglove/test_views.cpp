@@ -8,9 +8,9 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
-#include <set>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <set>
 
 #include "../recorder/process_util.h"
 #include "bus/topics.h"
@@ -56,10 +56,16 @@ WorldState World(const std::string& episode, int64_t t) {
   WorldState w;
   w.episode_id = episode;
   w.sim_time_ns = t;
-  w.objects.push_back({"cup_1", "cup", "red", "round", "small",
-                       Pose{{0.5, 0.1, 0.8}, {1, 0, 0, 0}}, {0.08, 0.08, 0.1}, 3});
-  w.places.push_back({"table_left", "table_area", Pose{{0.4, 0.3, 0.75}, {1, 0, 0, 0}},
-                      {0.3, 0.3, 0.01}});
+  w.objects.push_back({"cup_1",
+                       "cup",
+                       "red",
+                       "round",
+                       "small",
+                       Pose{{0.5, 0.1, 0.8}, {1, 0, 0, 0}},
+                       {0.08, 0.08, 0.1},
+                       3});
+  w.places.push_back(
+      {"table_left", "table_area", Pose{{0.4, 0.3, 0.75}, {1, 0, 0, 0}}, {0.3, 0.3, 0.01}});
   BodyState cup;
   cup.name = "cup_1";
   cup.mesh = "cup_mug.obj";
@@ -103,7 +109,7 @@ TEST(Views, CameraFramesBecomeJpegCompressedImagesOnTheirOwnTopics) {
 
 TEST(Views, AttentionIsLaidOverTheFrameTheFusionUsed) {
   Views views;
-  views.OnCameraImage(Frame("ep", 7, 0, 0, 0));   // black: the frame used
+  views.OnCameraImage(Frame("ep", 7, 0, 0, 0));        // black: the frame used
   views.OnCameraImage(Frame("ep", 8, 255, 255, 255));  // white: a later one
   AttentionMap map;
   map.episode_id = "ep";
@@ -153,6 +159,10 @@ TEST(Views, TheSceneIsUpdatedAtItsRatePerEpisode) {
   EXPECT_EQ(views.OnWorldState(World("b", 50'000'000)).size(), 1u);
   EXPECT_EQ(views.OnWorldState(World("a", 100'000'000)).size(), 1u);
   EXPECT_EQ(views.OnWorldState(World("a", 150'000'000)).size(), 0u);
+  // A state after the episode's outcome keeps to the schedule (replays give the same scenes).
+  views.Forget("a");
+  EXPECT_EQ(views.OnWorldState(World("a", 160'000'000)).size(), 0u);
+  EXPECT_EQ(views.OnWorldState(World("a", 200'000'000)).size(), 1u);
 }
 
 TEST(Views, TheReferenceDecoderReadsEveryViewFromTheStoredSchema) {
@@ -197,23 +207,29 @@ TEST(Views, TheReferenceDecoderReadsEveryViewFromTheStoredSchema) {
                       {"frame_id", "robot_camera"},
                       {"format", "jpeg"}};
   const json scene = {
-      {"deletions", {{{"timestamp", {{"sec", 1}, {"nsec", 250'000'000}}}, {"type", 1}, {"id", ""}}}},
+      {"deletions",
+       {{{"timestamp", {{"sec", 1}, {"nsec", 250'000'000}}}, {"type", 1}, {"id", ""}}}},
       {"entities",
        {{{"frame_id", "world"},
          {"id", "object/cup_1"},
          {"lifetime", {{"sec", 0}, {"nsec", 0}}},
          {"frame_locked", false},
-         {"metadata", {{{"key", "category"}, {"value", "cup"}},
-                       {{"key", "color"}, {"value", "red"}},
-                       {{"key", "shape"}, {"value", "round"}},
-                       {{"key", "size"}, {"value", "small"}}}},
+         {"metadata",
+          {{{"key", "category"}, {"value", "cup"}},
+           {{"key", "color"}, {"value", "red"}},
+           {{"key", "shape"}, {"value", "round"}},
+           {{"key", "size"}, {"value", "small"}}}},
          {"arrows", json::array()},
          {"cubes",
-          {{{"pose", {{"position", {{"x", 0.5}, {"y", 0.1}, {"z", 0.8}}},
-                      {"orientation", {{"x", 0}, {"y", 0}, {"z", 0}, {"w", 1}}}}},
+          {{{"pose",
+             {{"position", {{"x", 0.5}, {"y", 0.1}, {"z", 0.8}}},
+              {"orientation", {{"x", 0}, {"y", 0}, {"z", 0}, {"w", 1}}}}},
             {"size", {{"x", 0.08}, {"y", 0.08}, {"z", 0.1}}},
-            {"color", {{"r", 0.8999999761581421}, {"g", 0.10000000149011612},
-                       {"b", 0.10000000149011612}, {"a", 1}}}}}},
+            {"color",
+             {{"r", 0.8999999761581421},
+              {"g", 0.10000000149011612},
+              {"b", 0.10000000149011612},
+              {"a", 1}}}}}},
          {"texts", {{{"text", "cup_1"}, {"billboard", true}}}}},
         {{"id", "place/table_left"}, {"texts", {{{"text", "table_left"}}}}},
         {{"id", "arm"},

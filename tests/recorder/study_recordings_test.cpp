@@ -168,6 +168,12 @@ TEST_F(StudyRecordings, EveryEpisodeHasAFileTheReferenceReadersCountLikeInfo) {
     std::map<std::string, uint64_t> by_reference;
     for (const auto& [topic, n] : j["channels"].items()) by_reference[topic] = n;
     EXPECT_EQ(by_reference, by_info) << f;
+    // Foxglove's views are in every episode's file, decoded like the rest from their schema
+    // (interfaces/foxglove.idl): the camera, the scene, and the attention over the frame used.
+    for (const char* view : {"foxglove/camera/robot", "foxglove/scene",
+                             "foxglove/attention/second", "foxglove/attention/target"}) {
+      EXPECT_GT(by_reference[view], 0u) << f << " has no " << view;
+    }
   }
   EXPECT_EQ(seen, files.size()) << output;
   std::cout << "reference readers: " << seen << " files, " << total

@@ -352,8 +352,8 @@ TEST(McapConformance, ScoreAndReplayReadEveryFileWithMessages) {
   EXPECT_EQ(RunTool(score, dir / "score.log"), 0) << testing::Slurp(dir / "score.log");
   // replay, unpaced, on a private domain: it reads every message of every file and skips them
   // all (none is on an h2r topic), and says how many.
-  std::vector<std::string> replay = {h2r,     "replay", "--rate",
-                                     "0",     "--domain", std::to_string(testing::PrivateDomain(0))};
+  std::vector<std::string> replay = {h2r, "replay",   "--rate",
+                                     "0", "--domain", std::to_string(testing::PrivateDomain(0))};
   replay.insert(replay.end(), files.begin(), files.end());
   EXPECT_EQ(RunTool(replay, dir / "replay.log"), 0) << testing::Slurp(dir / "replay.log");
   const std::string log = testing::Slurp(dir / "replay.log");

@@ -27,7 +27,7 @@ bus::CdrSample Sample(const T& msg, int64_t wall_ns) {
 }
 
 std::map<std::string, std::pair<uint64_t, std::string>> RecordEpisode(bool views,
-                                                                     const fs::path& dir) {
+                                                                      const fs::path& dir) {
   fs::remove_all(dir);
   fs::create_directories(dir);
   Config config;
@@ -72,11 +72,10 @@ std::map<std::string, std::pair<uint64_t, std::string>> RecordEpisode(bool views
                     if (v.channel.topic.rfind("foxglove/", 0) == 0) {
                       const std::string idl(v.schema->data.begin(), v.schema->data.end());
                       EXPECT_NE(idl.find("module foxglove"), std::string::npos);
-                      EXPECT_EQ(v.message.log_time, v.channel.topic == "foxglove/scene" ? 2000u
-                                                    : v.channel.topic.find("attention") !=
-                                                            std::string::npos
-                                                        ? 4000u
-                                                        : 3000u);
+                      EXPECT_EQ(v.message.log_time,
+                                v.channel.topic == "foxglove/scene"                      ? 2000u
+                                : v.channel.topic.find("attention") != std::string::npos ? 4000u
+                                                                                         : 3000u);
                     }
                   })
                   .ok());
