@@ -119,7 +119,6 @@ int main(int argc, char** argv) {
   for (const auto& [topic, n] : t.dropped_by_topic) std::cerr << " " << topic << "=" << n;
   std::cerr << "; " << t.unroutable << " unroutable; " << t.late << " late; " << t.errors
             << " write errors; " << t.stored_chunks << " chunks stored uncompressed (behind); "
-            << t.views << " foxglove views written, " << t.views_skipped
-            << " view sources skipped (behind)\n";
+            << t.views << " foxglove views written\n";
   return t.errors == 0 ? code : bus::kExitFailure;
 }

@@ -17,7 +17,6 @@ struct Recorder::Episode {
   std::map<const bus::TopicInfo*, mcap::ChannelId> channels;
   std::map<const bus::TopicInfo*, uint32_t> sequence;
   std::map<std::string, std::pair<mcap::ChannelId, uint32_t>> view_channels;  // id, next seq
-  uint64_t views_skipped = 0;  // view sources not turned into views (the writer was behind)
   mcap::SchemaId schema_base = 0;
   std::map<std::string, mcap::SchemaId> schemas;
   mcap::KeyValueMap metadata;
@@ -261,28 +260,12 @@ void Recorder::Write(const bus::CdrSample& s) {
   if (config_.foxglove_views) WriteViews(ep, s);
 }
 
-namespace {
-
-bool IsViewSource(const bus::TopicInfo* topic) {
-  return topic == &bus::Topic<CameraImage>() || topic == &bus::Topic<WorldState>() ||
-         topic == &bus::Topic<AttentionMap>();
-}
-
-}  // namespace
 
 void Recorder::WriteViews(Episode* ep, const bus::CdrSample& s) {
   // Foxglove's views of the cameras, the scene and the attention (foxglove/views.h), stamped
   // as the message they come from.
   std::vector<foxglove::ViewMessage> views;
   std::string error;
-  if (!compress_ && IsViewSource(s.topic)) {
-    // Behind (see store_when_behind_bytes): the messages come first, their views are skipped
-    // and counted.
-    ++ep->views_skipped;
-    std::lock_guard lock(mu_);
-    ++totals_.views_skipped;
-    return;
-  }
   if (s.topic == &bus::Topic<CameraImage>()) {
     CameraImage m;
     if (bus::DeserializeCdr(s.bytes, &m, &error)) views = views_.OnCameraImage(m);
@@ -343,9 +326,6 @@ void Recorder::Close(const std::string& episode_id) {
   if (it == episodes_.end()) return;
   Episode& ep = *it->second;
   if (!ep.metadata.contains("model_version")) ep.metadata["model_version"] = "none";
-  if (config_.foxglove_views) {
-    ep.metadata["foxglove_views_skipped"] = std::to_string(ep.views_skipped);
-  }
   // This episode's drops: every topic of the file (zeros included), the episode's own drops,
   // and drops of episode-less messages (heartbeats) while the file was open.
   std::map<std::string, uint64_t> counts;

@@ -53,9 +53,9 @@ struct Config {
   size_t store_when_behind_bytes = 16ull << 20;
   mcap::WriterOptions writer;          // zstd chunks by default
   // Foxglove views (foxglove/views.h) written beside the messages they come from: a JPEG per
-  // camera frame, a scene update at 10 Hz of sim time, two images per attention map. While the
-  // writer is behind (store_when_behind_bytes) no views are made: the messages come first, and
-  // the skipped view sources are counted (Totals::views_skipped).
+  // camera frame, a scene update at 10 Hz of sim time, two images per attention map. They are
+  // made even while the writer is behind, so that a file's views never depend on the load
+  // (the same messages always give the same views, live or replayed).
   bool foxglove_views = true;
   foxglove::ViewsConfig views;
   std::string software_version;
@@ -70,7 +70,6 @@ struct Totals {
   uint64_t errors = 0;   // file write errors
   uint64_t stored_chunks = 0;  // chunks stored uncompressed because the writer was behind
   uint64_t views = 0;          // foxglove view messages written
-  uint64_t views_skipped = 0;  // view sources not turned into views while the writer was behind
   std::map<std::string, uint64_t> dropped_by_topic;
 };
 
