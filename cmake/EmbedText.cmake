@@ -1,5 +1,5 @@
 # Writes IN as a C string constant NAME (default kH2rIdlText) into OUT.
-if(NOT DEFINED NAME)
+if(NOT DEFINED NAME OR NAME STREQUAL "")
   set(NAME kH2rIdlText)
 endif()
 file(READ ${IN} text HEX)

@@ -12,5 +12,9 @@ if [ -f "$root/tests/services/console/js/package.json" ]; then
   (cd "$root/tests/services/console/js" &&
      PUPPETEER_SKIP_DOWNLOAD=1 npm ci --no-audit --no-fund --loglevel=error)
 fi
+# Foxglove's WebSocket client, for the bridge test (npm, test tooling only).
+if [ -f "$root/tests/foxglove/js/package.json" ]; then
+  (cd "$root/tests/foxglove/js" && npm ci --no-audit --no-fund --loglevel=error)
+fi
 cd "$root/build"
 ctest --output-on-failure -j "${H2R_TEST_JOBS:-2}" --timeout 900
