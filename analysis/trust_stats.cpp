@@ -206,20 +206,20 @@ nlohmann::json OptJson(const std::optional<double>& v) {
   return *v;
 }
 
+// The study's cases (services/h2r/study.cpp CaseNumber): the paper's four (1-4), then the rest
+// of the full grid (5-8), each named by its scenario and mistake.
 std::string CaseName(int case_number) {
   switch (case_number) {
-    case 0:
-      return "no mistake";
-    case 1:
-      return "wrong action";
-    case 2:
-      return "wrong region";
-    case 3:
-      return "wrong pose";
-    case 4:
-      return "wrong spatial relation";
-    default:
-      return "case " + std::to_string(case_number);
+    case 0: return "no mistake";
+    case 1: return "kitchen, wrong action";
+    case 2: return "kitchen, wrong region";
+    case 3: return "factory, wrong pose";
+    case 4: return "factory, wrong spatial relation";
+    case 5: return "kitchen, wrong pose";
+    case 6: return "kitchen, wrong spatial relation";
+    case 7: return "factory, wrong action";
+    case 8: return "factory, wrong region";
+    default: return "case " + std::to_string(case_number);
   }
 }
 

@@ -34,6 +34,32 @@ std::vector<std::string> SplitList(const std::string& s) {
   return out;
 }
 
+// "h2r study --reminders 'my set.jsonl'": argv as typed, each argument quoted for a POSIX shell
+// where it needs it, so that the report's command can be pasted back. An access code is not
+// written down.
+std::string CommandLine(int argc, char** argv) {
+  std::string line = "h2r";
+  for (int i = 1; i < argc; ++i) {
+    const bool secret = std::string_view(argv[i - 1]) == "--access-code";
+    const std::string a = secret ? "<hidden>"
+                          : std::string_view(argv[i]).starts_with("--access-code=")
+                              ? "--access-code=<hidden>"
+                              : argv[i];
+    const bool plain = !a.empty() && a.find_first_not_of("abcdefghijklmnopqrstuvwxyz"
+                                                         "ABCDEFGHIJKLMNOPQRSTUVWXYZ"
+                                                         "0123456789-_./=:,+@%") == std::string::npos;
+    line += ' ';
+    if (plain) {
+      line += a;
+      continue;
+    }
+    line += '\'';
+    for (char c : a) line += c == '\'' ? std::string("'\\''") : std::string(1, c);
+    line += '\'';
+  }
+  return line;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -283,6 +309,7 @@ int main(int argc, char** argv) {
     if (study.participants == 0) study.participants = study.console ? 1 : kDefaultParticipants;
     if (study.console && !study_cmd->count("--episode-timeout")) study.episode_timeout_s = 900;
     study.services = SplitList(study_services);
+    study.command_line = CommandLine(argc, argv);
     return front::RunStudy(study);
   }
   if (launch_cmd->parsed()) {

@@ -645,7 +645,9 @@ int RunStudy(const StudyOptions& o) {
   const trust::TrustAnalysis analysis = trust::Analyze(rows);
   report["trust"] = trust::ToJson(analysis);
   std::ostringstream command;
-  if (o.reminders_file.empty()) {
+  if (!o.command_line.empty()) {
+    command << o.command_line;
+  } else if (o.reminders_file.empty()) {
     command << "h2r study --participants " << o.participants << " --grid " << o.grid;
   } else {
     command << "h2r study --reminders " << o.reminders_file;  // participants and grid unused

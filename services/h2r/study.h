@@ -35,6 +35,9 @@ struct StudyOptions {
   bool console = false;
   std::string listen = "127.0.0.1:8080";  // where h2r-console serves
   std::string access_code;                // "" : h2r-console's default
+  // The command as it was typed ("h2r study --reminders set.jsonl ..."), for the report;
+  // "" : the report spells out the options instead.
+  std::string command_line;
 };
 
 // The paper's case number of (scenario, mistake): 1..4 as in the paper, 5..8 for the rest

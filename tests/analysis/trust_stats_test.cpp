@@ -374,6 +374,25 @@ TEST(AnalyzeTest, MarkdownHasThreeTablesAndPaperFigures) {
   EXPECT_NE(md.find("73%"), std::string::npos);
 }
 
+TEST(AnalyzeTest, MarkdownNamesEveryCaseOfTheFullGrid) {
+  std::vector<TrustRow> rows;
+  for (int c = 1; c <= 8; ++c) {
+    Append(rows, Rows(c == 1 || c == 2 || c == 5 || c == 6 ? "kitchen" : "factory", c,
+                      ReportPhase::kBefore, {1, 2}));
+    Append(rows, Rows(c == 1 || c == 2 || c == 5 || c == 6 ? "kitchen" : "factory", c,
+                      ReportPhase::kAfter, {4, 5}));
+  }
+  const std::string md = ToMarkdown(Analyze(rows));
+  for (const char* name :
+       {"| 1 (kitchen, wrong action)", "| 2 (kitchen, wrong region)", "| 3 (factory, wrong pose)",
+        "| 4 (factory, wrong spatial relation)", "| 5 (kitchen, wrong pose)",
+        "| 6 (kitchen, wrong spatial relation)", "| 7 (factory, wrong action)",
+        "| 8 (factory, wrong region)"}) {
+    EXPECT_NE(md.find(name), std::string::npos) << name << "\n" << md;
+  }
+  EXPECT_EQ(md.find("(case "), std::string::npos) << md;
+}
+
 // ---------- eq. 2 ----------
 
 TEST(MixtureDensityTest, IsEquationTwo) {

@@ -58,6 +58,17 @@ TEST(Study, OneParticipantFullGridThroughEightProcesses) {
     cases.insert(e["scenario"].get<std::string>() + "/" + e["mistake"].get<std::string>());
   }
   EXPECT_EQ(cases.size(), 8u);
+  // The report names the command that ran, and every case of the full grid.
+  std::string typed = "h2r";
+  const auto args = StudyArgs(domain, out, "full");
+  for (size_t i = 1; i < args.size(); ++i) typed += " " + args[i];
+  EXPECT_EQ(report["study"]["command"], typed);
+  const std::string md = Slurp(out / "report.md");
+  EXPECT_NE(md.find("`" + typed + "`"), std::string::npos) << md;
+  for (const char* name : {"1 (kitchen, wrong action)", "5 (kitchen, wrong pose)",
+                           "8 (factory, wrong region)"}) {
+    EXPECT_NE(md.find(name), std::string::npos) << name << "\n" << md;
+  }
   std::set<std::string> services;
   for (const auto& s : report["services"]) services.insert(s["service"].get<std::string>());
   EXPECT_EQ(services.size(), 8u) << report["services"].dump();
