@@ -15,7 +15,7 @@
 #include <set>
 #include <string>
 
-#include "../recorder/process_util.h"
+#include "tests/recorder/reference_readers.h"
 #include "bus/cyclone_bus.h"
 #include "bus/topics.h"
 #include "mcap/reader.h"
@@ -100,7 +100,7 @@ TEST(Bridge, FoxgloveClientListsSubscribesAtCameraRateAndPublishesAReminder) {
     }
     if (client_rc != -2 && !reminders.empty()) break;
   }
-  if (client_rc == -2) client_rc = recorder::testing::WaitFor(client, 1s);
+  if (client_rc == -2) client_rc = recorder::testing::Wait(client, 1s);
   for (int i = 0; i < 50 && reminders.empty(); ++i) bus->Spin(20ms);
   ASSERT_EQ(client_rc, 0) << Slurp(dir / "client.log") << Slurp(dir / "bridge.log");
 
@@ -126,9 +126,9 @@ TEST(Bridge, FoxgloveClientListsSubscribesAtCameraRateAndPublishesAReminder) {
 
   // The recorder has it in the episode's file.
   kill(rec, SIGTERM);
-  EXPECT_EQ(recorder::testing::WaitFor(rec, 30s), 0) << Slurp(dir / "recorder.log");
+  EXPECT_EQ(recorder::testing::Wait(rec, 30s), 0) << Slurp(dir / "recorder.log");
   kill(bridge, SIGTERM);
-  EXPECT_EQ(recorder::testing::WaitFor(bridge, 30s), 0) << Slurp(dir / "bridge.log");
+  EXPECT_EQ(recorder::testing::Wait(bridge, 30s), 0) << Slurp(dir / "bridge.log");
   auto reader = mcap::Reader::Open((dir / "rec" / (episode + ".mcap")).string());
   ASSERT_TRUE(reader.ok()) << reader.status().message();
   int recorded = 0;

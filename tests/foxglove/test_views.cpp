@@ -12,7 +12,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <set>
 
-#include "../recorder/process_util.h"
+#include "tests/recorder/reference_readers.h"
 #include "bus/topics.h"
 #include "mcap/writer.h"
 #include "views.h"
@@ -243,10 +243,9 @@ TEST(Views, TheReferenceDecoderReadsEveryViewFromTheStoredSchema) {
                          {"foxglove/attention/second", {attention}},
                          {"foxglove/attention/target", {attention}}}}};
   std::ofstream(dir / "expect.json") << expect.dump();
-  int rc = 0;
   std::string command = recorder::testing::ReferenceReaderCommand({file.string()});
   command.insert(command.find(".mjs'") + 5, " --expect '" + (dir / "expect.json").string() + "'");
-  const std::string output = recorder::testing::RunCommand(command, &rc);
+  const auto [rc, output] = recorder::testing::RunCommand(command);
   EXPECT_EQ(rc, 0) << output;
   EXPECT_NE(output.find("\"decode_errors\":0"), std::string::npos) << output;
   if (!HasFailure()) fs::remove_all(dir);
@@ -300,9 +299,8 @@ TEST(FoxgloveIdl, EveryTypeIsAsFoxglovesOwnSchemasDefineIt) {
   }
   const fs::path js = fs::path(H2R_SOURCE_DIR) / "tests/recorder/js";
   ASSERT_TRUE(fs::exists(js / "node_modules/@foxglove/schemas")) << "run npm ci in " << js;
-  int rc = 0;
-  const std::string output = recorder::testing::RunCommand(
-      "node '" + (js / "check_foxglove_idl.mjs").string() + "' 2>&1", &rc);
+  const auto [rc, output] = recorder::testing::RunCommand(
+      "node '" + (js / "check_foxglove_idl.mjs").string() + "' 2>&1");
   EXPECT_EQ(rc, 0) << output;
   EXPECT_NE(output.find(" 0 not"), std::string::npos) << output;
   std::printf("%s", output.substr(output.rfind("foxglove idl:")).c_str());

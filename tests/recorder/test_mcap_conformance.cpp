@@ -26,7 +26,7 @@
 
 #include "info.h"
 #include "mcap/reader.h"
-#include "process_util.h"
+#include "reference_readers.h"
 #include "recover.h"
 
 namespace h2r::recorder {
@@ -333,7 +333,7 @@ TEST(McapConformance, RecoverKeepsIdsContentAndLayout) {
 
 // Runs `args` (args[0] absolute), returns the exit code; its stderr lands in `log`.
 int RunTool(const std::vector<std::string>& args, const fs::path& log) {
-  return testing::WaitFor(testing::Spawn(args, log), std::chrono::seconds(120));
+  return testing::Wait(testing::Spawn(args, log), std::chrono::seconds(120));
 }
 
 TEST(McapConformance, ScoreAndReplayReadEveryFileWithMessages) {

@@ -23,8 +23,8 @@ namespace h2r::testing {
 /// A DDS domain for this test process in [first, first + count). Each test binary that joins
 /// DDS has a band of domains of its own, so tests that ctest runs side by side never share a
 /// domain; the process id spreads concurrent runs of one binary over its band. The bands:
-///   bus_test 1-20, study_test 21-60, swap_test 61-100, netns_test 101-200,
-///   the recorder tests 201-230.
+///   bus_test 1-20, study_test 21-60, swap_test 61-100, netns_test 101-160,
+///   console_browser_test 161-200, the recorder tests 201-230.
 inline int PrivateDomain(int first, int count, int offset = 0) {
   return first + (static_cast<int>(getpid()) * 7 + offset) % count;
 }
@@ -46,17 +46,20 @@ inline std::filesystem::path FreshTempDir(const std::string& prefix, const std::
   return p;
 }
 
-/// Starts `args` (args[0] an absolute path) in a process group of its own (so that `kill(-pid,
-/// ...)` reaches everything it starts), stderr to `log`, stdout to /dev/null.
-inline pid_t Spawn(const std::vector<std::string>& args, const std::filesystem::path& log) {
+/// Starts `args` (args[0] a path, or a program on $PATH such as "node") in a process group of
+/// its own (so that `kill(-pid, ...)` reaches everything it starts), in `cwd` when given, stderr
+/// to `log`, stdout to /dev/null.
+inline pid_t Spawn(const std::vector<std::string>& args, const std::filesystem::path& log,
+                   const std::filesystem::path& cwd = {}) {
   const pid_t pid = fork();
   if (pid == 0) {
     setpgid(0, 0);
+    if (!cwd.empty() && chdir(cwd.c_str()) != 0) _exit(126);
     if (!freopen(log.c_str(), "w", stderr) || !freopen("/dev/null", "w", stdout)) _exit(126);
     std::vector<char*> argv;
     for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
     argv.push_back(nullptr);
-    execv(argv[0], argv.data());
+    execvp(argv[0], argv.data());
     _exit(127);
   }
   return pid;

@@ -19,21 +19,20 @@
 
 #include <nlohmann/json.hpp>
 
+#include "tests/support/process.h"
+
+namespace h2r {
 namespace {
 
 namespace fs = std::filesystem;
 using namespace std::chrono_literals;
 
-// Each test binary that joins DDS has a band of domains of its own; the console tests have
-// 161-200 (see tests/integration/study_test.cpp for the others).
-int PrivateDomain(int offset) { return 161 + (getpid() * 3 + offset) % 40; }
+using testing::Slurp;
+using testing::Spawn;
+using testing::Wait;
 
-fs::path TempDir(const std::string& name) {
-  fs::path p = fs::temp_directory_path() / ("h2r-console-test-" + std::to_string(getpid()) + "-" + name);
-  fs::remove_all(p);
-  fs::create_directories(p);
-  return p;
-}
+int PrivateDomain(int offset) { return testing::PrivateDomain(161, 40, offset); }
+fs::path TempDir(const std::string& name) { return testing::FreshTempDir("console-test", name); }
 
 // A port nobody listens on now (the kernel's choice).
 int FreePort() {
@@ -48,39 +47,6 @@ int FreePort() {
   return ntohs(addr.sin_port);
 }
 
-pid_t Spawn(const std::vector<std::string>& args, const fs::path& log, const fs::path& cwd = {}) {
-  const pid_t pid = fork();
-  if (pid == 0) {
-    setpgid(0, 0);  // its own group: the test stops it and everything it started
-    if (!cwd.empty() && chdir(cwd.c_str()) != 0) _exit(127);
-    if (!freopen(log.c_str(), "w", stderr) || !freopen("/dev/null", "w", stdout)) _exit(127);
-    setenv("PUPPETEER_SKIP_DOWNLOAD", "1", 1);
-    std::vector<char*> argv;
-    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    execvp(argv[0], argv.data());
-    _exit(127);
-  }
-  return pid;
-}
-
-int Wait(pid_t pid, std::chrono::seconds limit) {
-  const auto end = std::chrono::steady_clock::now() + limit;
-  while (std::chrono::steady_clock::now() < end) {
-    int status = 0;
-    if (waitpid(pid, &status, WNOHANG) == pid) return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    std::this_thread::sleep_for(100ms);
-  }
-  kill(-pid, SIGKILL);
-  waitpid(pid, nullptr, 0);
-  return -1;
-}
-
-std::string Slurp(const fs::path& p) {
-  std::ifstream in(p);
-  return std::string(std::istreambuf_iterator<char>(in), {});
-}
-
 bool WaitForFile(const fs::path& p, std::chrono::seconds limit) {
   const auto end = std::chrono::steady_clock::now() + limit;
   while (std::chrono::steady_clock::now() < end) {
@@ -93,6 +59,7 @@ bool WaitForFile(const fs::path& p, std::chrono::seconds limit) {
 const std::string kJs = H2R_CONSOLE_JS_DIR;
 
 void RequireTools() {
+  setenv("PUPPETEER_SKIP_DOWNLOAD", "1", 1);  // the browser is Debian's, never a download
   ASSERT_TRUE(fs::exists(kJs + "/node_modules/puppeteer-core"))
       << "run `PUPPETEER_SKIP_DOWNLOAD=1 npm ci` in " << kJs << " (deploy/test.sh does)";
   ASSERT_TRUE(fs::exists("/usr/bin/chromium-headless-shell") || fs::exists("/usr/bin/chromium"))
@@ -252,3 +219,4 @@ TEST(ConsoleBrowser, HostileClientsAreRefusedCountedAndTheServiceServesOn) {
 }
 
 }  // namespace
+}  // namespace h2r
