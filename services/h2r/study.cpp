@@ -644,16 +644,19 @@ int RunStudy(const StudyOptions& o) {
   }
   const trust::TrustAnalysis analysis = trust::Analyze(rows);
   report["trust"] = trust::ToJson(analysis);
+  // The command as typed; spelled out from the options when it is not known.
   std::ostringstream command;
   if (!o.command_line.empty()) {
     command << o.command_line;
-  } else if (o.reminders_file.empty()) {
-    command << "h2r study --participants " << o.participants << " --grid " << o.grid;
   } else {
-    command << "h2r study --reminders " << o.reminders_file;  // participants and grid unused
+    if (o.reminders_file.empty()) {
+      command << "h2r study --participants " << o.participants << " --grid " << o.grid;
+    } else {
+      command << "h2r study --reminders " << o.reminders_file;  // participants and grid unused
+    }
+    command << " --seed " << o.seed << " --concurrency " << o.concurrency;
+    if (o.console) command << " --console --listen " << o.listen;
   }
-  command << " --seed " << o.seed << " --concurrency " << o.concurrency;
-  if (o.console) command << " --console --listen " << o.listen;
   report["study"] = {
       {"command", command.str()},
       {"participants", o.participants},
