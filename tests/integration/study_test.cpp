@@ -21,7 +21,8 @@ using namespace std::chrono_literals;
 // study_test 21-60, swap_test 61-100, netns_test 101-200, the recorder tests 201-230), so tests
 // that ctest runs side by side never share a domain; the process id spreads concurrent runs of
 // one binary over its band.
-int PrivateDomain(int offset) { return 21 + (getpid() * 7 + offset) % 40; }
+// study_test keeps 21-40 of the band and robust_test has 41-60.
+int PrivateDomain(int offset) { return 21 + (getpid() * 7 + offset) % 20; }
 
 fs::path TempDir(const std::string& name) {
   fs::path p = fs::temp_directory_path() / ("h2r-test-" + std::to_string(getpid()) + "-" + name);

@@ -1,0 +1,307 @@
+// Fault injection on a real study (eight service processes, a private DDS domain):
+//  - kill -9 of each service in turn mid-study: every study completes its 16 episodes, the
+//    restart is in report.json, every episode is recorded or marked, and the decisions of
+//    every episode (the rerun ones included) equal an undisturbed study's;
+//  - a 4 s SIGSTOP of the corrector does not end the study, and `--resume` after the study
+//    itself is killed with kill -9 gives the same episodes as an uninterrupted study;
+//  - a full disk (a small tmpfs) stops the study with a non-zero exit naming what was lost,
+//    leaves no empty or half-written file under its final name, and `--resume` completes the
+//    study once space is freed.
+// The studies run one after another (one undisturbed baseline shared by all), 16 episodes each.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/mount.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <set>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "mcap/reader.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using namespace std::chrono_literals;
+
+// Each test binary that joins DDS has a band of domains of its own (bus_test 1-20, study_test
+// 21-40, robust_test 41-60, swap_test 61-100, netns_test 101-200, the recorder tests 201-230).
+int PrivateDomain(int offset) { return 41 + (getpid() * 5 + offset) % 20; }
+
+const std::vector<std::string> kServices = {
+    "h2r-simulator",        "h2r-renderer",  "h2r-instructor",    "h2r-language-encoder",
+    "h2r-attention-fusion", "h2r-corrector", "h2r-trust-tracker", "h2r-recorder"};
+
+fs::path TempDir(const std::string& name) {
+  fs::path p = fs::temp_directory_path() / ("h2r-robust-" + std::to_string(getpid()) + "-" + name);
+  fs::remove_all(p);
+  return p;
+}
+
+std::string Slurp(const fs::path& p) {
+  std::ifstream in(p);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+pid_t Spawn(const std::vector<std::string>& args, const fs::path& log) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    freopen(log.c_str(), "w", stderr);
+    freopen("/dev/null", "w", stdout);
+    std::vector<char*> argv;
+    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    execv(argv[0], argv.data());
+    _exit(127);
+  }
+  return pid;
+}
+
+// Waits for `pid` at most `limit`; kills it after that. Its exit code (-1: killed by a signal).
+int Wait(pid_t pid, std::chrono::seconds limit) {
+  const auto end = std::chrono::steady_clock::now() + limit;
+  while (std::chrono::steady_clock::now() < end) {
+    int status = 0;
+    if (waitpid(pid, &status, WNOHANG) == pid) return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    std::this_thread::sleep_for(50ms);
+  }
+  kill(pid, SIGKILL);
+  waitpid(pid, nullptr, 0);
+  return -1;
+}
+
+std::string Cmdline(pid_t p) {
+  std::string cmd = Slurp(fs::path("/proc") / std::to_string(p) / "cmdline");
+  std::replace(cmd.begin(), cmd.end(), '\0', ' ');
+  return cmd;
+}
+
+// Services running on `domain` (started with --domain D), optionally only `service`.
+std::vector<pid_t> ServicesOnDomain(int domain, const std::string& service = "") {
+  std::vector<pid_t> pids;
+  for (const auto& entry : fs::directory_iterator("/proc")) {
+    const std::string name = entry.path().filename();
+    if (name.find_first_not_of("0123456789") != std::string::npos) continue;
+    const std::string cmd = Cmdline(std::stoi(name));
+    if (cmd.find("/h2r-") == std::string::npos ||
+        cmd.find("--domain " + std::to_string(domain) + " ") == std::string::npos) {
+      continue;
+    }
+    if (!service.empty() && cmd.find("/" + service + " ") == std::string::npos) continue;
+    pids.push_back(std::stoi(name));
+  }
+  return pids;
+}
+
+std::vector<std::string> StudyArgs(int domain, const fs::path& out) {
+  return {std::string(H2R_BIN_DIR) + "/h2r", "study", "--participants", "2", "--grid", "full",
+          "--domain", std::to_string(domain), "--out", out.string(), "--seed", "11"};
+}
+
+// How many episodes the study's progress line says are done.
+int EpisodesDone(const fs::path& log) {
+  const std::string text = Slurp(log);
+  const size_t at = text.rfind('[');
+  if (at == std::string::npos) return 0;
+  return std::atoi(text.c_str() + at + 1);
+}
+
+bool WaitForEpisodes(const fs::path& log, int n, std::chrono::seconds limit) {
+  const auto end = std::chrono::steady_clock::now() + limit;
+  while (std::chrono::steady_clock::now() < end) {
+    if (EpisodesDone(log) >= n) return true;
+    std::this_thread::sleep_for(100ms);
+  }
+  return false;
+}
+
+nlohmann::json Report(const fs::path& out) {
+  return nlohmann::json::parse(Slurp(out / "report.json"), nullptr, false);
+}
+
+// What an episode decided, independent of wall-clock timing.
+nlohmann::json Decisions(const nlohmann::json& e) {
+  return {{"reminder", e.value("reminder", nlohmann::json())},
+          {"attention_peak_cell", e.value("attention_peak_cell", nlohmann::json())},
+          {"correction", e.value("correction", nlohmann::json())},
+          {"success", e.value("success", nlohmann::json())},
+          {"reason", e.value("reason", nlohmann::json())}};
+}
+
+std::map<std::string, nlohmann::json> DecisionsById(const nlohmann::json& report) {
+  std::map<std::string, nlohmann::json> by_id;
+  for (const auto& e : report["episodes"]) by_id[e["episode_id"].get<std::string>()] = Decisions(e);
+  return by_id;
+}
+
+// The undisturbed study every disturbed one is compared with (run once per test binary).
+const nlohmann::json& Baseline() {
+  static const nlohmann::json report = [] {
+    const fs::path out = TempDir("baseline"), log = TempDir("baseline.log");
+    const int code = Wait(Spawn(StudyArgs(PrivateDomain(0), out), log), 600s);
+    EXPECT_EQ(code, 0) << Slurp(log);
+    nlohmann::json r = Report(out);
+    EXPECT_FALSE(r.is_discarded()) << Slurp(log);
+    return r;
+  }();
+  return report;
+}
+
+// Every episode ran, is recorded (the file under its final name is whole) or marked, and
+// decided as the baseline did.
+void ExpectCompleteAndAsBaseline(const fs::path& out, const nlohmann::json& report,
+                                 const std::string& what) {
+  ASSERT_FALSE(report.is_discarded()) << what;
+  ASSERT_EQ(report["episodes"].size(), 16u) << what;
+  const auto base = DecisionsById(Baseline());
+  for (const auto& e : report["episodes"]) {
+    const std::string id = e["episode_id"];
+    EXPECT_NE(e["reason"], "not_run") << what << ": " << e.dump();
+    EXPECT_NE(e["reason"], "interrupted") << what << ": " << e.dump();
+    if (e["recording"].is_string()) {
+      const fs::path file = out / e["recording"].get<std::string>();
+      auto reader = h2r::mcap::Reader::Open(file.string());
+      EXPECT_TRUE(reader.ok() && reader.value()->has_summary()) << what << ": " << file;
+    } else {
+      EXPECT_NE(e["reason"], "success") << what << ": unrecorded episode not marked: " << e.dump();
+    }
+    ASSERT_TRUE(base.contains(id)) << id;
+    EXPECT_EQ(Decisions(e), base.at(id)) << what << ": episode " << id << " (attempt "
+                                         << e["attempt"] << ") decided otherwise";
+  }
+  EXPECT_EQ(report["metrics"]["episodes"], 16) << what;
+  EXPECT_TRUE(report["metrics"]["not_run"].empty()) << what;
+}
+
+TEST(Robust, BaselineIsWhole) {
+  const nlohmann::json& base = Baseline();
+  ASSERT_EQ(base["episodes"].size(), 16u);
+  EXPECT_TRUE(base["restarts"].empty()) << base["restarts"].dump();
+}
+
+TEST(Robust, KillEachServiceInTurnMidStudy) {
+  ASSERT_FALSE(Baseline().is_discarded());
+  int offset = 1;
+  for (const std::string& service : kServices) {
+    const int domain = PrivateDomain(offset++);
+    const fs::path out = TempDir("kill-" + service), log = TempDir("kill-" + service + ".log");
+    const pid_t study = Spawn(StudyArgs(domain, out), log);
+    // Two episodes done: the third is in flight.
+    ASSERT_TRUE(WaitForEpisodes(log, 2, 300s)) << service << "\n" << Slurp(log);
+    const std::vector<pid_t> victims = ServicesOnDomain(domain, service);
+    ASSERT_EQ(victims.size(), 1u) << service;
+    ASSERT_EQ(kill(victims[0], SIGKILL), 0);
+    const int code = Wait(study, 600s);
+    const std::string text = Slurp(log);
+    EXPECT_EQ(code, 0) << service << "\n" << text;
+    const nlohmann::json report = Report(out);
+    ExpectCompleteAndAsBaseline(out, report, "kill -9 " + service);
+    bool listed = false;
+    for (const auto& r : report["restarts"]) {
+      listed |= r["service"] == service && r["pid"] == victims[0] && r.contains("new_pid");
+    }
+    EXPECT_TRUE(listed) << service << ": restart not in report.json: " << report["restarts"].dump();
+    std::this_thread::sleep_for(300ms);
+    EXPECT_TRUE(ServicesOnDomain(domain).empty()) << service << ": services left running";
+    std::cout << "kill -9 " << service << ": 16/16 episodes, restarts "
+              << report["restarts"].dump() << "\n";
+  }
+}
+
+TEST(Robust, StallIsNotDeathAndResumeAfterKillNineEqualsUninterrupted) {
+  ASSERT_FALSE(Baseline().is_discarded());
+  const int domain = PrivateDomain(10);
+  const fs::path out = TempDir("resume"), log = TempDir("resume.log");
+  const pid_t study = Spawn(StudyArgs(domain, out), log);
+  // The corrector stops for 4 s after the first episode: a stall, not a death.
+  ASSERT_TRUE(WaitForEpisodes(log, 1, 300s)) << Slurp(log);
+  const std::vector<pid_t> corrector = ServicesOnDomain(domain, "h2r-corrector");
+  ASSERT_EQ(corrector.size(), 1u);
+  ASSERT_EQ(kill(corrector[0], SIGSTOP), 0);
+  std::this_thread::sleep_for(4s);
+  ASSERT_EQ(kill(corrector[0], SIGCONT), 0);
+  // The study goes on; at 6 episodes the study itself is killed.
+  ASSERT_TRUE(WaitForEpisodes(log, 6, 300s)) << Slurp(log);
+  int status = 0;
+  ASSERT_EQ(waitpid(study, &status, WNOHANG), 0) << "the stall ended the study\n" << Slurp(log);
+  ASSERT_EQ(kill(study, SIGKILL), 0);
+  EXPECT_EQ(Wait(study, 30s), -1);
+  // Its services die with it.
+  for (int i = 0; i < 100 && !ServicesOnDomain(domain).empty(); ++i) std::this_thread::sleep_for(100ms);
+  ASSERT_TRUE(ServicesOnDomain(domain).empty());
+  EXPECT_FALSE(fs::exists(out / "report.json"));
+  const fs::path log2 = TempDir("resume2.log");
+  const int code = Wait(Spawn({std::string(H2R_BIN_DIR) + "/h2r", "study", "--resume",
+                               out.string(), "--domain", std::to_string(domain)},
+                              log2),
+                        600s);
+  ASSERT_EQ(code, 0) << Slurp(log2);
+  const std::string text = Slurp(log2);
+  EXPECT_NE(text.find("resuming"), std::string::npos) << text;
+  const nlohmann::json report = Report(out);
+  ExpectCompleteAndAsBaseline(out, report, "resume after kill -9");
+  // What was done before the kill was not run again.
+  EXPECT_GE(report["study"]["episodes_done_before"].get<int>(), 5) << report["study"].dump();
+}
+
+// A tmpfs of `mb` MiB at `dir` (root only); false when it cannot be mounted here.
+bool MountTmpfs(const fs::path& dir, int mb) {
+  fs::create_directories(dir);
+  return mount("tmpfs", dir.c_str(), "tmpfs", 0, ("size=" + std::to_string(mb) + "m").c_str()) == 0;
+}
+
+TEST(Robust, DiskFullStopsNamesWhatWasLostAndResumeCompletes) {
+  ASSERT_FALSE(Baseline().is_discarded());
+  const fs::path mnt = TempDir("tmpfs");
+  // Room for a few of the 16 episodes' recordings (about 7 MB each).
+  if (!MountTmpfs(mnt, 24)) GTEST_SKIP() << "cannot mount a tmpfs here (needs root)";
+  struct Unmount {
+    fs::path dir;
+    ~Unmount() { umount2(dir.c_str(), MNT_DETACH); }
+  } unmount{mnt};
+  const int domain = PrivateDomain(11);
+  const fs::path out = mnt / "study", log = TempDir("full.log");
+  const int code = Wait(Spawn(StudyArgs(domain, out), log), 600s);
+  const std::string text = Slurp(log);
+  EXPECT_EQ(code, 1) << text;
+  EXPECT_NE(text.find("lost"), std::string::npos) << text;
+  EXPECT_NE(text.find("--resume"), std::string::npos) << text;
+  // Nothing empty or half-written under a final name: every .mcap is whole, every output
+  // that exists parses.
+  int whole = 0;
+  for (const auto& f : fs::recursive_directory_iterator(out)) {
+    if (!f.is_regular_file()) continue;
+    const fs::path p = f.path();
+    const std::string name = p.filename().string();
+    if (p.parent_path().filename() == "logs") continue;
+    if (name.ends_with(".part") || name.find(".part.") != std::string::npos) continue;
+    EXPECT_GT(fs::file_size(p), 0u) << p;
+    if (p.extension() == ".mcap" && p.parent_path().filename() == "recordings") {
+      auto reader = h2r::mcap::Reader::Open(p.string());
+      EXPECT_TRUE(reader.ok() && reader.value()->has_summary()) << p << " is not whole";
+      ++whole;
+    }
+    if (p.extension() == ".json") {
+      EXPECT_FALSE(nlohmann::json::parse(Slurp(p), nullptr, false).is_discarded()) << p;
+    }
+  }
+  EXPECT_LT(whole, 16) << "the disk was meant to fill";
+  // Free space (grow the tmpfs), then resume.
+  ASSERT_EQ(mount("tmpfs", mnt.c_str(), "tmpfs", MS_REMOUNT, "size=400m"), 0);
+  const fs::path log2 = TempDir("full2.log");
+  const int code2 = Wait(Spawn({std::string(H2R_BIN_DIR) + "/h2r", "study", "--resume",
+                                out.string(), "--domain", std::to_string(domain)},
+                               log2),
+                         600s);
+  ASSERT_EQ(code2, 0) << Slurp(log2);
+  ExpectCompleteAndAsBaseline(out, Report(out), "resume after a full disk");
+}
+
+}  // namespace
