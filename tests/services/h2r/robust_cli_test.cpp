@@ -19,16 +19,16 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct Run {
+struct CommandResult {
   int code = -1;
   std::string out, err;
 };
 
 // Runs `args` through the shell with stdout and stderr captured.
-Run Command(const std::string& args, const fs::path& dir) {
+CommandResult Command(const std::string& args, const fs::path& dir) {
   const fs::path o = dir / "stdout", e = dir / "stderr";
   const int status = std::system((args + " > '" + o.string() + "' 2> '" + e.string() + "'").c_str());
-  Run r;
+  CommandResult r;
   r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   std::ifstream so(o), se(e);
   r.out.assign(std::istreambuf_iterator<char>(so), {});
@@ -97,14 +97,14 @@ TEST_F(RobustCli, StudyRefusesSettingsThatMakeNoSense) {
                                 "--episode-timeout 1 --correction-deadline 2",
                                 "--correction-deadline nan", "--stall-timeout 1",
                                 "--max-attempts 0"}) {
-    const Run r = Command(base + " " + bad, dir_);
+    const CommandResult r = Command(base + " " + bad, dir_);
     EXPECT_EQ(r.code, 2) << bad << "\n" << r.err;
     EXPECT_FALSE(r.err.empty()) << bad;
   }
   // Nothing was started or written.
   EXPECT_FALSE(fs::exists(dir_ / "s" / "study.json"));
   // --resume of a folder that is no study, and --resume with settings of its own.
-  Run r = Command(H2r() + " study --resume '" + dir_.string() + "' --domain 0", dir_);
+  CommandResult r = Command(H2r() + " study --resume '" + dir_.string() + "' --domain 0", dir_);
   EXPECT_EQ(r.code, 2) << r.err;
   EXPECT_NE(r.err.find("study.json"), std::string::npos) << r.err;
   r = Command(H2r() + " study --resume '" + dir_.string() + "' --participants 3", dir_);
@@ -119,13 +119,13 @@ TEST_F(RobustCli, RecoverRefusesToWriteOverItsInputUnderAnyName) {
   fs::create_hard_link(in, dir_ / "hard.mcap");
   for (const fs::path& out : {in, dir_ / "." / "ep-1.mcap", dir_ / "sub" / ".." / "ep-1.mcap",
                               dir_ / "link.mcap", dir_ / "hard.mcap"}) {
-    const Run r = Command(H2r() + " recover '" + in.string() + "' '" + out.string() + "'", dir_);
+    const CommandResult r = Command(H2r() + " recover '" + in.string() + "' '" + out.string() + "'", dir_);
     EXPECT_EQ(r.code, 2) << out << "\n" << r.err;
     EXPECT_NE(r.err.find("same file"), std::string::npos) << r.err;
     EXPECT_EQ(fs::file_size(in), size) << "the input was touched via " << out;
   }
   // Through a symlink given as the input, too.
-  Run r = Command(H2r() + " recover '" + (dir_ / "link.mcap").string() + "' '" + in.string() + "'",
+  CommandResult r = Command(H2r() + " recover '" + (dir_ / "link.mcap").string() + "' '" + in.string() + "'",
                   dir_);
   EXPECT_EQ(r.code, 2) << r.err;
   EXPECT_EQ(fs::file_size(in), size);
@@ -152,16 +152,24 @@ TEST_F(RobustCli, InfoFailsOnADamagedFileAndScoreSkipsItByName) {
   const fs::path good = Recording("ep-a");
   const fs::path bad = Recording("ep-b");
   fs::resize_file(bad, fs::file_size(bad) * 2 / 3);  // cut: no summary, no footer
-  Run r = Command(H2r() + " info '" + good.string() + "'", dir_);
+  CommandResult r = Command(H2r() + " info '" + good.string() + "'", dir_);
   EXPECT_EQ(r.code, 0) << r.err;
   r = Command(H2r() + " info '" + bad.string() + "'", dir_);
   EXPECT_NE(r.code, 0) << r.out;
   EXPECT_NE(r.err.find("damaged"), std::string::npos) << r.err;
   EXPECT_FALSE(r.out.empty()) << "info still shows what it could read";
-  // Score: the good episode is scored, the damaged file named and skipped.
+  // Score: the good episode is scored, a file with a corrupt chunk named and skipped (a cut
+  // file is read up to the cut: what it holds is scored).
   fs::create_directories(dir_ / "set");
   fs::copy_file(good, dir_ / "set" / "ep-a.mcap");
-  fs::copy_file(bad, dir_ / "set" / "ep-b.mcap");
+  const fs::path corrupt = dir_ / "set" / "ep-b.mcap";
+  fs::copy_file(Recording("ep-b"), corrupt, fs::copy_options::overwrite_existing);
+  {
+    std::fstream f(corrupt, std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(static_cast<std::streamoff>(fs::file_size(corrupt) / 2));
+    const std::string garbage(4096, '\x5a');
+    f.write(garbage.data(), static_cast<std::streamsize>(garbage.size()));
+  }
   r = Command(H2r() + " score --json '" + (dir_ / "set").string() + "'", dir_);
   EXPECT_EQ(r.code, 1) << r.err;
   EXPECT_NE(r.err.find("ep-b.mcap"), std::string::npos) << r.err;
@@ -170,7 +178,8 @@ TEST_F(RobustCli, InfoFailsOnADamagedFileAndScoreSkipsItByName) {
   ASSERT_EQ(j["episodes"].size(), 1u);
   EXPECT_EQ(j["episodes"][0]["episode_id"], "ep-a");
   ASSERT_EQ(j["skipped"].size(), 1u);
-  EXPECT_NE(j["skipped"][0]["file"].get<std::string>().find("ep-b.mcap"), std::string::npos);
+  const std::string skipped_file = j["skipped"][0]["file"];
+  EXPECT_NE(skipped_file.find("ep-b.mcap"), std::string::npos);
 }
 
 }  // namespace
