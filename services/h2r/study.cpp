@@ -258,6 +258,31 @@ std::string ReportMarkdown(const nlohmann::json& report, const std::string& trus
     md << "\n## Failures by reason\n\n| reason | episodes |\n|---|---|\n";
     for (const auto& [r, n] : reasons) md << "| " << r << " | " << n << " |\n";
   }
+  // What crashed, stalled or was lost: a reader of the report sees it, not only report.json.
+  if (report.contains("restarts") && !report["restarts"].empty()) {
+    md << "\n## Service restarts\n\n| service | at (s) | why | episodes run again |\n"
+          "|---|---|---|---|\n";
+    for (const auto& r : report["restarts"]) {
+      char at[32];
+      std::snprintf(at, sizeof(at), "%.1f", r.value("at_s", 0.0));
+      md << "| " << r.value("service", "") << " | " << at << " | " << r.value("why", "")
+         << " | " << r.value("episodes_rerun", nlohmann::json::array()).size() << " |\n";
+    }
+  }
+  if (report.contains("stalls") && !report["stalls"].empty()) {
+    md << "\nStalls (no heartbeat for 4 s or more): " << report["stalls"].size() << "\n";
+  }
+  if (report.contains("not_run") && !report["not_run"].empty()) {
+    md << "\n## Not run (" << report["not_run"].size()
+       << " episodes, in no figure above)\n\n";
+    for (const auto& e : report["not_run"]) {
+      md << "- " << e.value("episode_id", "") << ": " << e.value("why", "") << "\n";
+    }
+  }
+  if (report.contains("lost") && !report["lost"].empty()) {
+    md << "\n## Lost\n\n";
+    for (const auto& l : report["lost"]) md << "- " << l.get<std::string>() << "\n";
+  }
   for (const auto& note : report["notes"]) md << "\n> " << note.get<std::string>() << "\n";
   return md.str();
 }
@@ -373,8 +398,10 @@ int RunStudy(const StudyOptions& given) {
     ServiceSeen& s = seen[hb.instance];
     s = {hb.service, hb.version, hb.host, Clock::now(), hb.stopping, hb.busy_episode, hb.pid};
   });
+  std::set<std::string> kept_recordings;  // bus episode ids whose file the recorder kept
   bus->Subscribe<RecordingStatus>([&](const RecordingStatus& s) {
     if (!s.ok) lost_recordings.emplace(s.episode_id, s.error);
+    if (s.ok && s.closed) kept_recordings.insert(s.episode_id);
   });
   bus->Subscribe<EpisodeOutcome>([&](const EpisodeOutcome& m) { collector.Add(m); });
   bus->Subscribe<Reminder>([&](const Reminder& m) { collector.Add(m); });
@@ -388,10 +415,13 @@ int RunStudy(const StudyOptions& given) {
   bus->Subscribe<TrustReport>([&](const TrustReport& m) { collector.Add(m); });
   bus->Advertise<EpisodeRequest>();
 
-  // An instance counts for its service when it is the supervised child now running (launched),
-  // or any instance (--no-launch).
+  // An instance counts for its service when it is our supervised child while that runs (not
+  // the instance that died before it); with no child of that name running (--no-launch, or ours
+  // stopped cleanly for a live swap) whichever instance serves counts.
   auto current = [&](const ServiceSeen& s) {
-    return !o.launch || (s.pid != 0 && s.pid == supervisor.pid(s.service));
+    if (!o.launch) return true;
+    const pid_t child = supervisor.pid(s.service);
+    return child == 0 || s.pid == child;
   };
   auto fresh = [&](const ServiceSeen& s, Clock::time_point now) {
     return std::chrono::duration<double>(now - s.last).count() < kHeartbeatLossSeconds;
@@ -532,6 +562,26 @@ int RunStudy(const StudyOptions& given) {
       std::vector<std::string> ids;
       for (const auto& [id, f] : in_flight) ids.push_back(id);
       for (const std::string& id : ids) rerun(id, e.name + " died mid-episode: " + e.Describe());
+      if (e.name == "h2r-recorder") {
+        // Episodes that ended but whose files the dead recorder had not yet closed (it closes
+        // them a few seconds after the outcome) are not kept: they run again too.
+        std::vector<std::string> unkept;
+        for (const auto& [planned, rec] : final_records) {
+          const std::string id = AttemptId(planned, final_attempt[planned]);
+          if (tries.contains(planned) && Ran(rec) && !kept_recordings.contains(id)) {
+            unkept.push_back(planned);
+          }
+        }
+        for (const std::string& planned : unkept) {
+          const EpisodeRecord& rec = final_records[planned];
+          successes -= rec.failure.empty() && rec.outcome && rec.outcome->success;
+          final_records.erase(planned);
+          final_attempt.erase(planned);
+          --done;
+          disturbed.push_back(AttemptId(planned, attempts[planned]));
+          retry.push_back(planned);
+        }
+      }
       record_restart({{"service", e.name},
                       {"pid", e.pid},
                       {"why", e.Describe()},
@@ -564,7 +614,13 @@ int RunStudy(const StudyOptions& given) {
         stopped |= s.stopping;
       }
       if (auto d = down.find(name); d != down.end()) {
-        if (!alive) continue;
+        // Back when the restarted child itself answers.
+        const pid_t child = supervisor.pid(name);
+        bool back = false;
+        for (const auto& [inst, s] : seen) {
+          back |= s.service == name && child != 0 && s.pid == child && !s.stopping && fresh(s, now);
+        }
+        if (!back) continue;
         const double after = std::chrono::duration<double>(now - d->second).count();
         std::cerr << "h2r study: " << name << " is back after " << Duration(after) << "\n";
         for (auto it = restarts.rbegin(); it != restarts.rend(); ++it) {

@@ -149,11 +149,14 @@ TEST(Study, TwoStudiesOnTwoDomainsDoNotMix) {
   }
 }
 
+// A service that cannot be kept alive (here: no restarts allowed) stops the study, named.
+// (A service that can be restarted is: robust_test.)
 TEST(Study, KilledServiceIsNamedAndNothingHangs) {
   const int domain = PrivateDomain(3);
   const fs::path out = TempDir("kill");
   auto args = StudyArgs(domain, out, "full");
   args[3] = "3";  // 24 episodes: enough to be mid-study
+  args.insert(args.end(), {"--max-restarts", "0"});
   const fs::path log = TempDir("kill.log");
   const pid_t pid = Spawn(args, log);
   // Wait until an episode has been served, then kill the corrector.
