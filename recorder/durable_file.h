@@ -26,8 +26,8 @@ bool WriteFile(const std::string& path, const std::string& content, std::string*
 // Runs `write(temp)` (which writes a whole file at `temp` and returns false with *error on
 // failure) with temp "<stem>.part<ext>" (the extension kept, as encoders choose the format by
 // it), then Commit()s it to `path`. For writers that take a path (PNG encoders).
-bool WriteVia(const std::string& path, const std::function<bool(const std::string& temp,
-                                                                std::string* error)>& write,
+bool WriteVia(const std::string& path,
+              const std::function<bool(const std::string& temp, std::string* error)>& write,
               std::string* error);
 
 }  // namespace h2r::durable

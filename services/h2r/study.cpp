@@ -862,12 +862,18 @@ int RunStudy(const StudyOptions& given) {
     ++not_run;
   }
   nlohmann::json report = Score(records);
-  for (auto& e : report["episodes"]) {
-    const std::string id = e.value("episode_id", "");
-    const auto a = final_attempt.find(id);
-    e["attempt"] = a == final_attempt.end() ? nlohmann::json() : nlohmann::json(a->second);
-    e["recording"] = kept.contains(id) ? nlohmann::json("recordings/" + kept[id]) : nlohmann::json();
+  // Which attempt each episode's entry is, and its recording (null: none kept), apart from
+  // "episodes" so that those stay exactly what `h2r score` of the recordings gives.
+  nlohmann::json files = nlohmann::json::object();
+  for (const EpisodeRequest& r : plan) {
+    const auto a = final_attempt.find(r.episode_id);
+    files[r.episode_id] = {
+        {"attempt", a == final_attempt.end() ? nlohmann::json() : nlohmann::json(a->second)},
+        {"recording", kept.contains(r.episode_id)
+                          ? nlohmann::json("recordings/" + kept[r.episode_id])
+                          : nlohmann::json()}};
   }
+  report["episode_files"] = files;
   std::vector<trust::TrustRow> rows;
   for (const EpisodeRecord& r : records) {
     if (!Ran(r)) continue;
@@ -928,13 +934,14 @@ int RunStudy(const StudyOptions& given) {
   report["notes"] = notes;
 
   // The outputs, each whole or absent under its name; what could not be written is named.
-  if (!durable::WriteVia((out / "trust.csv").string(), [&](const std::string& temp, std::string* e) {
-        std::ofstream csv(temp);
-        trust::WriteTrustCsv(rows, csv);
-        csv.flush();
-        if (!csv) *e = temp + ": cannot write";
-        return static_cast<bool>(csv);
-      }, &error)) {
+  const auto write_csv = [&](const std::string& temp, std::string* e) {
+    std::ofstream csv(temp);
+    trust::WriteTrustCsv(rows, csv);
+    csv.flush();
+    if (!csv) *e = temp + ": cannot write";
+    return static_cast<bool>(csv);
+  };
+  if (!durable::WriteVia((out / "trust.csv").string(), write_csv, &error)) {
     lost.push_back("trust.csv (" + error + ")");
   }
   std::string png_error;
@@ -968,7 +975,8 @@ int RunStudy(const StudyOptions& given) {
             << MetricCell(m["latency_ms"]["p50"], false) << " ms (of the "
             << m["episodes"].get<int>() << " episodes that ran)\n";
   if (!restarts.empty()) {
-    std::cerr << "h2r study: " << restarts.size() << " service restarts (report.json \"restarts\")\n";
+    std::cerr << "h2r study: " << restarts.size()
+              << " service restarts (report.json \"restarts\")\n";
   }
   if (not_run > 0 || !lost.empty() || !stop_reason.empty()) {
     if (!stop_reason.empty()) std::cerr << "h2r study: stopped early: " << stop_reason << "\n";

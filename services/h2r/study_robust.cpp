@@ -143,8 +143,7 @@ bool SaveStudyJson(const StudyOptions& o, const nlohmann::json& restarts,
                             {"settings", SettingsJson(o)},
                             {"restarts", restarts},
                             {"runs", runs}};
-  return durable::WriteFile((fs::path(o.out_dir) / "study.json").string(), j.dump(2) + "\n",
-                            error);
+  return durable::WriteFile((fs::path(o.out_dir) / "study.json").string(), j.dump(2) + "\n", error);
 }
 
 bool EpisodeComplete(const EpisodeRecord& r, bool need_trust_after) {

@@ -5,10 +5,9 @@
 #pragma once
 
 #include <map>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "score.h"
 #include "study.h"
@@ -39,8 +38,8 @@ bool SaveStudyJson(const StudyOptions& options, const nlohmann::json& restarts,
 // recording is whole under its final name and holds the outcome and the trust report after it)
 // and which attempt it was.
 struct PriorEpisode {
-  int attempt = 0;      // of the done recording; 0: not done
-  EpisodeRecord record;  // its record, request relabelled to the planned id
+  int attempt = 0;        // of the done recording; 0: not done
+  EpisodeRecord record;   // its record, request relabelled to the planned id
   std::string recording;  // file name under recordings/
 };
 struct PriorRun {

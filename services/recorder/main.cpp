@@ -129,6 +129,7 @@ int main(int argc, char** argv) {
   for (const auto& [topic, n] : t.dropped_by_topic) std::cerr << " " << topic << "=" << n;
   std::cerr << "; " << t.unroutable << " unroutable; " << t.late << " late; " << t.errors
             << " write errors; " << t.lost_files << " files lost; " << t.moved_aside
-            << " earlier files moved to aborted/; " << t.stored_chunks << " chunks stored uncompressed (behind)\n";
+            << " earlier files moved to aborted/; " << t.stored_chunks
+            << " chunks stored uncompressed (behind)\n";
   return t.errors == 0 ? code : bus::kExitFailure;
 }

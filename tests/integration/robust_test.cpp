@@ -19,10 +19,9 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <set>
 #include <thread>
-
-#include <nlohmann/json.hpp>
 
 #include "mcap/reader.h"
 
@@ -101,8 +100,18 @@ std::vector<pid_t> ServicesOnDomain(int domain, const std::string& service = "")
 }
 
 std::vector<std::string> StudyArgs(int domain, const fs::path& out) {
-  return {std::string(H2R_BIN_DIR) + "/h2r", "study", "--participants", "2", "--grid", "full",
-          "--domain", std::to_string(domain), "--out", out.string(), "--seed", "11"};
+  return {std::string(H2R_BIN_DIR) + "/h2r",
+          "study",
+          "--participants",
+          "2",
+          "--grid",
+          "full",
+          "--domain",
+          std::to_string(domain),
+          "--out",
+          out.string(),
+          "--seed",
+          "11"};
 }
 
 // How many episodes the study's progress line says are done.
@@ -156,28 +165,33 @@ const nlohmann::json& Baseline() {
 
 // Every episode ran, is recorded (the file under its final name is whole) or marked, and
 // decided as the baseline did.
+// *reruns counts the episodes reported from a rerun (attempt > 1).
 void ExpectCompleteAndAsBaseline(const fs::path& out, const nlohmann::json& report,
-                                 const std::string& what) {
+                                 const std::string& what, int* reruns = nullptr) {
+  int reruns_seen = 0;
   ASSERT_FALSE(report.is_discarded()) << what;
   ASSERT_EQ(report["episodes"].size(), 16u) << what;
   const auto base = DecisionsById(Baseline());
   for (const auto& e : report["episodes"]) {
     const std::string id = e["episode_id"];
+    const nlohmann::json& file = report["episode_files"][id];
     EXPECT_NE(e["reason"], "not_run") << what << ": " << e.dump();
     EXPECT_NE(e["reason"], "interrupted") << what << ": " << e.dump();
-    if (e["recording"].is_string()) {
-      const fs::path file = out / e["recording"].get<std::string>();
-      auto reader = h2r::mcap::Reader::Open(file.string());
-      EXPECT_TRUE(reader.ok() && reader.value()->has_summary()) << what << ": " << file;
+    if (file["recording"].is_string()) {
+      const fs::path path = out / file["recording"].get<std::string>();
+      auto reader = h2r::mcap::Reader::Open(path.string());
+      EXPECT_TRUE(reader.ok() && reader.value()->has_summary()) << what << ": " << path;
     } else {
       EXPECT_NE(e["reason"], "success") << what << ": unrecorded episode not marked: " << e.dump();
     }
     ASSERT_TRUE(base.contains(id)) << id;
-    EXPECT_EQ(Decisions(e), base.at(id)) << what << ": episode " << id << " (attempt "
-                                         << e["attempt"] << ") decided otherwise";
+    EXPECT_EQ(Decisions(e), base.at(id))
+        << what << ": episode " << id << " (attempt " << file["attempt"] << ") decided otherwise";
+    if (file["attempt"].get<int>() > 1) ++reruns_seen;
   }
   EXPECT_EQ(report["metrics"]["episodes"], 16) << what;
   EXPECT_TRUE(report["metrics"]["not_run"].empty()) << what;
+  if (reruns) *reruns = reruns_seen;
 }
 
 TEST(Robust, BaselineIsWhole) {
@@ -202,7 +216,9 @@ TEST(Robust, KillEachServiceInTurnMidStudy) {
     const std::string text = Slurp(log);
     EXPECT_EQ(code, 0) << service << "\n" << text;
     const nlohmann::json report = Report(out);
-    ExpectCompleteAndAsBaseline(out, report, "kill -9 " + service);
+    int reruns = 0;
+    ExpectCompleteAndAsBaseline(out, report, "kill -9 " + service, &reruns);
+    EXPECT_GE(reruns, 1) << service << ": the episode in flight must have been run again";
     bool listed = false;
     for (const auto& r : report["restarts"]) {
       listed |= r["service"] == service && r["pid"] == victims[0] && r.contains("new_pid");
@@ -210,8 +226,8 @@ TEST(Robust, KillEachServiceInTurnMidStudy) {
     EXPECT_TRUE(listed) << service << ": restart not in report.json: " << report["restarts"].dump();
     std::this_thread::sleep_for(300ms);
     EXPECT_TRUE(ServicesOnDomain(domain).empty()) << service << ": services left running";
-    std::cout << "kill -9 " << service << ": 16/16 episodes, restarts "
-              << report["restarts"].dump() << "\n";
+    std::cout << "kill -9 " << service << ": 16/16 episodes, restarts " << report["restarts"].dump()
+              << "\n";
   }
 }
 
@@ -234,12 +250,13 @@ TEST(Robust, StallIsNotDeathAndResumeAfterKillNineEqualsUninterrupted) {
   ASSERT_EQ(kill(study, SIGKILL), 0);
   EXPECT_EQ(Wait(study, 30s), -1);
   // Its services die with it.
-  for (int i = 0; i < 100 && !ServicesOnDomain(domain).empty(); ++i) std::this_thread::sleep_for(100ms);
+  for (int i = 0; i < 100 && !ServicesOnDomain(domain).empty(); ++i)
+    std::this_thread::sleep_for(100ms);
   ASSERT_TRUE(ServicesOnDomain(domain).empty());
   EXPECT_FALSE(fs::exists(out / "report.json"));
   const fs::path log2 = TempDir("resume2.log");
-  const int code = Wait(Spawn({std::string(H2R_BIN_DIR) + "/h2r", "study", "--resume",
-                               out.string(), "--domain", std::to_string(domain)},
+  const int code = Wait(Spawn({std::string(H2R_BIN_DIR) + "/h2r", "study", "--resume", out.string(),
+                               "--domain", std::to_string(domain)},
                               log2),
                         600s);
   ASSERT_EQ(code, 0) << Slurp(log2);

@@ -1,7 +1,5 @@
 // durable::WriteFile and Commit: a file is whole under its final name or not there at all, and
 // an earlier version survives a failed write (here a file size limit, as a full disk would).
-#include "durable_file.h"
-
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/resource.h>
@@ -10,6 +8,8 @@
 
 #include <filesystem>
 #include <fstream>
+
+#include "durable_file.h"
 
 namespace {
 
@@ -67,19 +67,24 @@ TEST_F(DurableFile, WriteViaKeepsTheExtensionAndCleansUpAFailedWriter) {
   std::string error;
   const fs::path p = dir_ / "curves.png";
   std::string seen;
-  ASSERT_TRUE(h2r::durable::WriteVia(p.string(), [&](const std::string& temp, std::string*) {
-    seen = temp;
-    std::ofstream(temp) << "png";
-    return true;
-  }, &error)) << error;
+  ASSERT_TRUE(h2r::durable::WriteVia(
+      p.string(),
+      [&](const std::string& temp, std::string*) {
+        seen = temp;
+        std::ofstream(temp) << "png";
+        return true;
+      },
+      &error))
+      << error;
   EXPECT_EQ(fs::path(seen).extension(), ".png");
   EXPECT_EQ(Read(p), "png");
-  EXPECT_FALSE(h2r::durable::WriteVia((dir_ / "b.png").string(), [&](const std::string& temp,
-                                                                     std::string* e) {
-    std::ofstream(temp) << "half";
-    *e = "encoder failed";
-    return false;
-  }, &error));
+  EXPECT_FALSE(h2r::durable::WriteVia((dir_ / "b.png").string(),
+                                      [&](const std::string& temp, std::string* e) {
+                                        std::ofstream(temp) << "half";
+                                        *e = "encoder failed";
+                                        return false;
+                                      },
+                                      &error));
   EXPECT_EQ(error, "encoder failed");
   EXPECT_FALSE(fs::exists(dir_ / "b.png"));
   EXPECT_FALSE(fs::exists(dir_ / "b.part.png"));

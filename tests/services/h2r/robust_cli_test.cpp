@@ -8,7 +8,6 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-
 #include <nlohmann/json.hpp>
 
 #include "bus/topics.h"
@@ -27,7 +26,8 @@ struct CommandResult {
 // Runs `args` through the shell with stdout and stderr captured.
 CommandResult Command(const std::string& args, const fs::path& dir) {
   const fs::path o = dir / "stdout", e = dir / "stderr";
-  const int status = std::system((args + " > '" + o.string() + "' 2> '" + e.string() + "'").c_str());
+  const int status =
+      std::system((args + " > '" + o.string() + "' 2> '" + e.string() + "'").c_str());
   CommandResult r;
   r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   std::ifstream so(o), se(e);
@@ -90,13 +90,12 @@ class RobustCli : public ::testing::Test {
 };
 
 TEST_F(RobustCli, StudyRefusesSettingsThatMakeNoSense) {
-  const std::string base = H2r() + " study --participants 1 --domain 0 --out '" +
-                           (dir_ / "s").string() + "'";
-  for (const std::string bad : {"--correction-deadline -5", "--correction-deadline 0",
-                                "--episode-timeout 0", "--episode-timeout -1",
-                                "--episode-timeout 1 --correction-deadline 2",
-                                "--correction-deadline nan", "--stall-timeout 1",
-                                "--max-attempts 0"}) {
+  const std::string base =
+      H2r() + " study --participants 1 --domain 0 --out '" + (dir_ / "s").string() + "'";
+  for (const std::string bad :
+       {"--correction-deadline -5", "--correction-deadline 0", "--episode-timeout 0",
+        "--episode-timeout -1", "--episode-timeout 1 --correction-deadline 2",
+        "--correction-deadline nan", "--stall-timeout 1", "--max-attempts 0"}) {
     const CommandResult r = Command(base + " " + bad, dir_);
     EXPECT_EQ(r.code, 2) << bad << "\n" << r.err;
     EXPECT_FALSE(r.err.empty()) << bad;
@@ -119,14 +118,15 @@ TEST_F(RobustCli, RecoverRefusesToWriteOverItsInputUnderAnyName) {
   fs::create_hard_link(in, dir_ / "hard.mcap");
   for (const fs::path& out : {in, dir_ / "." / "ep-1.mcap", dir_ / "sub" / ".." / "ep-1.mcap",
                               dir_ / "link.mcap", dir_ / "hard.mcap"}) {
-    const CommandResult r = Command(H2r() + " recover '" + in.string() + "' '" + out.string() + "'", dir_);
+    const CommandResult r =
+        Command(H2r() + " recover '" + in.string() + "' '" + out.string() + "'", dir_);
     EXPECT_EQ(r.code, 2) << out << "\n" << r.err;
     EXPECT_NE(r.err.find("same file"), std::string::npos) << r.err;
     EXPECT_EQ(fs::file_size(in), size) << "the input was touched via " << out;
   }
   // Through a symlink given as the input, too.
-  CommandResult r = Command(H2r() + " recover '" + (dir_ / "link.mcap").string() + "' '" + in.string() + "'",
-                  dir_);
+  CommandResult r = Command(
+      H2r() + " recover '" + (dir_ / "link.mcap").string() + "' '" + in.string() + "'", dir_);
   EXPECT_EQ(r.code, 2) << r.err;
   EXPECT_EQ(fs::file_size(in), size);
   // A real output is written whole under its name, with no temporary left beside it.
