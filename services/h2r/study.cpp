@@ -26,7 +26,7 @@
 #include "score.h"
 #include "study_robust.h"
 #include "supervisor.h"
-#include "trust_stats.h"
+#include "analysis/trust_stats.h"
 
 namespace h2r::front {
 namespace {
@@ -122,7 +122,7 @@ std::vector<EpisodeRequest> PlanStudy(const StudyOptions& o) {
 }
 
 bool PlanFromReminders(const StudyOptions& o, std::vector<EpisodeRequest>* plan,
-                       std::string* error) {
+                       std::string* error, std::map<std::string, nlohmann::json>* kept) {
   std::ifstream in(o.reminders_file);
   if (!in) {
     *error = o.reminders_file + ": cannot open";
@@ -172,6 +172,16 @@ bool PlanFromReminders(const StudyOptions& o, std::vector<EpisodeRequest>* plan,
     r.correction_deadline_s = o.correction_deadline_s;
     r.episode_id = study_id + "-line" + Pad(line_no, 4) + "-" + std::string(Name(*sc)) + "-" +
                    std::string(Name(*mi));
+    if (kept) {
+      nlohmann::json rest = nlohmann::json::object();
+      for (const auto& [key, value] : j.items()) {
+        if (key != "scenario" && key != "mistake" && key != "seed" && key != "text" &&
+            key != "participant") {
+          rest[key] = value;
+        }
+      }
+      if (!rest.empty()) (*kept)[r.episode_id] = std::move(rest);
+    }
     plan->push_back(std::move(r));
   }
   if (plan->empty()) {
@@ -205,14 +215,30 @@ std::string MetricCell(const nlohmann::json& v, bool percent = true) {
   return buf;
 }
 
+}  // namespace
+
+void AttachReminderFields(const std::map<std::string, nlohmann::json>& kept,
+                          nlohmann::json* report) {
+  for (auto& e : (*report)["episodes"]) {
+    if (!e.contains("episode_id") || !e["episode_id"].is_string()) continue;
+    auto it = kept.find(e["episode_id"].get<std::string>());
+    if (it != kept.end()) e["reminder_fields"] = it->second;
+  }
+}
+
 std::string ReportMarkdown(const nlohmann::json& report, const std::string& trust_md) {
   std::ostringstream md;
   const auto& st = report["study"];
   const auto& m = report["metrics"];
   md << "# H2R-AT trust-repair study\n\n";
   md << "Command: `" << st["command"].get<std::string>() << "`  \n";
-  md << "Episodes: " << m["episodes"] << " (" << st["participants"] << " participants, grid "
-     << st["grid"].get<std::string>() << ", seed " << st["seed"] << ", concurrency "
+  md << "Episodes: " << m["episodes"] << " (";
+  if (st.contains("reminders") && st["reminders"].is_string()) {
+    md << "one per line of " << st["reminders"].get<std::string>();
+  } else {
+    md << st["participants"] << " participants, grid " << st["grid"].get<std::string>();
+  }
+  md << ", seed " << st["seed"] << ", concurrency "
      << st["concurrency"] << "), wall time " << Duration(st["wall_time_s"].get<double>())
      << ", " << MetricCell(st["episodes_per_minute"], false) << " episodes per minute.\n\n";
   const auto& models = report["model_versions"];
@@ -283,11 +309,36 @@ std::string ReportMarkdown(const nlohmann::json& report, const std::string& trus
     md << "\n## Lost\n\n";
     for (const auto& l : report["lost"]) md << "- " << l.get<std::string>() << "\n";
   }
+  // A human-written set: how each writer's words did.
+  std::map<std::string, std::vector<const nlohmann::json*>> by_writer;
+  for (const auto& e : report["episodes"]) {
+    if (e.contains("reminder_fields") && e["reminder_fields"].contains("writer")) {
+      const auto& w = e["reminder_fields"]["writer"];
+      by_writer[w.is_string() ? w.get<std::string>() : w.dump()].push_back(&e);
+    }
+  }
+  if (!by_writer.empty()) {
+    md << "\n## By writer\n\n| writer | episodes | attention transfer | failure avoidance |\n"
+          "|---|---|---|---|\n";
+    for (const auto& [writer, es] : by_writer) {
+      size_t n = 0, avoided = 0, annotated = 0, transferred = 0;
+      for (const nlohmann::json* e : es) {
+        ++n;
+        avoided += (*e)["success"].get<bool>();
+        if ((*e)["attention_transferred"].is_boolean()) {
+          ++annotated;
+          transferred += (*e)["attention_transferred"].get<bool>();
+        }
+      }
+      md << "| " << writer << " | " << n << " | "
+         << MetricCell(annotated ? nlohmann::json(double(transferred) / annotated)
+                                 : nlohmann::json())
+         << " | " << MetricCell(nlohmann::json(double(avoided) / n)) << " |\n";
+    }
+  }
   for (const auto& note : report["notes"]) md << "\n> " << note.get<std::string>() << "\n";
   return md.str();
 }
-
-}  // namespace
 
 int RunStudy(const StudyOptions& given) {
   bus::ShutdownSignal shutdown;  // first: every thread after it inherits the blocked mask
@@ -295,6 +346,7 @@ int RunStudy(const StudyOptions& given) {
   // killing the study.
   signal(SIGXFSZ, SIG_IGN);
   StudyOptions o = given;
+  std::map<std::string, nlohmann::json> reminder_fields;  // by episode id
   std::string error;
   // Restarts and runs of the study so far (from study.json when resuming).
   nlohmann::json restarts = nlohmann::json::array(), runs = nlohmann::json::array();
@@ -308,7 +360,7 @@ int RunStudy(const StudyOptions& given) {
   }
   std::vector<EpisodeRequest> plan;
   if (!o.reminders_file.empty()) {
-    if (!PlanFromReminders(o, &plan, &error)) {
+    if (!PlanFromReminders(o, &plan, &error, &reminder_fields)) {
       std::cerr << "h2r study: " << error << "\n";
       return bus::kExitUsage;
     }
@@ -874,6 +926,7 @@ int RunStudy(const StudyOptions& given) {
                           : nlohmann::json()}};
   }
   report["episode_files"] = files;
+  AttachReminderFields(reminder_fields, &report);
   std::vector<trust::TrustRow> rows;
   for (const EpisodeRecord& r : records) {
     if (!Ran(r)) continue;
@@ -887,9 +940,12 @@ int RunStudy(const StudyOptions& given) {
   const trust::TrustAnalysis analysis = trust::Analyze(rows);
   report["trust"] = trust::ToJson(analysis);
   std::ostringstream command;
-  command << "h2r study --participants " << o.participants << " --grid " << o.grid << " --seed "
-          << o.seed << " --concurrency " << o.concurrency;
-  if (!o.reminders_file.empty()) command << " --reminders " << o.reminders_file;
+  if (o.reminders_file.empty()) {
+    command << "h2r study --participants " << o.participants << " --grid " << o.grid;
+  } else {
+    command << "h2r study --reminders " << o.reminders_file;  // participants and grid unused
+  }
+  command << " --seed " << o.seed << " --concurrency " << o.concurrency;
   const size_t ran_here = done - done_before;
   report["study"] = {
       {"command", command.str()},
@@ -923,6 +979,7 @@ int RunStudy(const StudyOptions& given) {
   }
   report["stalls"] = stall_list;
   report["restarts"] = restarts;
+  if (!o.reminders_file.empty()) report["study"]["reminders"] = o.reminders_file;
   report["services"] = service_list;
   report["model_versions"] = model_versions;
   report["aborted_recordings"] = moved;
