@@ -95,7 +95,12 @@ async function runPerson(browser, index, person) {
     await page.focus("#start");
     await page.keyboard.press("Enter");
     const f0 = await page.evaluate(() => window.h2rStats.frames);
-    await waitFor(page, "frames", () => page.evaluate((n) => window.h2rStats.frames > n + 5, f0), 120000);
+    // Frames arrive, or, on a loaded machine, the episode may already have run to its end.
+    await waitFor(page, "frames", async () => {
+      if (await page.evaluate((n) => window.h2rStats.frames > n + 5, f0)) return true;
+      const s = await currentView(page);
+      return s && s.episodes[s.current] && s.episodes[s.current].phase === "outcome";
+    }, 120000);
     // Wait for the mistake as a watching person would (the researcher's page says when it
     // showed), then stop the robot.
     let ended = false;
