@@ -16,3 +16,7 @@ target_link_libraries(h2r_mcap PRIVATE PkgConfig::ZSTD PkgConfig::LZ4 ZLIB::ZLIB
 add_library(h2r_recording_tools info.cpp recover.cpp)
 target_include_directories(h2r_recording_tools PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(h2r_recording_tools PUBLIC h2r_mcap nlohmann_json::nlohmann_json)
+
+# h2r_durable_file: write under a temporary name, sync, rename (study outputs, recordings).
+add_library(h2r_durable_file durable_file.cpp)
+target_include_directories(h2r_durable_file PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

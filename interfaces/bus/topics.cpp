@@ -7,6 +7,7 @@
 #include "dds/ddsi/ddsi_cdrstream.h"
 #include "h2r.h"
 #include "interruption.h"
+#include "recording_status.h"
 
 extern "C" const char kH2rIdlText[];  // generated from h2r.idl by CMake
 
@@ -161,6 +162,8 @@ void FromC(const Seq& in, std::vector<T>& out) {
 #define SERVICE_HEARTBEAT(F)                                                                 \
   F(instance) F(service) F(version) F(host) F(pid) F(wall_ns) F(stopping) F(busy_episode)   \
   F(dropped) F(late)
+#define RECORDING_STATUS(F)                                                                  \
+  F(episode_id) F(sim_time_ns) F(ok) F(closed) F(path) F(error) F(messages) F(recorder)
 
 H2R_DEFINE_CONVERT(Vec3, h2r_Vec3, VEC3)
 H2R_DEFINE_CONVERT(Quat, h2r_Quat, QUAT)
@@ -191,6 +194,7 @@ H2R_DEFINE_CONVERT(AttentionMap, h2r_AttentionMap, ATTENTION_MAP)
 H2R_DEFINE_CONVERT(CorrectionCommand, h2r_CorrectionCommand, CORRECTION_COMMAND)
 H2R_DEFINE_CONVERT(ServiceHeartbeat, h2r_ServiceHeartbeat, SERVICE_HEARTBEAT)
 H2R_DEFINE_CONVERT(Interruption, h2r_Interruption, INTERRUPTION)
+H2R_DEFINE_CONVERT(RecordingStatus, h2r_RecordingStatus, RECORDING_STATUS)
 
 // --- the table ---------------------------------------------------------------------------
 
@@ -232,6 +236,7 @@ H2R_TOPIC(AttentionMap, Qos::kControl)
 H2R_TOPIC(CorrectionCommand, Qos::kControl)
 H2R_TOPIC(ServiceHeartbeat, Qos::kLiveness)
 H2R_TOPIC(Interruption, Qos::kControl)
+H2R_TOPIC(RecordingStatus, Qos::kControl)
 
 const std::vector<const TopicInfo*>& AllTopics() {
   static const std::vector<const TopicInfo*> all = {
@@ -239,7 +244,8 @@ const std::vector<const TopicInfo*>& AllTopics() {
       &Topic<WorldState>(),       &Topic<CameraImage>(),       &Topic<SegmentationImage>(),
       &Topic<Reminder>(),         &Topic<HumanAnnotation>(),   &Topic<TrustReport>(),
       &Topic<TrustEstimate>(),    &Topic<ReminderEncoding>(),  &Topic<AttentionMap>(),
-      &Topic<CorrectionCommand>(), &Topic<ServiceHeartbeat>(), &Topic<Interruption>()};
+      &Topic<CorrectionCommand>(), &Topic<ServiceHeartbeat>(), &Topic<Interruption>(),
+      &Topic<RecordingStatus>()};
   return all;
 }
 

@@ -2,13 +2,13 @@
 find_package(Boost 1.74 REQUIRED)
 
 # h2r: the front end (study, launch, recordings tools, model tools, trust statistics).
-add_library(h2r_front score.cpp supervisor.cpp study.cpp console_study.cpp launch.cpp dataset.cpp
-            recordings.cpp sheets.cpp foxglove_bridge.cpp)
+add_library(h2r_front score.cpp supervisor.cpp study.cpp study_robust.cpp console_study.cpp launch.cpp
+            dataset.cpp recordings.cpp sheets.cpp foxglove_bridge.cpp)
 target_include_directories(h2r_front PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(h2r_front PRIVATE H2R_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(h2r_front PUBLIC h2r_bus h2r_analysis h2r_model h2r_participant h2r_render
                                         h2r_recording_tools h2r_mcap h2r_render_offline
-                                        h2r_console_core h2r_foxglove
+                                        h2r_console_core h2r_foxglove h2r_durable_file
                                         nlohmann_json::nlohmann_json
                                  PRIVATE Boost::headers)
 

@@ -248,6 +248,15 @@ int RunLaunch(const LaunchOptions& o) {
   };
   const std::string run_dir = !o.log_dir.empty() ? o.log_dir : fs::temp_directory_path().string();
   const std::string tag = o.log_dir.empty() ? "h2r-launch-" + std::to_string(getpid()) + "-" : "";
+  if (!o.log_dir.empty()) {
+    std::error_code ec;
+    fs::create_directories(o.log_dir, ec);
+    if (ec || !fs::is_directory(o.log_dir)) {
+      std::cerr << "h2r launch: --logs " << o.log_dir << ": cannot make the folder"
+                << (ec ? ": " + ec.message() : std::string()) << "\n";
+      return bus::kExitUsage;
+    }
+  }
 
   if (!o.manifest.empty()) {
     Manifest m;

@@ -116,6 +116,19 @@ int main(int argc, char** argv) {
   study_cmd->add_option("--access-code", study.access_code,
                         "with --console: the participants' access code (default: random "
                         "beyond 127.0.0.1)");
+  std::string resume_dir;
+  study_cmd->add_option("--resume", resume_dir,
+                        "continue the stopped study in DIR (killed, crashed, out of disk) with the "
+                        "settings it saved in DIR/study.json; what is done is not run again");
+  study_cmd->add_option("--stall-timeout", study.stall_timeout_s,
+                        "wall seconds a silent service may stall before it is killed and "
+                        "restarted (default 30)");
+  study_cmd->add_option("--max-restarts", study.max_restarts,
+                        "restarts of one service within 5 minutes before the study stops "
+                        "(default 5)");
+  study_cmd->add_option("--max-attempts", study.max_attempts,
+                        "runs of one episode that crashes or stalls disturb before it is marked "
+                        "rerun_limit (default 3)");
 
   // h2r launch
   front::LaunchOptions launch;
@@ -294,6 +307,21 @@ int main(int argc, char** argv) {
   if (eval_cmd->parsed()) return model::EvalMain(eval_model, eval_data, eval_split, std::cout, std::cerr, eval_misses);
 
   if (study_cmd->parsed()) {
+    if (!resume_dir.empty()) {
+      // A resumed study runs as it was planned: its settings come from DIR/study.json.
+      for (const char* flag : {"--participants", "--grid", "--seed", "--out", "--concurrency",
+                               "--reminders", "--model", "--correction-deadline",
+                               "--episode-timeout", "--swap-grace", "--stall-timeout",
+                               "--max-restarts", "--max-attempts"}) {
+        if (study_cmd->count(flag) > 0) {
+          std::cerr << "h2r study: --resume takes the study's settings from " << resume_dir
+                    << "/study.json; leave out " << flag << "\n";
+          return bus::kExitUsage;
+        }
+      }
+      study.resume = true;
+      study.out_dir = resume_dir;
+    }
     study.domain = domain;
     study.launch = !no_launch;
     if (!study.console && (study_cmd->count("--listen") || study_cmd->count("--access-code"))) {

@@ -1,12 +1,14 @@
 #include "recordings.h"
 
 #include <pthread.h>
+#include <sys/stat.h>
 #include <sched.h>
 #include <time.h>
 
 #include <algorithm>
 #include <cerrno>
 #include <chrono>
+#include <cstring>
 #include <condition_variable>
 #include <deque>
 #include <functional>
@@ -19,6 +21,7 @@
 #include "bus/cli.h"
 #include "bus/cyclone_bus.h"
 #include "bus/service_host.h"
+#include "durable_file.h"
 #include "info.h"
 #include "mcap/reader.h"
 #include "recover.h"
@@ -37,14 +40,43 @@ int RunInfo(const std::string& path, bool json) {
   } else {
     std::cout << recorder::FormatText(summary.value());
   }
+  // A damaged file is bad input: the summary above says what was readable, the exit code that
+  // it is not whole.
+  if (!summary.value().problems.empty()) {
+    std::cerr << "h2r info: " << path << " is damaged (" << summary.value().problems.size()
+              << " problems; h2r recover restores what can be saved)\n";
+    return bus::kExitUsage;
+  }
   return bus::kExitOk;
 }
 
 int RunRecover(const std::string& in, const std::string& out) {
-  const recorder::RecoverResult r = recorder::Recover(in, out);
+  // The output must not be the input under any name (the same path, a symlink, a hard link):
+  // writing it would destroy what it is meant to save.
+  struct stat in_st {}, out_st {};
+  if (::stat(in.c_str(), &in_st) != 0) {
+    std::cerr << "h2r recover: " << in << ": " << std::strerror(errno) << "\n";
+    return bus::kExitUsage;
+  }
+  if (::stat(out.c_str(), &out_st) == 0 && in_st.st_dev == out_st.st_dev &&
+      in_st.st_ino == out_st.st_ino) {
+    std::cerr << "h2r recover: " << out << " is the input " << in
+              << " (the same file); write the repaired recording elsewhere\n";
+    return bus::kExitUsage;
+  }
+  // Written under a temporary name and renamed when whole, so a failed recovery never leaves
+  // a half-written file under OUT.
+  const std::string temp = durable::TempPathFor(out);
+  const recorder::RecoverResult r = recorder::Recover(in, temp);
   if (!r.status.ok()) {
+    std::remove(temp.c_str());
     std::cerr << "h2r recover: " << r.status.message() << "\n";
     return bus::kExitUsage;
+  }
+  std::string error;
+  if (!durable::Commit(temp, out, &error)) {
+    std::cerr << "h2r recover: " << error << "\n";
+    return bus::kExitFailure;
   }
   std::cout << "h2r recover: kept " << r.messages_kept << " messages in " << r.chunks_kept
             << " chunks; lost " << (r.lost_exact ? "" : "about ") << r.messages_lost_estimate
@@ -93,16 +125,30 @@ bool AddAs(const bus::TopicInfo* topic, std::span<const uint8_t> bytes, EpisodeC
 
 bool LoadRecords(const std::vector<std::string>& paths, std::vector<EpisodeRecord>* records,
                  std::string* error) {
+  std::vector<SkippedFile> skipped;
+  if (!LoadRecords(paths, records, &skipped, error)) return false;
+  if (!skipped.empty()) {
+    *error = skipped.front().file + ": " + skipped.front().error;
+    return false;
+  }
+  return true;
+}
+
+bool LoadRecords(const std::vector<std::string>& paths, std::vector<EpisodeRecord>* records,
+                 std::vector<SkippedFile>* skipped, std::string* error) {
   error->clear();
   const std::vector<std::string> files = ExpandPaths(paths, error);
   if (files.empty()) return false;
-  EpisodeCollector collector;
+  EpisodeCollector all;
   std::vector<std::string> order;
   for (const std::string& file : files) {
+    // Each file into a collector of its own first: a damaged file adds nothing.
+    EpisodeCollector collector;
+    std::vector<std::string> file_order;
     auto reader = mcap::Reader::Open(file);
     if (!reader.ok()) {
-      *error = file + ": " + reader.status().message();
-      return false;
+      skipped->push_back({file, reader.status().message()});
+      continue;
     }
     std::string bad;
     const mcap::Status st = reader.value()->ForEachMessage([&](const mcap::MessageView& v) {
@@ -112,7 +158,7 @@ bool LoadRecords(const std::vector<std::string>& paths, std::vector<EpisodeRecor
       if (topic == &bus::Topic<EpisodeRequest>()) {
         EpisodeRequest r;
         if (bus::DeserializeCdr(v.message.data, &r, &why)) {
-          if (!collector.Find(r.episode_id)) order.push_back(r.episode_id);
+          if (!collector.Find(r.episode_id)) file_order.push_back(r.episode_id);
           collector.Add(r);
         }
       } else {
@@ -127,33 +173,54 @@ bool LoadRecords(const std::vector<std::string>& paths, std::vector<EpisodeRecor
       if (!why.empty() && bad.empty()) bad = why;
     }, mcap::ReadOrder::kLogTime);
     if (!st.ok()) {
-      *error = file + ": " + st.message();
-      return false;
+      skipped->push_back({file, st.message()});
+      continue;
     }
     if (!bad.empty()) {
-      *error = file + ": " + bad;
-      return false;
+      skipped->push_back({file, bad});
+      continue;
+    }
+    for (EpisodeRecord& r : collector.Records(file_order)) {
+      if (!r.request) continue;
+      const std::string id = r.request->episode_id;
+      if (!all.Find(id)) order.push_back(id);
+      all.Get(id) = std::move(r);
     }
   }
-  *records = collector.Records(order);
+  *records = all.Records(order);
   return true;
 }
 
 int RunScore(const std::vector<std::string>& paths, bool json) {
   std::vector<EpisodeRecord> records;
+  std::vector<SkippedFile> skipped;
   std::string error;
-  if (!LoadRecords(paths, &records, &error)) {
+  if (!LoadRecords(paths, &records, &skipped, &error)) {
     std::cerr << "h2r score: " << error << "\n";
     return bus::kExitUsage;
   }
-  const nlohmann::json scored = Score(records);
+  // What could not be read is scored as nothing and named, never silently.
+  for (const SkippedFile& s : skipped) {
+    std::cerr << "h2r score: skipped " << s.file << ": " << s.error << "\n";
+  }
+  if (records.empty()) {
+    std::cerr << "h2r score: no readable episodes\n";
+    return bus::kExitUsage;
+  }
+  nlohmann::json scored = Score(records);
+  if (!skipped.empty()) {
+    nlohmann::json list = nlohmann::json::array();
+    for (const SkippedFile& s : skipped) list.push_back({{"file", s.file}, {"error", s.error}});
+    scored["skipped"] = list;
+  }
   if (json) {
     std::cout << scored.dump() << "\n";
-    return bus::kExitOk;
+  } else {
+    const auto& m = scored["metrics"];
+    std::cout << records.size() << " episodes\n" << m.dump(2) << "\n";
+    if (!skipped.empty()) std::cout << skipped.size() << " files skipped (damaged)\n";
   }
-  const auto& m = scored["metrics"];
-  std::cout << records.size() << " episodes\n" << m.dump(2) << "\n";
-  return bus::kExitOk;
+  return skipped.empty() ? bus::kExitOk : bus::kExitFailure;
 }
 
 namespace {

@@ -16,6 +16,18 @@ int RunRecover(const std::string& in, const std::string& out);
 // *error naming the file and what is wrong when a recording cannot be read.
 bool LoadRecords(const std::vector<std::string>& paths, std::vector<EpisodeRecord>* records,
                  std::string* error);
+// A recording that could not be read, and why.
+struct SkippedFile {
+  std::string file;
+  std::string error;
+};
+// As above, but a file that cannot be read whole is skipped (listed in *skipped, none of its
+// messages used) instead of failing the whole set. False with *error only when `paths` name
+// nothing to read.
+bool LoadRecords(const std::vector<std::string>& paths, std::vector<EpisodeRecord>* records,
+                 std::vector<SkippedFile>* skipped, std::string* error);
+// Scores what can be read; names each skipped file on stderr (and under "skipped" with --json);
+// exits 1 when any file was skipped, 2 when nothing could be read.
 int RunScore(const std::vector<std::string>& paths, bool json);
 
 struct ReplayOptions {

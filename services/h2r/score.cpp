@@ -177,10 +177,22 @@ nlohmann::json EpisodeJson(const EpisodeRecord& r) {
   return j;
 }
 
+bool Ran(const EpisodeRecord& r) {
+  return r.failure.empty() || !(r.failure_reason.empty() || r.failure_reason == "not_run" ||
+                                r.failure_reason == "interrupted" ||
+                                r.failure_reason == "recording_lost");
+}
+
 nlohmann::json Metrics(const std::vector<EpisodeRecord>& records) {
   std::vector<const EpisodeRecord*> all;
   std::map<std::string, std::vector<const EpisodeRecord*>> by_case;
+  nlohmann::json unrun = nlohmann::json::array();
   for (const EpisodeRecord& r : records) {
+    // Only what ran is a figure; the rest is listed apart.
+    if (!Ran(r)) {
+      unrun.push_back(r.request ? r.request->episode_id : std::string());
+      continue;
+    }
     all.push_back(&r);
     if (r.request) {
       by_case[std::string(Name(r.request->scenario)) + "/" + std::string(Name(r.request->mistake))]
@@ -191,6 +203,7 @@ nlohmann::json Metrics(const std::vector<EpisodeRecord>& records) {
   nlohmann::json cases = nlohmann::json::object();
   for (const auto& [key, rs] : by_case) cases[key] = Figures(rs);
   m["by_case"] = cases;
+  m["not_run"] = unrun;
   return m;
 }
 

@@ -52,9 +52,14 @@ class EpisodeCollector final {
   std::map<std::string, EpisodeRecord> records_;
 };
 
+// Whether the episode ran (its figures count): it did unless the study never started it
+// ("not_run"), stopped it half way ("interrupted") or could not keep its recording
+// ("recording_lost": `h2r study --resume` runs it again).
+bool Ran(const EpisodeRecord& r);
 // One episode as report.json lists it.
 nlohmann::json EpisodeJson(const EpisodeRecord& r);
-// Study-wide figures and the same per scenario x mistake under "by_case".
+// Study-wide figures of the episodes that ran, the same per scenario x mistake under "by_case",
+// and the ids of those that did not under "not_run".
 nlohmann::json Metrics(const std::vector<EpisodeRecord>& records);
 // {"episodes": [...], "metrics": {...}}, episodes in episode-id order.
 nlohmann::json Score(const std::vector<EpisodeRecord>& records);

@@ -4,9 +4,11 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <deque>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -20,7 +22,10 @@
 #include "bus/cyclone_bus.h"
 #include "bus/service_host.h"
 #include "console_study.h"
+#include "durable_file.h"
+#include "recording_status.h"
 #include "score.h"
+#include "study_robust.h"
 #include "supervisor.h"
 #include "analysis/trust_stats.h"
 
@@ -30,7 +35,6 @@ namespace {
 using Clock = std::chrono::steady_clock;
 namespace fs = std::filesystem;
 
-constexpr double kHeartbeatLoss_s = 4.0;   // a service silent this long is dead
 constexpr double kTrustGrace_s = 3.0;      // wait this long after an outcome for trust
 
 struct Case {
@@ -195,6 +199,7 @@ struct ServiceSeen {
   Clock::time_point last;
   bool stopping = false;
   std::string busy;
+  int32_t pid = 0;
 };
 
 struct InFlight {
@@ -280,6 +285,31 @@ std::string ReportMarkdown(const nlohmann::json& report, const std::string& trus
     md << "\n## Failures by reason\n\n| reason | episodes |\n|---|---|\n";
     for (const auto& [r, n] : reasons) md << "| " << r << " | " << n << " |\n";
   }
+  // What crashed, stalled or was lost: a reader of the report sees it, not only report.json.
+  if (report.contains("restarts") && !report["restarts"].empty()) {
+    md << "\n## Service restarts\n\n| service | at (s) | why | episodes run again |\n"
+          "|---|---|---|---|\n";
+    for (const auto& r : report["restarts"]) {
+      char at[32];
+      std::snprintf(at, sizeof(at), "%.1f", r.value("at_s", 0.0));
+      md << "| " << r.value("service", "") << " | " << at << " | " << r.value("why", "")
+         << " | " << r.value("episodes_rerun", nlohmann::json::array()).size() << " |\n";
+    }
+  }
+  if (report.contains("stalls") && !report["stalls"].empty()) {
+    md << "\nStalls (no heartbeat for 4 s or more): " << report["stalls"].size() << "\n";
+  }
+  if (report.contains("not_run") && !report["not_run"].empty()) {
+    md << "\n## Not run (" << report["not_run"].size()
+       << " episodes, in no figure above)\n\n";
+    for (const auto& e : report["not_run"]) {
+      md << "- " << e.value("episode_id", "") << ": " << e.value("why", "") << "\n";
+    }
+  }
+  if (report.contains("lost") && !report["lost"].empty()) {
+    md << "\n## Lost\n\n";
+    for (const auto& l : report["lost"]) md << "- " << l.get<std::string>() << "\n";
+  }
   // A human-written set: how each writer's words did.
   std::map<std::string, std::vector<const nlohmann::json*>> by_writer;
   for (const auto& e : report["episodes"]) {
@@ -311,11 +341,25 @@ std::string ReportMarkdown(const nlohmann::json& report, const std::string& trus
   return md.str();
 }
 
-int RunStudy(const StudyOptions& o) {
+int RunStudy(const StudyOptions& given) {
   bus::ShutdownSignal shutdown;  // first: every thread after it inherits the blocked mask
-  std::vector<EpisodeRequest> plan;
+  // A file size limit (RLIMIT_FSIZE) fails a write (EFBIG), reported as lost, instead of
+  // killing the study.
+  signal(SIGXFSZ, SIG_IGN);
+  StudyOptions o = given;
   std::map<std::string, nlohmann::json> reminder_fields;  // by episode id
   std::string error;
+  // Restarts and runs of the study so far (from study.json when resuming).
+  nlohmann::json restarts = nlohmann::json::array(), runs = nlohmann::json::array();
+  if (o.resume && !LoadStudyJson(o.out_dir, &o, &restarts, &runs, &error)) {
+    std::cerr << "h2r study: --resume: " << error << "\n";
+    return bus::kExitUsage;
+  }
+  if (!CheckStudyOptions(o, &error)) {
+    std::cerr << "h2r study: " << error << "\n";
+    return bus::kExitUsage;
+  }
+  std::vector<EpisodeRequest> plan;
   if (!o.reminders_file.empty()) {
     if (!PlanFromReminders(o, &plan, &error, &reminder_fields)) {
       std::cerr << "h2r study: " << error << "\n";
@@ -325,8 +369,10 @@ int RunStudy(const StudyOptions& o) {
     plan = PlanStudy(o);
   }
   std::error_code ec;
-  fs::create_directories(fs::path(o.out_dir) / "recordings", ec);
-  fs::create_directories(fs::path(o.out_dir) / "logs", ec);
+  const fs::path out(o.out_dir);
+  const fs::path recordings_dir = out / "recordings";
+  fs::create_directories(recordings_dir, ec);
+  if (!ec) fs::create_directories(out / "logs", ec);
   if (ec) {
     std::cerr << "h2r study: cannot create " << o.out_dir << ": " << ec.message() << "\n";
     return bus::kExitUsage;
@@ -334,11 +380,9 @@ int RunStudy(const StudyOptions& o) {
   setenv("CYCLONEDDS_URI", ("file://" + std::string(H2R_SOURCE_DIR) +
                             "/deploy/cyclonedds/loopback.xml").c_str(), 0);
   const auto t0 = Clock::now();
-
-  // The services, as supervised children.
-  Supervisor supervisor;
   std::vector<std::string> services = o.services.empty() ? AllServices() : o.services;
   ConsoleStudy console;
+  const std::vector<EpisodeRequest> planned_as = plan;  // a console study renames episodes
   if (o.console) {
     services = ConsoleServices(services);
     if (!PrepareConsoleStudy(o, plan, &console, &error)) {
@@ -346,14 +390,50 @@ int RunStudy(const StudyOptions& o) {
       return bus::kExitFailure;
     }
   }
-  if (o.launch) {
+  const bool recording = o.launch && std::find(services.begin(), services.end(),
+                                               "h2r-recorder") != services.end();
+
+  // What an earlier run left: episodes whose recordings are whole are done.
+  std::map<std::string, size_t> index_of;  // planned id -> plan index
+  for (size_t i = 0; i < plan.size(); ++i) index_of[plan[i].episode_id] = i;
+  std::map<std::string, EpisodeRecord> final_records;  // planned id -> what the report says
+  std::map<std::string, int> attempts;                 // planned id -> attempts started
+  std::map<std::string, int> final_attempt;            // planned id -> attempt reported
+  std::vector<std::string> notes;
+  if (o.resume) {
+    PriorRun prior = ScanRecordings(recordings_dir.string(), plan);
+    for (auto& [id, p] : prior.done) {
+      final_records[id] = std::move(p.record);
+      final_attempt[id] = p.attempt;
+    }
+    attempts = prior.last_attempt;
+    for (const std::string& d : prior.damaged) notes.push_back("damaged recording, rerun: " + d);
+    std::cerr << "h2r study: resuming " << o.out_dir << ": " << final_records.size() << " of "
+              << plan.size() << " episodes done\n";
+  }
+  const size_t done_before = final_records.size();
+  runs.push_back({{"started_wall_ns", WallNowNs()},
+                  {"resumed", o.resume},
+                  {"episodes_done_before", done_before}});
+  if (!SaveStudyJson(o, restarts, runs, &error)) {
+    std::cerr << "h2r study: cannot save the study's state: " << error << "\n";
+    return bus::kExitFailure;
+  }
+  const bool work_left = done_before < plan.size();
+
+  // The services, as supervised children, restarted when they die.
+  RestartPolicy policy;
+  policy.enabled = true;
+  policy.max_restarts = o.max_restarts;
+  Supervisor supervisor(policy);
+  if (o.launch && work_left) {
     const std::string bin = BinDir();
     for (const std::string& name : services) {
       ChildSpec spec;
       spec.name = name;
       spec.argv = {bin + "/" + name, "--domain", std::to_string(o.domain)};
       if (name == "h2r-recorder") {
-        spec.argv.insert(spec.argv.end(), {"--out", (fs::path(o.out_dir) / "recordings").string()});
+        spec.argv.insert(spec.argv.end(), {"--out", recordings_dir.string()});
       }
       if (!o.model.empty() && (name == "h2r-language-encoder" || name == "h2r-attention-fusion")) {
         spec.argv.insert(spec.argv.end(), {"--model", o.model});
@@ -361,7 +441,7 @@ int RunStudy(const StudyOptions& o) {
       if (o.console) {
         for (std::string& a : ConsoleServiceArgs(name, o, console)) spec.argv.push_back(a);
       }
-      spec.log_path = (fs::path(o.out_dir) / "logs" / (name + ".log")).string();
+      spec.log_path = (out / "logs" / (name + ".log")).string();
       if (!supervisor.Start(spec, &error)) {
         std::cerr << "h2r study: " << error << "\n";
         return bus::kExitFailure;
@@ -378,9 +458,15 @@ int RunStudy(const StudyOptions& o) {
   EpisodeCollector collector;
   std::map<std::string, ServiceSeen> seen;  // by instance
   std::set<std::string> model_versions;
+  std::map<std::string, std::string> lost_recordings;  // bus episode id -> why
   bus->Subscribe<ServiceHeartbeat>([&](const ServiceHeartbeat& hb) {
     ServiceSeen& s = seen[hb.instance];
-    s = {hb.service, hb.version, hb.host, Clock::now(), hb.stopping, hb.busy_episode};
+    s = {hb.service, hb.version, hb.host, Clock::now(), hb.stopping, hb.busy_episode, hb.pid};
+  });
+  std::set<std::string> kept_recordings;  // bus episode ids whose file the recorder kept
+  bus->Subscribe<RecordingStatus>([&](const RecordingStatus& s) {
+    if (!s.ok) lost_recordings.emplace(s.episode_id, s.error);
+    if (s.ok && s.closed) kept_recordings.insert(s.episode_id);
   });
   bus->Subscribe<EpisodeOutcome>([&](const EpisodeOutcome& m) { collector.Add(m); });
   bus->Subscribe<Reminder>([&](const Reminder& m) { collector.Add(m); });
@@ -399,9 +485,22 @@ int RunStudy(const StudyOptions& o) {
   }
   bus->Advertise<EpisodeRequest>();
 
+  // An instance counts for its service when it is our supervised child while that runs (not
+  // the instance that died before it); with no child of that name running (--no-launch, or ours
+  // stopped cleanly for a live swap) whichever instance serves counts.
+  auto current = [&](const ServiceSeen& s) {
+    if (!o.launch) return true;
+    const pid_t child = supervisor.pid(s.service);
+    return child == 0 || s.pid == child;
+  };
+  auto fresh = [&](const ServiceSeen& s, Clock::time_point now) {
+    return std::chrono::duration<double>(now - s.last).count() < kHeartbeatLossSeconds;
+  };
+
   // Which required services are missing, or dead (with why). A service whose every instance
   // stopped cleanly is in a gap (being swapped) until another instance answers or the grace
-  // runs out.
+  // runs out. A service that died is down until its restarted instance answers; one that is
+  // silent but alive is stalled.
   std::map<std::string, std::string> dead;
   struct Gap {
     std::string service;
@@ -415,14 +514,165 @@ int RunStudy(const StudyOptions& o) {
     }
     return nullptr;
   };
-  std::vector<std::string> notes;
-  auto check_deaths = [&] {
+  std::vector<Gap> stalls;
+  auto open_stall = [&](const std::string& name) -> Gap* {
+    for (Gap& g : stalls) {
+      if (g.open && g.service == name) return &g;
+    }
+    return nullptr;
+  };
+  std::map<std::string, Clock::time_point> down;  // restarting, since
+  auto settle_until = t0;  // after a restart: others discover the new instance
+  auto since_s = [&](Clock::time_point t) {
+    return std::chrono::duration<double>(t - t0).count();
+  };
+
+  // Episodes, at most `concurrency` in flight, each on the least loaded simulator. An episode
+  // that a restart or a stall disturbed runs again (retry) under its next attempt id.
+  std::map<std::string, InFlight> in_flight;  // by bus id
+  std::map<std::string, std::string> planned_of;  // bus id -> planned id
+  std::map<std::string, int> tries;  // planned id -> attempts in this run
+  std::deque<std::string> retry;
+  std::map<std::string, int> sim_load;  // simulator instance -> episodes we gave it
+  size_t next = 0, done = done_before, successes = 0;
+  for (const auto& [id, r] : final_records) successes += r.outcome && r.outcome->success;
+  std::string stop_reason;
+  auto progress = [&] {
+    const double elapsed = std::chrono::duration<double>(Clock::now() - t0).count();
+    const size_t here = done - done_before;
+    const double left = here ? elapsed / here * (plan.size() - done) : NAN;
+    std::fprintf(stderr, "\r[%4zu/%zu] %zu successes, elapsed %s, ~%s left   ", done, plan.size(),
+                 successes, Duration(elapsed).c_str(), Duration(left).c_str());
+    if (done == plan.size()) std::fprintf(stderr, "\n");
+  };
+  auto conclude = [&](const std::string& bus_id, EpisodeRecord rec) {
+    const std::string planned = planned_of[bus_id];
+    rec.request = plan[index_of[planned]];
+    final_attempt[planned] = attempts[planned];
+    successes += rec.failure.empty() && rec.outcome && rec.outcome->success;
+    final_records[planned] = std::move(rec);
+    ++done;
+    progress();
+  };
+  auto release = [&](const std::string& bus_id) {
+    auto it = in_flight.find(bus_id);
+    if (sim_load.contains(it->second.request.simulator_id)) {
+      --sim_load[it->second.request.simulator_id];
+    }
+    in_flight.erase(it);
+  };
+  auto finish = [&](const std::string& id, const std::string& failure,
+                    const std::string& reason = "") {
+    auto it = in_flight.find(id);
+    if (it == in_flight.end()) return;
+    EpisodeRecord& rec = collector.Get(id);
+    if (!failure.empty()) {
+      rec.failure = failure;
+      rec.failure_reason = reason;
+    }
+    // An episode whose reminder went uncorrected while a service was being swapped.
+    if (failure.empty() && rec.outcome && rec.outcome->reminder_received &&
+        !rec.outcome->correction_received) {
+      for (const Gap& g : gaps) {
+        if (g.from <= Clock::now() && (g.open || g.to >= it->second.started)) {
+          rec.failure = "reminder fell in the gap while " + g.service +
+                        " was being swapped: no correction came";
+          rec.failure_reason = "service_gap";
+          break;
+        }
+      }
+    }
+    EpisodeRecord copy = rec;
+    release(id);
+    conclude(id, std::move(copy));
+  };
+  // Runs the episode again from its seed, or marks it when it has had its attempts.
+  std::vector<std::string> disturbed;  // bus ids, for the restart or stall being handled
+  auto rerun = [&](const std::string& id, const std::string& why) {
+    if (!in_flight.contains(id)) return;
+    const std::string planned = planned_of[id];
+    disturbed.push_back(id);
+    if (o.console || tries[planned] >= o.max_attempts) {
+      // A person starts their own episodes: the study does not start one again for them.
+      EpisodeRecord rec = collector.Get(id);
+      rec.failure = o.console ? why + "; a console episode is not run again by the study"
+                              : why + "; not run again: " + std::to_string(tries[planned]) +
+                                    " attempts (--max-attempts)";
+      rec.failure_reason = o.console ? "interrupted" : "rerun_limit";
+      release(id);
+      conclude(id, std::move(rec));
+      return;
+    }
+    release(id);
+    retry.push_back(planned);
+  };
+  auto record_restart = [&](nlohmann::json entry) {
+    restarts.push_back(std::move(entry));
+    std::string save_error;
+    if (!SaveStudyJson(o, restarts, runs, &save_error)) {
+      notes.push_back("could not save a restart to study.json: " + save_error);
+    }
+  };
+  auto check_health = [&] {
     for (const ChildExit& e : supervisor.Reap()) {
       // A clean exit after announcing it is a stop, judged by the heartbeats below.
-      if (WIFEXITED(e.status) && WEXITSTATUS(e.status) == 0) {
+      if (!e.failed) {
         notes.push_back("stopped during the study: " + e.Describe());
-      } else {
-        dead[e.name] = e.Describe();
+        continue;
+      }
+      if (!e.restarting) {
+        dead[e.name] = e.Describe() +
+                       (e.gave_up ? "; given up after " + std::to_string(o.max_restarts) +
+                                        " restarts within 5 minutes (--max-restarts)"
+                                  : "");
+        continue;
+      }
+      std::cerr << "\nh2r study: " << e.Describe() << "; restarting it in "
+                << e.restart_in.count() / 1000.0 << " s\n";
+      down[e.name] = Clock::now();
+      disturbed.clear();
+      std::vector<std::string> ids;
+      for (const auto& [id, f] : in_flight) ids.push_back(id);
+      for (const std::string& id : ids) rerun(id, e.name + " died mid-episode: " + e.Describe());
+      if (e.name == "h2r-recorder" && !o.console) {
+        // Episodes that ended but whose files the dead recorder had not yet closed (it closes
+        // them a few seconds after the outcome) are not kept: they run again too.
+        std::vector<std::string> unkept;
+        for (const auto& [planned, rec] : final_records) {
+          const std::string id = AttemptId(planned, final_attempt[planned]);
+          if (tries.contains(planned) && Ran(rec) && !kept_recordings.contains(id)) {
+            unkept.push_back(planned);
+          }
+        }
+        for (const std::string& planned : unkept) {
+          const EpisodeRecord& rec = final_records[planned];
+          successes -= rec.failure.empty() && rec.outcome && rec.outcome->success;
+          final_records.erase(planned);
+          final_attempt.erase(planned);
+          --done;
+          disturbed.push_back(AttemptId(planned, attempts[planned]));
+          retry.push_back(planned);
+        }
+      }
+      record_restart({{"service", e.name},
+                      {"pid", e.pid},
+                      {"why", e.Describe()},
+                      {"at_s", since_s(Clock::now())},
+                      {"run", runs.size()},
+                      {"backoff_s", e.restart_in.count() / 1000.0},
+                      {"episodes_rerun", disturbed}});
+    }
+    for (const ChildRestart& r : supervisor.RestartDue()) {
+      if (r.pid == 0) {
+        dead[r.name] = r.name + " could not be restarted: " + r.error;
+        continue;
+      }
+      for (auto it = restarts.rbegin(); it != restarts.rend(); ++it) {
+        if ((*it)["service"] == r.name && !it->contains("new_pid")) {
+          (*it)["new_pid"] = r.pid;
+          (*it)["restart"] = r.restart;
+          break;
+        }
       }
     }
     const auto now = Clock::now();
@@ -430,13 +680,33 @@ int RunStudy(const StudyOptions& o) {
       if (dead.contains(name)) continue;
       bool any = false, alive = false, stopped = false;
       for (const auto& [inst, s] : seen) {
-        if (s.service != name) continue;
+        if (s.service != name || !current(s)) continue;
         any = true;
-        const bool fresh = std::chrono::duration<double>(now - s.last).count() < kHeartbeatLoss_s;
-        alive |= !s.stopping && fresh;
+        alive |= !s.stopping && fresh(s, now);
         stopped |= s.stopping;
       }
+      if (auto d = down.find(name); d != down.end()) {
+        // Back when the restarted child itself answers.
+        const pid_t child = supervisor.pid(name);
+        bool back = false;
+        for (const auto& [inst, s] : seen) {
+          back |= s.service == name && child != 0 && s.pid == child && !s.stopping && fresh(s, now);
+        }
+        if (!back) continue;
+        const double after = std::chrono::duration<double>(now - d->second).count();
+        std::cerr << "h2r study: " << name << " is back after " << Duration(after) << "\n";
+        for (auto it = restarts.rbegin(); it != restarts.rend(); ++it) {
+          if ((*it)["service"] == name && !it->contains("back_after_s")) {
+            (*it)["back_after_s"] = after;
+            break;
+          }
+        }
+        down.erase(d);
+        settle_until = now + std::chrono::milliseconds(1500);
+        continue;
+      }
       Gap* gap = open_gap(name);
+      Gap* stall = open_stall(name);
       if (alive) {
         if (gap) {
           gap->open = false;
@@ -444,6 +714,15 @@ int RunStudy(const StudyOptions& o) {
           std::cerr << "\nh2r study: " << name << " is back after "
                     << static_cast<int>(std::chrono::duration<double>(now - gap->from).count() + 0.5)
                     << " s\n";
+        }
+        if (stall) {
+          stall->open = false;
+          stall->to = now;
+          std::cerr << "h2r study: " << name << " answers again after "
+                    << Duration(std::chrono::duration<double>(now - stall->from).count() +
+                                kHeartbeatLossSeconds)
+                    << " of silence\n";
+          settle_until = now + std::chrono::milliseconds(500);
         }
         continue;
       }
@@ -459,8 +738,28 @@ int RunStudy(const StudyOptions& o) {
         }
         continue;
       }
-      dead[name] = name + " stopped answering (no heartbeat for " +
-                   std::to_string(static_cast<int>(kHeartbeatLoss_s)) + " s)";
+      // Silent but not known to be gone: stalled. Its episodes in flight run again once it
+      // answers; silent past the stall timeout, it is killed and restarted (or, not ours, dead).
+      if (!stall) {
+        stalls.push_back({name, now, now, true});
+        std::cerr << "\nh2r study: " << name << " stalled (no heartbeat for "
+                  << kHeartbeatLossSeconds << " s); waiting up to " << o.stall_timeout_s
+                  << " s\n";
+        std::vector<std::string> ids;
+        for (const auto& [id, f] : in_flight) ids.push_back(id);
+        for (const std::string& id : ids) rerun(id, name + " stalled mid-episode");
+      } else if (std::chrono::duration<double>(now - stall->from).count() + kHeartbeatLossSeconds >
+                 o.stall_timeout_s) {
+        stall->open = false;
+        stall->to = now;
+        if (o.launch && supervisor.Signal(name, SIGKILL)) {
+          std::cerr << "h2r study: " << name << " silent for " << o.stall_timeout_s
+                    << " s: killed, to be restarted\n";
+        } else {
+          dead[name] = name + " stopped answering (no heartbeat for " +
+                       std::to_string(static_cast<int>(o.stall_timeout_s)) + " s)";
+        }
+      }
     }
   };
   auto missing = [&] {
@@ -473,124 +772,122 @@ int RunStudy(const StudyOptions& o) {
     return m;
   };
 
-  // Discovery: every service heard, and its readers matched.
-  std::cerr << "h2r study: waiting for " << services.size() << " services on domain "
-            << o.domain << "\n";
-  const auto discovery_end = t0 + std::chrono::duration<double>(o.discovery_timeout_s);
   // The request's readers (simulator, instructor, recorder) must be matched before we send.
   uint32_t request_readers = 0;
   for (const std::string& name : services) {
     request_readers += name == "h2r-simulator" || name == "h2r-instructor" || name == "h2r-recorder";
   }
-  while (!missing().empty() ||
-         bus->MatchedReaders(bus::Topic<EpisodeRequest>()) < request_readers) {
-    bus->Spin(std::chrono::milliseconds(20));
-    check_deaths();
-    if (!dead.empty() || shutdown.requested() || Clock::now() > discovery_end) {
-      std::string why;
-      for (const auto& [name, d] : dead) why += "\n  " + d;
-      for (const std::string& m : missing()) why += "\n  " + m + " not found on the bus";
-      std::cerr << "h2r study: services not ready:" << why << "\n  logs: " << o.out_dir
-                << "/logs/\n";
+  if (work_left) {
+    // Discovery: every service heard, and its readers matched.
+    std::cerr << "h2r study: waiting for " << services.size() << " services on domain "
+              << o.domain << "\n";
+    const auto discovery_end = t0 + std::chrono::duration<double>(o.discovery_timeout_s);
+    while (!missing().empty() ||
+           bus->MatchedReaders(bus::Topic<EpisodeRequest>()) < request_readers) {
+      bus->Spin(std::chrono::milliseconds(20));
+      check_health();
+      if (!dead.empty() || shutdown.requested() || Clock::now() > discovery_end) {
+        std::string why;
+        for (const auto& [name, d] : dead) why += "\n  " + d;
+        for (const std::string& m : missing()) why += "\n  " + m + " not found on the bus";
+        std::cerr << "h2r study: services not ready:" << why << "\n  logs: " << o.out_dir
+                  << "/logs/\n";
+        supervisor.StopAll();
+        return bus::kExitFailure;
+      }
+    }
+    // A moment for the services to discover each other, not only us.
+    for (int i = 0; i < 25; ++i) bus->Spin(std::chrono::milliseconds(20));
+    if (o.console && !AnnounceConsole(console, 10.0, std::cerr)) {
+      std::cerr << "h2r study: h2r-console did not say where it listens; see " << o.out_dir
+                << "/logs/h2r-console.log\n";
       supervisor.StopAll();
       return bus::kExitFailure;
     }
   }
-  // A moment for the services to discover each other, not only us.
-  for (int i = 0; i < 25; ++i) bus->Spin(std::chrono::milliseconds(20));
-  if (o.console && !AnnounceConsole(console, 10.0, std::cerr)) {
-    std::cerr << "h2r study: h2r-console did not say where it listens; see " << o.out_dir
-              << "/logs/h2r-console.log\n";
-    supervisor.StopAll();
-    return bus::kExitFailure;
-  }
-  // Episodes in the order they ran (a console study renames them after the entered ids).
-  std::vector<std::string> ran;
   const double trust_grace_s = o.console ? o.episode_timeout_s : kTrustGrace_s;
 
-  // Episodes, at most `concurrency` in flight, each on the least loaded simulator.
-  std::map<std::string, InFlight> in_flight;
-  std::map<std::string, int> sim_load;  // simulator instance -> episodes we gave it
-  size_t next = 0, done = 0, successes = 0;
-  std::string stop_reason;
-  auto finish = [&](const std::string& id, const std::string& failure) {
-    auto it = in_flight.find(id);
-    if (it == in_flight.end()) return;
-    if (!failure.empty()) collector.Get(id).failure = failure;
-    // An episode whose reminder went uncorrected while a service was being swapped.
-    EpisodeRecord& rec = collector.Get(id);
-    if (failure.empty() && rec.outcome && rec.outcome->reminder_received &&
-        !rec.outcome->correction_received) {
-      for (const Gap& g : gaps) {
-        if (g.from <= Clock::now() && (g.open || g.to >= it->second.started)) {
-          rec.failure = "reminder fell in the gap while " + g.service +
-                        " was being swapped: no correction came";
-          rec.failure_reason = "service_gap";
-          break;
-        }
-      }
+  auto next_planned = [&]() -> std::optional<std::string> {
+    if (!retry.empty()) {
+      std::string id = retry.front();
+      retry.pop_front();
+      return id;
     }
-    if (sim_load.contains(it->second.request.simulator_id)) --sim_load[it->second.request.simulator_id];
-    const EpisodeRecord* r = collector.Find(id);
-    successes += r && r->failure.empty() && r->outcome && r->outcome->success;
-    ++done;
-    in_flight.erase(it);
-    const double elapsed = std::chrono::duration<double>(Clock::now() - t0).count();
-    const double left = done ? elapsed / done * (plan.size() - done) : NAN;
-    std::fprintf(stderr, "\r[%4zu/%zu] %zu successes, elapsed %s, ~%s left   ", done, plan.size(),
-                 successes, Duration(elapsed).c_str(), Duration(left).c_str());
-    if (done == plan.size()) std::fprintf(stderr, "\n");
+    while (next < plan.size()) {
+      const std::string& id = plan[next++].episode_id;
+      if (!final_records.contains(id)) return id;
+    }
+    return std::nullopt;
   };
   const auto episodes_start = Clock::now();
   while (done < plan.size()) {
-    check_deaths();
+    check_health();
     if (!dead.empty() && stop_reason.empty()) {
       for (const auto& [name, d] : dead) stop_reason += (stop_reason.empty() ? "" : "; ") + d;
       stop_reason = "service died: " + stop_reason;
+    }
+    if (!lost_recordings.empty() && stop_reason.empty()) {
+      const auto& [id, why] = *lost_recordings.begin();
+      stop_reason = "recordings cannot be kept (" + id + ": " + why + ")";
     }
     if (shutdown.requested() && stop_reason.empty()) stop_reason = "study interrupted by signal";
     if (!stop_reason.empty()) {
       std::vector<std::string> ids;
       for (const auto& [id, f] : in_flight) ids.push_back(id);
-      for (const std::string& id : ids) finish(id, stop_reason);
-      // What never started (a console study: the episodes nobody started).
-      std::vector<EpisodeRequest> left(plan.begin() + static_cast<long>(next), plan.end());
-      if (o.console) left = NotStarted(plan, console_ran);
-      for (const EpisodeRequest& p : left) {
-        ran.push_back(p.episode_id);
-        collector.Add(p);
-        collector.Get(p.episode_id).failure = "not run: " + stop_reason;
-        ++next;
-        ++done;
+      for (const std::string& id : ids) {
+        finish(id, "interrupted: " + stop_reason, "interrupted");
       }
       std::fprintf(stderr, "\n");
       break;
     }
-    bool in_gap = false;
-    for (const Gap& g : gaps) in_gap |= g.open;
-    for (EpisodeRequest& r : console_started) {
-      if (in_flight.contains(r.episode_id) || collector.Find(r.episode_id) || next >= plan.size()) {
-        continue;
+    bool blocked = !down.empty() || Clock::now() < settle_until ||
+                   supervisor.restarts_pending() > 0;
+    for (const Gap& g : gaps) blocked |= g.open;
+    for (const Gap& g : stalls) blocked |= g.open;
+    if (!blocked && static_cast<int>(in_flight.size()) < o.concurrency) {
+      blocked = bus->MatchedReaders(bus::Topic<EpisodeRequest>()) < request_readers;
+    }
+    // A console study: the episode a participant started takes its planned place, under the id
+    // the console gave it (after the participant's entered id).
+    for (const EpisodeRequest& r : console_started) {
+      if (in_flight.contains(r.episode_id) || collector.Find(r.episode_id)) continue;
+      size_t i = 0;
+      while (i < plan.size() && !(planned_as[i].seed == r.seed &&
+                                  planned_as[i].case_number == r.case_number)) {
+        ++i;
       }
-      ++next;
+      if (i == plan.size() || final_records.contains(plan[i].episode_id) ||
+          attempts.contains(plan[i].episode_id)) {
+        continue;  // not one of this study's episodes, or already started
+      }
+      index_of.erase(plan[i].episode_id);
+      plan[i] = r;
+      index_of[r.episode_id] = i;
+      attempts[r.episode_id] = 1;
+      tries[r.episode_id] = 1;
+      planned_of[r.episode_id] = r.episode_id;
       collector.Add(r);
-      ran.push_back(r.episode_id);
       console_ran.push_back(r);
       in_flight[r.episode_id] = {r, Clock::now(), std::nullopt};
     }
     console_started.clear();
-    while (!o.console && !in_gap && static_cast<int>(in_flight.size()) < o.concurrency &&
-           next < plan.size()) {
-      EpisodeRequest r = plan[next++];
+    while (!o.console && !blocked && static_cast<int>(in_flight.size()) < o.concurrency) {
+      const std::optional<std::string> planned = next_planned();
+      if (!planned) break;
+      EpisodeRequest r = plan[index_of[*planned]];
+      const int attempt = ++attempts[*planned];
+      ++tries[*planned];
+      r.episode_id = AttemptId(*planned, attempt);
+      planned_of[r.episode_id] = *planned;
       std::string best;
+      const auto now = Clock::now();
       for (const auto& [inst, s] : seen) {
-        if (s.service != "h2r-simulator" || s.stopping) continue;
+        if (s.service != "h2r-simulator" || s.stopping || !current(s) || !fresh(s, now)) continue;
         if (best.empty() || sim_load[inst] < sim_load[best]) best = inst;
       }
       r.simulator_id = best;
       ++sim_load[best];
       collector.Add(r);
-      ran.push_back(r.episode_id);
       bus->Publish(r);
       in_flight[r.episode_id] = {r, Clock::now(), std::nullopt};
     }
@@ -612,7 +909,7 @@ int RunStudy(const StudyOptions& o) {
                                    std::to_string(static_cast<int>(o.episode_timeout_s)) + " s");
       }
     }
-    for (const auto& [id, failure] : ended) finish(id, failure);
+    for (const auto& [id, failure] : ended) finish(id, failure, failure.empty() ? "" : "timeout");
   }
   const double episodes_wall_s = std::chrono::duration<double>(Clock::now() - episodes_start).count();
   // Trailing messages (the last trust estimate) before the recorder is stopped.
@@ -625,16 +922,73 @@ int RunStudy(const StudyOptions& o) {
                             {"host", s.host}});
   }
   for (const ChildExit& e : supervisor.StopAll()) {
-    const bool clean = WIFEXITED(e.status) && WEXITSTATUS(e.status) == 0;
-    if (!clean && !dead.contains(e.name)) notes.push_back("at shutdown: " + e.Describe());
+    if (e.failed && !dead.contains(e.name)) notes.push_back("at shutdown: " + e.Describe());
   }
+  // What the recorder said during its shutdown (files it closed then).
+  for (int i = 0; i < 10; ++i) bus->Spin(std::chrono::milliseconds(10));
 
-  // The report: one scoring path with `h2r score`.
-  const std::vector<EpisodeRecord> records = collector.Records(ran);
+  // Every episode that ran this run has its recording whole under its final name, or is
+  // reported lost; then recordings/ holds exactly the files the report uses.
+  std::map<std::string, std::string> kept;  // planned id -> file name
+  std::vector<std::string> lost;            // what was lost, for the message at the end
+  for (auto& [planned, rec] : final_records) {
+    const std::string file = AttemptId(planned, final_attempt[planned]) + ".mcap";
+    if (!recording || !Ran(rec)) continue;  // an interrupted episode's file goes to aborted/
+    if (fs::exists(recordings_dir / file, ec)) {
+      kept[planned] = file;
+      continue;
+    }
+    if (!rec.outcome) continue;  // nothing to keep
+    const auto why = lost_recordings.find(AttemptId(planned, final_attempt[planned]));
+    rec.failure = "recording lost: " + (why != lost_recordings.end()
+                                            ? why->second
+                                            : "no " + file + " after the recorder stopped");
+    rec.failure_reason = "recording_lost";
+    lost.push_back("recording of " + planned + " (" + rec.failure + ")");
+  }
+  std::vector<std::string> moved;
+  if (recording) moved = SettleRecordings(recordings_dir.string(), plan, kept);
+
+  // A console study's episodes that nobody started, named as the console would have.
+  if (o.console) {
+    for (const EpisodeRequest& left : NotStarted(planned_as, console_ran)) {
+      for (EpisodeRequest& p : plan) {
+        if (p.seed == left.seed && p.case_number == left.case_number) p = left;
+      }
+    }
+  }
+  // The report: one scoring path with `h2r score`, the unrun listed apart.
+  std::vector<EpisodeRecord> records;
+  size_t not_run = 0;
+  for (const EpisodeRequest& r : plan) {
+    auto it = final_records.find(r.episode_id);
+    if (it != final_records.end()) {
+      records.push_back(it->second);
+      continue;
+    }
+    EpisodeRecord rec;
+    rec.request = r;
+    rec.failure = "not run" + (stop_reason.empty() ? std::string() : ": " + stop_reason);
+    records.push_back(std::move(rec));
+    ++not_run;
+  }
   nlohmann::json report = Score(records);
+  // Which attempt each episode's entry is, and its recording (null: none kept), apart from
+  // "episodes" so that those stay exactly what `h2r score` of the recordings gives.
+  nlohmann::json files = nlohmann::json::object();
+  for (const EpisodeRequest& r : plan) {
+    const auto a = final_attempt.find(r.episode_id);
+    files[r.episode_id] = {
+        {"attempt", a == final_attempt.end() ? nlohmann::json() : nlohmann::json(a->second)},
+        {"recording", kept.contains(r.episode_id)
+                          ? nlohmann::json("recordings/" + kept[r.episode_id])
+                          : nlohmann::json()}};
+  }
+  report["episode_files"] = files;
   AttachReminderFields(reminder_fields, &report);
   std::vector<trust::TrustRow> rows;
   for (const EpisodeRecord& r : records) {
+    if (!Ran(r)) continue;
     for (const TrustReport& t : r.trust) {
       rows.push_back({t.participant, std::string(Name(t.scenario)), t.case_number,
                       t.phase == TrustPhase::kBefore ? trust::ReportPhase::kBefore
@@ -657,6 +1011,7 @@ int RunStudy(const StudyOptions& o) {
     command << " --seed " << o.seed << " --concurrency " << o.concurrency;
     if (o.console) command << " --console --listen " << o.listen;
   }
+  const size_t ran_here = done - done_before;
   report["study"] = {
       {"command", command.str()},
       {"participants", o.participants},
@@ -667,8 +1022,11 @@ int RunStudy(const StudyOptions& o) {
       {"launched", o.launch},
       {"wall_time_s", std::chrono::duration<double>(Clock::now() - t0).count()},
       {"episodes_wall_time_s", episodes_wall_s},
-      {"episodes_per_minute", episodes_wall_s > 0 ? done / episodes_wall_s * 60 : 0.0},
+      {"episodes_per_minute", episodes_wall_s > 0 ? ran_here / episodes_wall_s * 60 : 0.0},
       {"stopped", stop_reason.empty() ? nlohmann::json() : nlohmann::json(stop_reason)},
+      {"resumed", o.resume},
+      {"episodes_done_before", done_before},
+      {"runs", runs},
   };
   nlohmann::json gap_list = nlohmann::json::array();
   for (const Gap& g : gaps) {
@@ -678,29 +1036,75 @@ int RunStudy(const StudyOptions& o) {
          {"to_s", g.open ? nlohmann::json() : nlohmann::json(std::chrono::duration<double>(g.to - t0).count())}});
   }
   report["study"]["service_gaps"] = gap_list;
+  nlohmann::json stall_list = nlohmann::json::array();
+  for (const Gap& g : stalls) {
+    stall_list.push_back({{"service", g.service},
+                          {"from_s", since_s(g.from) - kHeartbeatLossSeconds},
+                          {"to_s", g.open ? nlohmann::json() : nlohmann::json(since_s(g.to))}});
+  }
+  report["stalls"] = stall_list;
+  report["restarts"] = restarts;
   if (!o.reminders_file.empty()) report["study"]["reminders"] = o.reminders_file;
   report["services"] = service_list;
   report["model_versions"] = model_versions;
+  report["aborted_recordings"] = moved;
+  nlohmann::json unrun = nlohmann::json::array();
+  for (const EpisodeRecord& r : records) {
+    if (!Ran(r)) unrun.push_back({{"episode_id", r.request->episode_id}, {"why", r.failure}});
+  }
+  report["not_run"] = unrun;
   report["notes"] = notes;
 
-  const fs::path out(o.out_dir);
-  std::ofstream(out / "report.json") << report.dump(2) << "\n";
-  {
-    std::ofstream csv(out / "trust.csv");
+  // The outputs, each whole or absent under its name; what could not be written is named.
+  const auto write_csv = [&](const std::string& temp, std::string* e) {
+    std::ofstream csv(temp);
     trust::WriteTrustCsv(rows, csv);
+    csv.flush();
+    if (!csv) *e = temp + ": cannot write";
+    return static_cast<bool>(csv);
+  };
+  if (!durable::WriteVia((out / "trust.csv").string(), write_csv, &error)) {
+    lost.push_back("trust.csv (" + error + ")");
   }
-  if (!trust::WriteCurvesPng(analysis, (out / "trust_curves.png").string(), &error)) {
-    notes.push_back("trust curves not drawn: " + error);
+  std::string png_error;
+  if (!durable::WriteVia((out / "trust_curves.png").string(),
+                         [&](const std::string& temp, std::string* e) {
+                           return trust::WriteCurvesPng(analysis, temp, e);
+                         },
+                         &png_error)) {
+    // No cases to draw is not a loss; a failed write is.
+    if (rows.empty()) {
+      report["notes"].push_back("trust curves not drawn: " + png_error);
+    } else {
+      lost.push_back("trust_curves.png (" + png_error + ")");
+    }
   }
-  std::ofstream(out / "report.md") << ReportMarkdown(report, trust::ToMarkdown(analysis));
+  report["lost"] = lost;
+  if (!durable::WriteFile((out / "report.md").string(),
+                          ReportMarkdown(report, trust::ToMarkdown(analysis)), &error)) {
+    lost.push_back("report.md (" + error + ")");
+    report["lost"] = lost;
+  }
+  if (!durable::WriteFile((out / "report.json").string(), report.dump(2) + "\n", &error)) {
+    lost.push_back("report.json (" + error + ")");
+  }
   const auto& m = report["metrics"];
-  std::cerr << "h2r study: " << done << " episodes, " << successes << " successes; report in "
+  std::cerr << "h2r study: " << done << " of " << plan.size() << " episodes done ("
+            << done_before << " before this run), " << successes << " successes; report in "
             << (out / "report.md").string() << "\n  attention transfer "
             << MetricCell(m["attention_transfer_accuracy"]) << ", failure avoidance "
             << MetricCell(m["failure_avoidance_accuracy"]) << ", latency p50 "
-            << MetricCell(m["latency_ms"]["p50"], false) << " ms\n";
-  if (!stop_reason.empty()) {
-    std::cerr << "h2r study: stopped early: " << stop_reason << "\n";
+            << MetricCell(m["latency_ms"]["p50"], false) << " ms (of the "
+            << m["episodes"].get<int>() << " episodes that ran)\n";
+  if (!restarts.empty()) {
+    std::cerr << "h2r study: " << restarts.size()
+              << " service restarts (report.json \"restarts\")\n";
+  }
+  if (not_run > 0 || !lost.empty() || !stop_reason.empty()) {
+    if (!stop_reason.empty()) std::cerr << "h2r study: stopped early: " << stop_reason << "\n";
+    for (const std::string& l : lost) std::cerr << "h2r study: lost: " << l << "\n";
+    if (not_run > 0) std::cerr << "h2r study: not run: " << not_run << " episodes\n";
+    std::cerr << "h2r study: continue with: h2r study --resume " << o.out_dir << "\n";
     return bus::kExitFailure;
   }
   return bus::kExitOk;

@@ -38,7 +38,19 @@ struct StudyOptions {
   // The command as it was typed ("h2r study --reminders set.jsonl ..."), for the report;
   // "" : the report spells out the options instead.
   std::string command_line;
+  // Robustness (docs/robustness.md). A launched service that dies is restarted (bounded, with
+  // back-off) and the episodes in flight are run again from their seeds under attempt ids.
+  int max_restarts = 5;            // per service within 5 minutes; then the study stops
+  int max_attempts = 3;            // runs of one episode before it is marked "rerun_limit"
+  // A service with no heartbeat for kHeartbeatLossSeconds is stalled: no episode starts and the
+  // ones in flight are run again once it answers. Stalled this long, it is killed and restarted
+  // (launched) or declared dead (--no-launch).
+  double stall_timeout_s = 30.0;
+  bool resume = false;             // --resume: continue the study in out_dir (study.json)
 };
+
+// A service silent this long (no heartbeat; they come once a second) is called stalled.
+inline constexpr double kHeartbeatLossSeconds = 4.0;
 
 // The paper's case number of (scenario, mistake): 1..4 as in the paper, 5..8 for the rest
 // of the full grid, 0 for no mistake.

@@ -8,6 +8,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstring>
 #include <filesystem>
 #include <map>
@@ -41,6 +42,15 @@ ServicePriority ServicePriorityOf(const std::string& program_name) {
 Supervisor::~Supervisor() { StopAll(); }
 
 bool Supervisor::Start(const ChildSpec& spec, std::string* error) {
+  Child child;
+  child.spec = spec;
+  if (!Spawn(child, error)) return false;
+  children_.push_back(std::move(child));
+  return true;
+}
+
+bool Supervisor::Spawn(Child& child, std::string* error) {
+  const ChildSpec& spec = child.spec;
   if (spec.argv.empty()) {
     *error = spec.name + ": no program";
     return false;
@@ -94,7 +104,9 @@ bool Supervisor::Start(const ChildSpec& spec, std::string* error) {
     execv(argv[0], argv.data());
     _exit(127);
   }
-  children_.push_back({spec, pid, true});
+  child.pid = pid;
+  child.alive = true;
+  child.started = std::chrono::steady_clock::now();
   return true;
 }
 
@@ -103,15 +115,65 @@ std::vector<ChildExit> Supervisor::Reap() {
   for (Child& c : children_) {
     if (!c.alive) continue;
     int status = 0;
-    if (waitpid(c.pid, &status, WNOHANG) == c.pid) {
-      c.alive = false;
-      exits.push_back({c.spec.name, c.pid, status});
+    if (waitpid(c.pid, &status, WNOHANG) != c.pid) continue;
+    c.alive = false;
+    ChildExit e{c.spec.name, c.pid, status};
+    e.failed = !(WIFEXITED(status) && WEXITSTATUS(status) == 0);
+    if (e.failed && policy_.enabled && !stopping_) {
+      // Failures older than the window no longer count, and a child that ran a whole window
+      // starts its back-off afresh.
+      const auto now = std::chrono::steady_clock::now();
+      std::erase_if(c.failures, [&](auto t) { return now - t > policy_.window; });
+      if (now - c.started > policy_.window) c.backoff = std::chrono::milliseconds(0);
+      c.failures.push_back(now);
+      if (static_cast<int>(c.failures.size()) > policy_.max_restarts) {
+        e.gave_up = true;
+      } else {
+        c.backoff = c.backoff.count() == 0 ? policy_.first_backoff
+                                           : std::min(c.backoff * 2, policy_.max_backoff);
+        c.restart_at = now + c.backoff;
+        c.old_pid = c.pid;
+        e.restarting = true;
+        e.restart_in = c.backoff;
+      }
     }
+    exits.push_back(e);
   }
   return exits;
 }
 
+std::vector<ChildRestart> Supervisor::RestartDue() {
+  std::vector<ChildRestart> started;
+  const auto now = std::chrono::steady_clock::now();
+  for (Child& c : children_) {
+    if (c.alive || !c.restart_at || now < *c.restart_at || stopping_) continue;
+    c.restart_at.reset();
+    ChildRestart r;
+    r.name = c.spec.name;
+    r.old_pid = c.old_pid;
+    r.restart = ++c.restarts;
+    if (Spawn(c, &r.error)) r.pid = c.pid;
+    started.push_back(std::move(r));
+  }
+  return started;
+}
+
+size_t Supervisor::restarts_pending() const {
+  size_t n = 0;
+  for (const Child& c : children_) n += !c.alive && c.restart_at.has_value();
+  return n;
+}
+
+pid_t Supervisor::pid(const std::string& name) const {
+  for (const Child& c : children_) {
+    if (c.alive && c.spec.name == name) return c.pid;
+  }
+  return 0;
+}
+
 std::vector<ChildExit> Supervisor::StopAll(std::chrono::milliseconds grace) {
+  stopping_ = true;  // nothing is restarted any more
+  for (Child& c : children_) c.restart_at.reset();
   for (const Child& c : children_) {
     if (c.alive) kill(c.pid, SIGTERM);
   }

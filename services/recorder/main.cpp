@@ -1,6 +1,7 @@
 // h2r-recorder: every h2r topic, as raw CDR, into one MCAP file per episode.
 #include <malloc.h>
 #include <sched.h>
+#include <signal.h>
 
 #include <cstring>
 #include <filesystem>
@@ -77,6 +78,9 @@ int main(int argc, char** argv) {
     std::cerr << "h2r-recorder: cannot create " << config.out_dir << ": " << ec.message() << "\n";
     return bus::kExitUsage;
   }
+  // A file size limit (RLIMIT_FSIZE) must fail the write (EFBIG), reported like a full disk,
+  // not kill the recorder.
+  signal(SIGXFSZ, SIG_IGN);
   PrefaultHeap();  // before DDS starts its threads
   // Log times are stamped on DDS's receive threads. At real-time priority (SCHED_FIFO 1, set
   // before DDS starts them, so they inherit it) a message is stamped when it arrives, not
@@ -96,13 +100,23 @@ int main(int argc, char** argv) {
   }
   config.software_version = bus::SoftwareVersion();
   recorder::Recorder rec(config);
+  host->bus().Advertise<RecordingStatus>();
+  const std::string instance = host->instance();
+  auto publish_statuses = [&] {
+    for (RecordingStatus& st : rec.TakeStatuses()) {
+      st.recorder = instance;
+      host->bus().Publish(st);
+    }
+  };
   for (const bus::TopicInfo* topic : bus::AllTopics()) {
+    if (topic == &bus::Topic<RecordingStatus>()) continue;  // our own reports are not recorded
     host->bus().SubscribeCdr(*topic, [&](bus::CdrSample s) { rec.Push(std::move(s)); });
   }
   std::cerr << "h2r-recorder: recording " << bus::AllTopics().size() << " topics of domain "
             << flags.domain << " into " << config.out_dir << "\n";
   uint64_t reported = 0;
   const int code = host->Run(std::chrono::milliseconds(20), [&] {
+    publish_statuses();
     const uint64_t dropped = rec.totals().dropped;
     if (dropped > reported) {
       host->CountDropped(dropped - reported);
@@ -113,12 +127,15 @@ int main(int argc, char** argv) {
   while (host->bus().Spin(std::chrono::milliseconds(0)) > 0) {
   }
   rec.Stop();
+  publish_statuses();
+  host->cyclone().WaitForAcks(std::chrono::seconds(2));
   const recorder::Totals t = rec.totals();
   std::cerr << "h2r-recorder: " << t.messages << " messages in " << t.files << " files; "
             << t.dropped << " dropped";
   for (const auto& [topic, n] : t.dropped_by_topic) std::cerr << " " << topic << "=" << n;
   std::cerr << "; " << t.unroutable << " unroutable; " << t.late << " late; " << t.errors
-            << " write errors; " << t.stored_chunks << " chunks stored uncompressed (behind); "
-            << t.views << " foxglove views written\n";
+            << " write errors; " << t.lost_files << " files lost; " << t.moved_aside
+            << " earlier files moved to aborted/; " << t.stored_chunks
+            << " chunks stored uncompressed (behind); " << t.views << " foxglove views written\n";
   return t.errors == 0 ? code : bus::kExitFailure;
 }

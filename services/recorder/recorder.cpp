@@ -7,7 +7,10 @@
 
 #include <algorithm>
 #include <cstring>
+#include <filesystem>
 #include <iostream>
+
+#include "durable_file.h"
 
 namespace h2r::recorder {
 
@@ -24,6 +27,9 @@ struct Recorder::Episode {
   uint64_t messages = 0;
   int64_t unflushed_since_ns = 0;                     // steady time; 0: nothing unflushed
   std::map<std::string, uint64_t> shared_drops_at_open;  // Recorder::shared_drops_ then
+  std::string path;       // the final name
+  std::string temp_path;  // where it is written until closed
+  bool lost = false;      // a write failed: the file cannot be kept whole
 };
 
 namespace {
@@ -149,9 +155,12 @@ std::chrono::nanoseconds Recorder::FlushDue(int64_t now_ns, std::chrono::nanosec
     if (ep->unflushed_since_ns == 0) continue;
     const int64_t age = now_ns - ep->unflushed_since_ns;
     if (age >= after) {
-      if (!ep->writer->Flush().ok()) {
-        std::lock_guard lock(mu_);
-        ++totals_.errors;
+      if (const mcap::Status st = ep->writer->Flush(); !st.ok()) {
+        {
+          std::lock_guard lock(mu_);
+          ++totals_.errors;
+        }
+        Lost(*ep, st.message());
       }
       ep->unflushed_since_ns = 0;
     } else {
@@ -172,17 +181,34 @@ Recorder::Episode* Recorder::Open(const std::string& episode_id) {
   }
   if (episode_id.empty() || episode_id[0] == '.') return nullptr;
   const std::string path = config_.out_dir + "/" + episode_id + ".mcap";
-  auto writer = mcap::Writer::Open(path, config_.writer);
-  if (!writer.ok()) {
-    std::cerr << "h2r-recorder: " << writer.status().message() << "\n";
+  const std::string temp = durable::TempPathFor(path);
+  std::string error;
+  auto fail = [&](const std::string& why) -> Episode* {
+    // Reported once; later messages of the episode are counted as unroutable.
+    closed_.insert(episode_id);
+    std::cerr << "h2r-recorder: " << why << "\n";
+    RecordingStatus st;
+    st.episode_id = episode_id;
+    st.ok = false;
+    st.path = path;
+    st.error = why;
     std::lock_guard lock(mu_);
     ++totals_.errors;
+    ++totals_.lost_files;
+    statuses_.push_back(std::move(st));
     return nullptr;
+  };
+  for (const std::string& earlier : {path, temp}) {
+    if (!MoveAside(earlier, episode_id, &error)) return fail(error);
   }
+  auto writer = mcap::Writer::Open(temp, config_.writer);
+  if (!writer.ok()) return fail(writer.status().message());
   auto ep = std::make_unique<Episode>();
   ep->id = episode_id;
   ep->writer = std::move(writer.value());
   ep->writer->SetCompressChunks(compress_);
+  ep->path = path;
+  ep->temp_path = temp;
   ep->metadata["episode_id"] = episode_id;
   ep->metadata["software_version"] = config_.software_version;
   Episode* raw = ep.get();
@@ -211,6 +237,7 @@ void Recorder::Write(const bus::CdrSample& s) {
     targets.push_back(ep);
   }
   for (Episode* ep : targets) {
+    if (ep->lost) continue;  // already reported; its file is not kept
     auto ch = ep->channels.find(s.topic);
     if (ch == ep->channels.end()) {
       const std::string type(s.topic->type_name);
@@ -227,11 +254,15 @@ void Recorder::Write(const bus::CdrSample& s) {
     m.publish_time = static_cast<mcap::Timestamp>(s.source_wall_ns);
     m.data = s.bytes;
     const mcap::Status st = ep->writer->Write(m);
-    std::lock_guard lock(mu_);
     if (!st.ok()) {
-      ++totals_.errors;
+      {
+        std::lock_guard lock(mu_);
+        ++totals_.errors;
+      }
+      Lost(*ep, st.message());
       continue;
     }
+    std::lock_guard lock(mu_);
     ++totals_.messages;
     ++ep->messages;
     if (ep->unflushed_since_ns == 0) ep->unflushed_since_ns = SteadyNowNs();
@@ -347,14 +378,82 @@ void Recorder::Close(const std::string& episode_id) {
   }
   mcap::KeyValueMap drops;
   for (const auto& [topic, n] : counts) drops[topic] = std::to_string(n);
-  bool ok = ep.writer->WriteMetadata("h2r.episode", ep.metadata).ok();
-  ok = ep.writer->WriteMetadata("h2r.drops", drops).ok() && ok;
-  ok = ep.writer->Close().ok() && ok;
+  mcap::Status st = ep.writer->WriteMetadata("h2r.episode", ep.metadata);
+  if (const mcap::Status d = ep.writer->WriteMetadata("h2r.drops", drops); st.ok()) st = d;
+  if (const mcap::Status c = ep.writer->Close(); st.ok()) st = c;
+  // Kept only when whole: closed, synced and renamed; a lost file stays a .part.
+  std::string error;
+  bool ok = st.ok() && !ep.lost;
+  if (!st.ok()) error = st.message();
+  if (ok && !durable::Commit(ep.temp_path, ep.path, &error)) ok = false;
+  if (!ok && !ep.lost) Lost(ep, error);
+  if (ok) {
+    RecordingStatus kept;
+    kept.episode_id = episode_id;
+    kept.ok = true;
+    kept.closed = true;
+    kept.path = ep.path;
+    kept.messages = ep.messages;
+    std::lock_guard lock(mu_);
+    statuses_.push_back(std::move(kept));
+  }
   std::lock_guard lock(mu_);
   if (!ok) ++totals_.errors;
   totals_.stored_chunks += ep.writer->stats().stored_chunks;
   closed_.insert(episode_id);
   episodes_.erase(it);
+}
+
+}  // namespace h2r::recorder
+
+namespace h2r::recorder {
+
+void Recorder::Lost(Episode& ep, const std::string& error) {
+  if (ep.lost) return;
+  ep.lost = true;
+  std::cerr << "h2r-recorder: " << ep.id << ": recording lost: " << error << "\n";
+  RecordingStatus st;
+  st.episode_id = ep.id;
+  st.ok = false;
+  st.path = ep.path;
+  st.error = error;
+  st.messages = ep.messages;
+  std::lock_guard lock(mu_);
+  ++totals_.lost_files;
+  statuses_.push_back(std::move(st));
+}
+
+bool Recorder::MoveAside(const std::string& path, const std::string& episode_id,
+                         std::string* error) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (!fs::exists(path, ec)) return true;
+  const fs::path dir = fs::path(config_.out_dir) / "aborted";
+  fs::create_directories(dir, ec);
+  for (int n = 1; n < 100000; ++n) {
+    const fs::path to = dir / (episode_id + "." + std::to_string(n) + ".mcap");
+    if (fs::exists(to, ec)) continue;
+    fs::rename(path, to, ec);
+    if (ec) {
+      *error = path + ": cannot move the earlier file aside to " + to.string() + ": " +
+               ec.message();
+      return false;
+    }
+    std::cerr << "h2r-recorder: " << episode_id << " starts again: moved " << path << " to "
+              << to.string() << "\n";
+    std::lock_guard lock(mu_);
+    ++totals_.moved_aside;
+    return true;
+  }
+  *error = path + ": too many earlier files in " + dir.string();
+  return false;
+}
+
+std::vector<RecordingStatus> Recorder::TakeStatuses() {
+  std::lock_guard lock(mu_);
+  std::vector<RecordingStatus> out;
+  out.swap(statuses_);
+  return out;
 }
 
 }  // namespace h2r::recorder

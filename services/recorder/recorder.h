@@ -9,6 +9,14 @@
 // estimate come after it), or at Stop(). A message of an episode whose file is already closed
 // is counted `late` and not written (reopening would truncate the file).
 //
+// Files are written as DIR/<episode_id>.mcap.part and renamed to <episode_id>.mcap only once
+// closed cleanly and synced, so a file under its final name is always whole: a killed recorder
+// or a full disk leaves a .part (for `h2r recover`), never a half-written .mcap. A file already
+// there for an episode that starts again (a rerun, a resumed study) is moved to
+// DIR/aborted/<episode_id>.<n>.mcap first, never truncated. Every file's fate is reported
+// (TakeStatuses, published as RecordingStatus): kept, or lost with the error, the first time a
+// write fails.
+//
 // Crash safety: the open chunk of a file is written out (Writer::Flush) once its oldest message
 // is `flush_after_s` old, so a SIGKILL loses at most the messages of the last `flush_after_s`
 // (plus what was still in the queue); `h2r recover` restores everything before.
@@ -30,8 +38,10 @@
 #include <set>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "bus/bus.h"
+#include "recording_status.h"
 #include "mcap/writer.h"
 #include "views.h"
 
@@ -70,6 +80,8 @@ struct Totals {
   uint64_t errors = 0;   // file write errors
   uint64_t stored_chunks = 0;  // chunks stored uncompressed because the writer was behind
   uint64_t views = 0;          // foxglove view messages written
+  uint64_t lost_files = 0;     // files that could not be kept whole (write errors)
+  uint64_t moved_aside = 0;    // earlier files of a restarted episode moved to aborted/
   std::map<std::string, uint64_t> dropped_by_topic;
 };
 
@@ -91,6 +103,8 @@ class Recorder final {
   Totals totals() const;
   // Files still open.
   size_t open_files() const;
+  // What became of files since the last call: kept (closed) or lost (with the error), in order.
+  std::vector<RecordingStatus> TakeStatuses();
 
  private:
   struct Episode;
@@ -99,6 +113,10 @@ class Recorder final {
   void WriteViews(Episode* ep, const bus::CdrSample& s);
   Episode* Open(const std::string& episode_id);
   void Close(const std::string& episode_id);
+  // Reports the episode's file lost (once per episode), with `error`.
+  void Lost(Episode& ep, const std::string& error);
+  // Moves an earlier file of `episode_id` (final or .part) to aborted/; false with *error.
+  bool MoveAside(const std::string& path, const std::string& episode_id, std::string* error);
   // Closes every file whose outcome is close_after_s old; returns the time until the next one
   // is due (at most `idle`).
   std::chrono::nanoseconds CloseDue(int64_t now_wall_ns, std::chrono::nanoseconds idle);
@@ -119,6 +137,7 @@ class Recorder final {
   std::map<std::string, uint64_t> shared_drops_;
   std::map<std::string, std::unique_ptr<Episode>> episodes_;  // writer thread only
   std::set<std::string> closed_;                              // writer thread only
+  std::vector<RecordingStatus> statuses_;  // under mu_
   bool compress_ = true;  // writer thread only: false while behind (store_when_behind_bytes)
   foxglove::Views views_;  // writer thread only
   std::thread writer_;

@@ -1,3 +1,7 @@
 # Integration tests: real processes on loopback, each run on a DDS domain of its own.
 h2r_add_test(study_test SOURCES study_test.cpp LIBS nlohmann_json::nlohmann_json)
 set_tests_properties(study_test PROPERTIES LABELS integration TIMEOUT 900)
+# Fault injection: kill -9 of each service in turn, a stall, kill -9 of the study and --resume, a
+# full disk. Four studies of 16 episodes (and two resumes) one after another.
+h2r_add_test(robust_test SOURCES robust_test.cpp LIBS nlohmann_json::nlohmann_json h2r_mcap)
+set_tests_properties(robust_test PROPERTIES LABELS integration TIMEOUT 2400)

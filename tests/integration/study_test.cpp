@@ -25,7 +25,8 @@ using testing::Slurp;
 using testing::Spawn;
 using testing::Wait;
 
-int PrivateDomain(int offset) { return testing::PrivateDomain(21, 40, offset); }
+// study_test keeps 21-40 of its band; robust_test has 41-60.
+int PrivateDomain(int offset) { return testing::PrivateDomain(21, 20, offset); }
 fs::path TempDir(const std::string& name) { return testing::TempPath("test", name); }
 
 std::vector<std::string> StudyArgs(int domain, const fs::path& out, const std::string& grid) {
@@ -112,11 +113,14 @@ TEST(Study, TwoStudiesOnTwoDomainsDoNotMix) {
   }
 }
 
+// A service that cannot be kept alive (here: no restarts allowed) stops the study, named.
+// (A service that can be restarted is: robust_test.)
 TEST(Study, KilledServiceIsNamedAndNothingHangs) {
   const int domain = PrivateDomain(3);
   const fs::path out = TempDir("kill");
   auto args = StudyArgs(domain, out, "full");
   args[3] = "3";  // 24 episodes: enough to be mid-study
+  args.insert(args.end(), {"--max-restarts", "0"});
   const fs::path log = TempDir("kill.log");
   const pid_t pid = Spawn(args, log);
   // Wait until an episode has been served, then kill the corrector.

@@ -7,6 +7,7 @@
 
 #include "bus/cyclone_bus.h"
 #include "bus/memory_bus.h"
+#include "recording_status.h"
 #include "tests/support/process.h"
 
 namespace h2r::bus {
@@ -70,6 +71,28 @@ TEST(Cdr, RoundTripKeepsEveryField) {
   std::string error;
   ASSERT_TRUE(DeserializeCdr(cdr, &back, &error)) << error;
   ExpectSame(w, back);
+}
+
+// The recorder's status (h2r/RecordingStatus, its own header) goes through the same table.
+TEST(Cdr, RecordingStatusRoundTrips) {
+  RecordingStatus st;
+  st.episode_id = "s1-p001-kitchen-wrong_action";
+  st.ok = false;
+  st.closed = false;
+  st.path = "/study/recordings/s1-p001-kitchen-wrong_action.mcap";
+  st.error = "No space left on device";
+  st.messages = 1234;
+  st.recorder = "h2r-recorder@host:42";
+  RecordingStatus back;
+  std::string error;
+  ASSERT_TRUE(DeserializeCdr(SerializeCdr(st), &back, &error)) << error;
+  EXPECT_EQ(back.episode_id, st.episode_id);
+  EXPECT_FALSE(back.ok);
+  EXPECT_EQ(back.error, st.error);
+  EXPECT_EQ(back.messages, 1234u);
+  EXPECT_EQ(back.recorder, st.recorder);
+  EXPECT_EQ(FindTopic("h2r/RecordingStatus"), &Topic<RecordingStatus>());
+  EXPECT_NE(IdlText().find("struct RecordingStatus"), std::string_view::npos);
 }
 
 TEST(Cdr, TruncatedOrCorruptBytesAreRefusedNotCrashed) {

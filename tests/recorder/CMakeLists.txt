@@ -15,6 +15,7 @@ h2r_add_test(test_mcap_reference_readers
 h2r_add_test(test_mcap SOURCES test_mcap.cpp LIBS h2r_mcap)
 
 h2r_add_test(test_recording_tools SOURCES test_tools.cpp LIBS h2r_recording_tools)
+h2r_add_test(test_durable_file SOURCES test_durable_file.cpp LIBS h2r_durable_file)
 
 # Fuzz targets. Always: fuzz_reader.cpp replayed over the committed corpus as a test, with the
 # expectations of fuzz_corpus_main.cpp.

@@ -174,12 +174,14 @@ TEST(RecorderKill, RecoverRestoresNinetyNinePercentOfWhatWasSentBeforeSigkill) {
 
   uint64_t sent_total = 0;
   for (const auto& [topic, numbers] : sent) sent_total += numbers.size();
+  EXPECT_FALSE(fs::exists(out / "ep-2.mcap")) << "a killed recording must not have its final name";
   // Recover every file (the complete one too: recover must keep all of a sound file).
   Numbers recovered;
   std::vector<std::string> recovered_files;
   std::map<std::string, uint64_t> per_file;
   for (const std::string name : {"ep-1", "ep-2"}) {
-    const fs::path in = out / (name + ".mcap");
+    // The killed episode's file never got its final name: it is still the .part.
+    const fs::path in = out / (name + (name == std::string("ep-2") ? ".mcap.part" : ".mcap"));
     const fs::path fixed = dir / (name + ".recovered.mcap");
     ASSERT_TRUE(fs::exists(in)) << in;
     const auto [rc, said] =

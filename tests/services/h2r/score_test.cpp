@@ -51,7 +51,7 @@ TEST(Score, MetricsCountWhatHappened) {
   EXPECT_EQ(j["episodes"][1]["attention_transferred"], false);
 }
 
-TEST(Score, EpisodesThatDidNotRunAreFailuresWithTheirReason) {
+TEST(Score, EpisodesThatDidNotRunAreListedApartNotCountedAsFailures) {
   EpisodeRecord r;
   r.request = EpisodeRequest{};
   r.request->episode_id = "x";
@@ -60,8 +60,41 @@ TEST(Score, EpisodesThatDidNotRunAreFailuresWithTheirReason) {
   const auto j = Score({r});
   EXPECT_EQ(j["episodes"][0]["success"], false);
   EXPECT_EQ(j["episodes"][0]["reason"], "not_run");
-  EXPECT_EQ(j["metrics"]["failure_avoidance_accuracy"], 0.0);
+  EXPECT_EQ(j["metrics"]["episodes"], 0);
+  EXPECT_TRUE(j["metrics"]["failure_avoidance_accuracy"].is_null());
+  EXPECT_EQ(j["metrics"]["not_run"], nlohmann::json::array({"x"}));
   EXPECT_TRUE(j["metrics"]["latency_ms"]["p50"].is_null());
+}
+
+// The case: a study stopped after 3 successes of 3 run out of 16 planned reports 100 %,
+// not 18.75 %. An episode that ran into a timeout still counts (it ran and failed).
+TEST(Score, AStoppedStudyCountsOnlyWhatRan) {
+  std::vector<EpisodeRecord> rs;
+  for (int i = 0; i < 16; ++i) {
+    EpisodeRecord r;
+    r.request = EpisodeRequest{};
+    r.request->episode_id = "e" + std::to_string(100 + i);
+    r.request->mistake = Mistake::kWrongAction;
+    if (i < 3) {
+      r.outcome = EpisodeOutcome{};
+      r.outcome->success = true;
+    } else if (i == 3) {
+      r.failure = "stopped mid-episode";
+      r.failure_reason = "interrupted";
+    } else {
+      r.failure = "not run: out of disk";
+    }
+    rs.push_back(r);
+  }
+  auto j = Score(rs);
+  EXPECT_EQ(j["metrics"]["episodes"], 3);
+  EXPECT_EQ(j["metrics"]["failure_avoidance_accuracy"], 1.0);
+  EXPECT_EQ(j["metrics"]["not_run"].size(), 13u);
+  rs[4].failure = "timeout: no outcome within 90 s";
+  rs[4].failure_reason = "timeout";
+  j = Score(rs);
+  EXPECT_EQ(j["metrics"]["episodes"], 4);
+  EXPECT_EQ(j["metrics"]["failure_avoidance_accuracy"], 0.75);
 }
 
 TEST(Score, PercentileInterpolatesLikeNumpy) {

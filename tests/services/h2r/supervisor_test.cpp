@@ -8,6 +8,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -84,6 +85,97 @@ TEST_F(SupervisorTest, AlertPathRunsRealtimeWherePermittedElseAtHigherPriority) 
       std::string::npos);
   EXPECT_NE(PolicyAndNice(dir_, "h2r-recorder").find("policy=0 nice=" + std::to_string(own_nice)),
             std::string::npos);
+}
+
+
+// A script that writes one line to `log` per start and exits with `code`.
+fs::path CountingScript(const fs::path& dir, const std::string& name, int code) {
+  const fs::path script = dir / name;
+  {
+    std::ofstream out(script);
+    out << "#!/bin/sh\necho started\nexit " << code << "\n";
+  }
+  fs::permissions(script, fs::perms::owner_all);
+  return script;
+}
+
+int Starts(const fs::path& log) {
+  std::ifstream in(log);
+  int n = 0;
+  for (std::string line; std::getline(in, line);) n += line == "started";
+  return n;
+}
+
+// Restart=on-failure: a failing child is started again after a doubling back-off, at most
+// max_restarts times within the window, then given up; a clean exit is never restarted.
+TEST_F(SupervisorTest, FailedChildIsRestartedWithBackoffUntilTheLimit) {
+  RestartPolicy policy;
+  policy.enabled = true;
+  policy.max_restarts = 3;
+  policy.first_backoff = std::chrono::milliseconds(20);
+  policy.max_backoff = std::chrono::milliseconds(60);
+  Supervisor supervisor(policy);
+  std::string error;
+  const fs::path fail_log = dir_ / "fail.log", ok_log = dir_ / "ok.log";
+  ASSERT_TRUE(supervisor.Start({"failing", {CountingScript(dir_, "failing", 3).string()},
+                                fail_log.string()}, &error)) << error;
+  ASSERT_TRUE(supervisor.Start({"clean", {CountingScript(dir_, "clean", 0).string()},
+                                ok_log.string()}, &error)) << error;
+  std::vector<ChildExit> exits;
+  std::vector<ChildRestart> restarts;
+  for (int i = 0; i < 1000; ++i) {
+    for (ChildExit& e : supervisor.Reap()) exits.push_back(e);
+    for (ChildRestart& r : supervisor.RestartDue()) restarts.push_back(r);
+    const bool gave_up = std::any_of(exits.begin(), exits.end(), [](auto& e) { return e.gave_up; });
+    if (gave_up && supervisor.running() == 0) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  ASSERT_EQ(restarts.size(), 3u);
+  for (size_t i = 0; i < restarts.size(); ++i) {
+    EXPECT_EQ(restarts[i].name, "failing");
+    EXPECT_EQ(restarts[i].restart, static_cast<int>(i) + 1);
+    EXPECT_GT(restarts[i].pid, 0) << restarts[i].error;
+  }
+  std::vector<long> backoffs;
+  int clean = 0, gave_up = 0;
+  for (const ChildExit& e : exits) {
+    if (e.name == "clean") {
+      ++clean;
+      EXPECT_FALSE(e.failed);
+      EXPECT_FALSE(e.restarting);
+    } else {
+      EXPECT_TRUE(e.failed);
+      if (e.restarting) backoffs.push_back(e.restart_in.count());
+      gave_up += e.gave_up;
+    }
+  }
+  EXPECT_EQ(clean, 1);
+  EXPECT_EQ(gave_up, 1);
+  EXPECT_EQ(backoffs, (std::vector<long>{20, 40, 60}));
+  EXPECT_EQ(Starts(fail_log), 4);  // the first start and three restarts
+  EXPECT_EQ(Starts(ok_log), 1);
+  EXPECT_EQ(supervisor.restarts_pending(), 0u);
+}
+
+// StopAll cancels a pending restart: nothing comes back after the study stops.
+TEST_F(SupervisorTest, StopAllCancelsPendingRestarts) {
+  RestartPolicy policy;
+  policy.enabled = true;
+  policy.first_backoff = std::chrono::milliseconds(200);
+  Supervisor supervisor(policy);
+  std::string error;
+  const fs::path log = dir_ / "f.log";
+  ASSERT_TRUE(supervisor.Start({"f", {CountingScript(dir_, "f", 1).string()}, log.string()},
+                               &error));
+  for (int i = 0; i < 400 && supervisor.restarts_pending() == 0; ++i) {
+    supervisor.Reap();
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  ASSERT_EQ(supervisor.restarts_pending(), 1u);
+  supervisor.StopAll();
+  std::this_thread::sleep_for(std::chrono::milliseconds(250));
+  EXPECT_TRUE(supervisor.RestartDue().empty());
+  EXPECT_EQ(Starts(log), 1);
 }
 
 }  // namespace
