@@ -203,7 +203,8 @@ int RunScore(const std::vector<std::string>& paths, bool json) {
   for (const SkippedFile& s : skipped) {
     std::cerr << "h2r score: skipped " << s.file << ": " << s.error << "\n";
   }
-  if (records.empty()) {
+  // Nothing readable is an error; readable files without an h2r episode in them score as none.
+  if (records.empty() && !skipped.empty()) {
     std::cerr << "h2r score: no readable episodes\n";
     return bus::kExitUsage;
   }

@@ -31,7 +31,16 @@ struct EpisodeRecord {
 class EpisodeCollector final {
  public:
   void Add(const EpisodeRequest& m) { Get(m.episode_id).request = m; }
-  void Add(const EpisodeOutcome& m) { SetOnce(Get(m.episode_id).outcome, m); }
+  // An outcome counts only from the simulator the episode was given to, when it was given to
+  // one (defence in depth: another publisher's outcome is not the episode's). False: ignored.
+  bool Add(const EpisodeOutcome& m) {
+    EpisodeRecord& r = Get(m.episode_id);
+    if (r.request && !r.request->simulator_id.empty() && m.simulator_id != r.request->simulator_id) {
+      return false;
+    }
+    SetOnce(r.outcome, m);
+    return true;
+  }
   void Add(const Reminder& m) { SetOnce(Get(m.episode_id).reminder, m); }
   void Add(const HumanAnnotation& m) { SetOnce(Get(m.episode_id).annotation, m); }
   void Add(const ReminderEncoding& m) { SetOnce(Get(m.episode_id).encoding, m); }

@@ -421,6 +421,55 @@ int RunStudy(const StudyOptions& given) {
   }
   const bool work_left = done_before < plan.size();
 
+  auto bus = bus::CycloneBus::Create(o.domain, &error);
+  if (!bus) {
+    std::cerr << "h2r study: " << error << "\n";
+    return bus::kExitFailure;
+  }
+  shutdown.OnSignal([&] { bus->Wake(); });
+  std::map<std::string, ServiceSeen> seen;  // by instance
+  bus->Subscribe<ServiceHeartbeat>([&](const ServiceHeartbeat& hb) {
+    ServiceSeen& s = seen[hb.instance];
+    s = {hb.service, hb.version, hb.host, Clock::now(), hb.stopping, hb.busy_episode, hb.pid};
+  });
+  // The study announces itself as the services do, so that a second study on this domain sees
+  // it: one study per domain (two would record and score each other's episodes).
+  bus->Advertise<ServiceHeartbeat>();
+  ServiceHeartbeat self_beat;
+  {
+    char host[256] = {0};
+    gethostname(host, sizeof(host) - 1);
+    self_beat.host = host;
+    self_beat.pid = getpid();
+    self_beat.service = kStudyService;
+    self_beat.instance = std::string(kStudyService) + "@" + host + ":" + std::to_string(getpid());
+    self_beat.version = bus::SoftwareVersion();
+  }
+  auto last_beat = Clock::now() - std::chrono::seconds(2);
+  auto beat = [&](bool stopping = false) {
+    if (!stopping && Clock::now() - last_beat < std::chrono::seconds(1)) return;
+    last_beat = Clock::now();
+    self_beat.wall_ns = WallNowNs();
+    self_beat.stopping = stopping;
+    bus->Publish(self_beat);
+  };
+  if (work_left) {
+    // Heartbeats come once a second: listen a little longer for another study's.
+    const auto listen_end = Clock::now() + std::chrono::milliseconds(1500);
+    while (Clock::now() < listen_end && !shutdown.requested()) {
+      beat();
+      bus->Spin(std::chrono::milliseconds(20));
+    }
+    for (const auto& [inst, s] : seen) {
+      if (s.service == kStudyService && inst != self_beat.instance && !s.stopping) {
+        std::cerr << "h2r study: another study is running on domain " << o.domain << " ("
+                  << inst << "); two studies on one domain would record and score each "
+                  << "other's episodes. Use another --domain (or stop the other study)\n";
+        return bus::kExitFailure;
+      }
+    }
+  }
+
   // The services, as supervised children, restarted when they die.
   RestartPolicy policy;
   policy.enabled = true;
@@ -449,35 +498,61 @@ int RunStudy(const StudyOptions& given) {
     }
   }
 
-  auto bus = bus::CycloneBus::Create(o.domain, &error);
-  if (!bus) {
-    std::cerr << "h2r study: " << error << "\n";
-    return bus::kExitFailure;
-  }
-  shutdown.OnSignal([&] { bus->Wake(); });
   EpisodeCollector collector;
-  std::map<std::string, ServiceSeen> seen;  // by instance
   std::set<std::string> model_versions;
   std::map<std::string, std::string> lost_recordings;  // bus episode id -> why
-  bus->Subscribe<ServiceHeartbeat>([&](const ServiceHeartbeat& hb) {
-    ServiceSeen& s = seen[hb.instance];
-    s = {hb.service, hb.version, hb.host, Clock::now(), hb.stopping, hb.busy_episode, hb.pid};
-  });
+  // Defence in depth (with or without DDS Security): only messages of episodes this study
+  // started count; an outcome only from the simulator the episode was given to, a correction
+  // only from a corrector on the bus. What is ignored is counted in report.json.
+  std::map<std::string, uint64_t> ignored;
+  auto own = [&](const std::string& id, const char* topic) {
+    if (collector.Find(id)) return true;
+    ++ignored[std::string(topic) + " of an episode this study did not start"];
+    return false;
+  };
   std::set<std::string> kept_recordings;  // bus episode ids whose file the recorder kept
   bus->Subscribe<RecordingStatus>([&](const RecordingStatus& s) {
+    if (!own(s.episode_id, "RecordingStatus")) return;
     if (!s.ok) lost_recordings.emplace(s.episode_id, s.error);
     if (s.ok && s.closed) kept_recordings.insert(s.episode_id);
   });
-  bus->Subscribe<EpisodeOutcome>([&](const EpisodeOutcome& m) { collector.Add(m); });
-  bus->Subscribe<Reminder>([&](const Reminder& m) { collector.Add(m); });
-  bus->Subscribe<HumanAnnotation>([&](const HumanAnnotation& m) { collector.Add(m); });
+  bus->Subscribe<EpisodeOutcome>([&](const EpisodeOutcome& m) {
+    if (own(m.episode_id, "EpisodeOutcome") && !collector.Add(m)) {
+      ++ignored["EpisodeOutcome not from the simulator the episode was given to"];
+    }
+  });
+  bus->Subscribe<Reminder>([&](const Reminder& m) {
+    if (own(m.episode_id, "Reminder")) collector.Add(m);
+  });
+  bus->Subscribe<HumanAnnotation>([&](const HumanAnnotation& m) {
+    if (own(m.episode_id, "HumanAnnotation")) collector.Add(m);
+  });
   bus->Subscribe<ReminderEncoding>([&](const ReminderEncoding& m) {
+    if (!own(m.episode_id, "ReminderEncoding")) return;
     collector.Add(m);
     model_versions.insert(m.model_version);
   });
-  bus->Subscribe<AttentionMap>([&](const AttentionMap& m) { collector.Add(m); });
-  bus->Subscribe<CorrectionCommand>([&](const CorrectionCommand& m) { collector.Add(m); });
-  bus->Subscribe<TrustReport>([&](const TrustReport& m) { collector.Add(m); });
+  bus->Subscribe<AttentionMap>([&](const AttentionMap& m) {
+    if (own(m.episode_id, "AttentionMap")) collector.Add(m);
+  });
+  bus->Subscribe<CorrectionCommand>([&](const CorrectionCommand& m) {
+    if (!own(m.episode_id, "CorrectionCommand")) return;
+    // Served by a corrector this study hears: "h2r-corrector@<version>" of a live instance.
+    bool known = false;
+    for (const auto& [inst, s] : seen) {
+      if (s.service != "h2r-corrector") continue;
+      const std::string who = s.service + "@" + s.version;
+      known |= std::find(m.served_by.begin(), m.served_by.end(), who) != m.served_by.end();
+    }
+    if (!known) {
+      ++ignored["CorrectionCommand not from a corrector on the bus"];
+      return;
+    }
+    collector.Add(m);
+  });
+  bus->Subscribe<TrustReport>([&](const TrustReport& m) {
+    if (own(m.episode_id, "TrustReport")) collector.Add(m);
+  });
   // A console study: the participants start the episodes (h2r-console requests them).
   std::vector<EpisodeRequest> console_started, console_ran;
   if (o.console) {
@@ -785,6 +860,7 @@ int RunStudy(const StudyOptions& given) {
     while (!missing().empty() ||
            bus->MatchedReaders(bus::Topic<EpisodeRequest>()) < request_readers) {
       bus->Spin(std::chrono::milliseconds(20));
+      beat();
       check_health();
       if (!dead.empty() || shutdown.requested() || Clock::now() > discovery_end) {
         std::string why;
@@ -821,6 +897,7 @@ int RunStudy(const StudyOptions& given) {
   };
   const auto episodes_start = Clock::now();
   while (done < plan.size()) {
+    beat();
     check_health();
     if (!dead.empty() && stop_reason.empty()) {
       for (const auto& [name, d] : dead) stop_reason += (stop_reason.empty() ? "" : "; ") + d;
@@ -921,6 +998,7 @@ int RunStudy(const StudyOptions& given) {
     service_list.push_back({{"service", s.service}, {"version", s.version}, {"instance", inst},
                             {"host", s.host}});
   }
+  beat(true);
   for (const ChildExit& e : supervisor.StopAll()) {
     if (e.failed && !dead.contains(e.name)) notes.push_back("at shutdown: " + e.Describe());
   }
@@ -1054,6 +1132,7 @@ int RunStudy(const StudyOptions& given) {
   }
   report["not_run"] = unrun;
   report["notes"] = notes;
+  report["ignored_messages"] = ignored;
 
   // The outputs, each whole or absent under its name; what could not be written is named.
   const auto write_csv = [&](const std::string& temp, std::string* e) {
@@ -1096,6 +1175,9 @@ int RunStudy(const StudyOptions& given) {
             << MetricCell(m["failure_avoidance_accuracy"]) << ", latency p50 "
             << MetricCell(m["latency_ms"]["p50"], false) << " ms (of the "
             << m["episodes"].get<int>() << " episodes that ran)\n";
+  for (const auto& [what, n] : ignored) {
+    std::cerr << "h2r study: ignored " << n << " x " << what << " (report.json \"ignored_messages\")\n";
+  }
   if (!restarts.empty()) {
     std::cerr << "h2r study: " << restarts.size()
               << " service restarts (report.json \"restarts\")\n";

@@ -51,6 +51,8 @@ struct StudyOptions {
 
 // A service silent this long (no heartbeat; they come once a second) is called stalled.
 inline constexpr double kHeartbeatLossSeconds = 4.0;
+// The service name a study announces itself under in its heartbeats (one study per domain).
+inline constexpr const char* kStudyService = "h2r-study";
 
 // The paper's case number of (scenario, mistake): 1..4 as in the paper, 5..8 for the rest
 // of the full grid, 0 for no mistake.

@@ -50,6 +50,10 @@ int main(int argc, char** argv) {
   app.add_option("--out", config.out_dir, "directory for the recordings (created if missing)");
   app.add_option("--compression", compression, "chunk compression: zstd|lz4|none")
       ->check(CLI::IsMember({"zstd", "lz4", "none"}));
+  app.add_option("--max-open-files", config.max_open_files,
+                 "files open at once (default 64); past it a file that holds only its request "
+                 "is removed, else a new episode is refused")
+      ->check(CLI::Range(size_t{1}, size_t{100000}));
   bool no_views = false;
   app.add_flag("--no-foxglove-views", no_views,
                "do not write Foxglove's views (foxglove/camera/*, foxglove/scene, "
@@ -64,6 +68,7 @@ int main(int argc, char** argv) {
       !file->Get("queue_bytes", &config.queue_bytes, &error) ||
       !file->Get("store_when_behind_bytes", &config.store_when_behind_bytes, &error) ||
       !file->Get("foxglove_views", &config.foxglove_views, &error) ||
+      !file->Get("max_open_files", &config.max_open_files, &error) ||
       !file->Finish(&error)) {
     std::cerr << "h2r-recorder: " << error << "\n";
     return bus::kExitUsage;
@@ -136,6 +141,8 @@ int main(int argc, char** argv) {
   std::cerr << "; " << t.unroutable << " unroutable; " << t.late << " late; " << t.errors
             << " write errors; " << t.lost_files << " files lost; " << t.moved_aside
             << " earlier files moved to aborted/; " << t.stored_chunks
-            << " chunks stored uncompressed (behind); " << t.views << " foxglove views written\n";
+            << " chunks stored uncompressed (behind); " << t.views << " foxglove views written; "
+            << t.unrequested << " messages of episodes never requested; " << t.evicted
+            << " request-only files removed; " << t.refused << " episodes refused (files full)\n";
   return t.errors == 0 ? code : bus::kExitFailure;
 }

@@ -30,6 +30,9 @@ struct Recorder::Episode {
   std::string path;       // the final name
   std::string temp_path;  // where it is written until closed
   bool lost = false;      // a write failed: the file cannot be kept whole
+  bool only_request = true;  // nothing but its request (and heartbeats) written yet
+  int64_t opened_ns = 0;     // steady time the file was opened
+  std::string simulator_id;  // from the request: which simulator should serve it
 };
 
 namespace {
@@ -134,6 +137,7 @@ void Recorder::WriterLoop() {
       for (auto& [id, ep] : episodes_) ep->writer->SetCompressChunks(compress_);
     }
     for (const bus::CdrSample& s : batch) Write(s);
+    ExpireHeld(SteadyNowNs());
     // Sleep until the next file is due to close or to flush (at most `idle`), so both happen
     // on time.
     wait = std::min(CloseDue(WallNowNs(), idle), FlushDue(SteadyNowNs(), idle));
@@ -143,9 +147,18 @@ void Recorder::WriterLoop() {
       break;
     }
   }
+  // At the end, a file that holds only a request for a simulator that was never on the bus is
+  // not an episode (a flood leaves those); every other file is closed and kept.
   std::vector<std::string> ids;
   for (const auto& [id, ep] : episodes_) ids.push_back(id);
-  for (const std::string& id : ids) Close(id);
+  for (const std::string& id : ids) {
+    const Episode& ep = *episodes_.at(id);
+    if (ep.only_request && !ep.simulator_id.empty() && !simulators_.contains(ep.simulator_id)) {
+      Evict(id);
+    } else {
+      Close(id);
+    }
+  }
 }
 
 std::chrono::nanoseconds Recorder::FlushDue(int64_t now_ns, std::chrono::nanoseconds idle) {
@@ -198,6 +211,40 @@ Recorder::Episode* Recorder::Open(const std::string& episode_id) {
     statuses_.push_back(std::move(st));
     return nullptr;
   };
+  // At most max_open_files. A file that holds nothing but its request makes room (a flood of
+  // requests looks like that; a real episode's simulator answers within milliseconds): first
+  // one whose simulator is not on the bus, else one older than hold_unrequested_s, the oldest
+  // first; with none such, the new file is refused (and reported lost).
+  if (episodes_.size() >= config_.max_open_files) {
+    const int64_t now = SteadyNowNs();
+    const auto hold = static_cast<int64_t>(config_.hold_unrequested_s * 1e9);
+    auto served = [&](const Episode& e) {
+      auto alive = [&](const std::pair<const std::string, int64_t>& sim) {
+        return now - sim.second < 5'000'000'000;
+      };
+      if (e.simulator_id.empty()) return std::any_of(simulators_.begin(), simulators_.end(), alive);
+      const auto it = simulators_.find(e.simulator_id);
+      return it != simulators_.end() && alive(*it);
+    };
+    Episode* victim = nullptr;
+    for (bool unserved_only : {true, false}) {
+      for (auto& [id, e] : episodes_) {
+        if (!e->only_request) continue;
+        if (unserved_only ? served(*e) : now - e->opened_ns < hold) continue;
+        if (!victim || e->opened_ns < victim->opened_ns) victim = e.get();
+      }
+      if (victim) break;
+    }
+    if (!victim) {
+      {
+        std::lock_guard lock(mu_);
+        ++totals_.refused;
+      }
+      return fail(episode_id + ": not recorded: " + std::to_string(episodes_.size()) +
+                  " files open (--max-open-files), all of episodes in progress");
+    }
+    Evict(victim->id);
+  }
   for (const std::string& earlier : {path, temp}) {
     if (!MoveAside(earlier, episode_id, &error)) return fail(error);
   }
@@ -209,6 +256,7 @@ Recorder::Episode* Recorder::Open(const std::string& episode_id) {
   ep->writer->SetCompressChunks(compress_);
   ep->path = path;
   ep->temp_path = temp;
+  ep->opened_ns = SteadyNowNs();
   ep->metadata["episode_id"] = episode_id;
   ep->metadata["software_version"] = config_.software_version;
   Episode* raw = ep.get();
@@ -222,54 +270,127 @@ Recorder::Episode* Recorder::Open(const std::string& episode_id) {
 }
 
 void Recorder::Write(const bus::CdrSample& s) {
-  const bool heartbeat = s.topic == &bus::Topic<ServiceHeartbeat>();
-  std::vector<Episode*> targets;
-  if (heartbeat) {
-    for (auto& [id, ep] : episodes_) targets.push_back(ep.get());
-  } else {
-    const std::string id = EpisodeIdOf(s.bytes);
-    Episode* ep = id.empty() ? nullptr : Open(id);
-    if (!ep) {
-      std::lock_guard lock(mu_);
-      ++(closed_.contains(id) ? totals_.late : totals_.unroutable);
-      return;
-    }
-    targets.push_back(ep);
-  }
-  for (Episode* ep : targets) {
-    if (ep->lost) continue;  // already reported; its file is not kept
-    auto ch = ep->channels.find(s.topic);
-    if (ch == ep->channels.end()) {
-      const std::string type(s.topic->type_name);
-      auto schema = ep->writer->AddSchema(type, "omgidl", bus::IdlText());
-      if (!schema.ok()) continue;
-      auto channel = ep->writer->AddChannel(schema.value(), s.topic->name, "cdr", {});
-      if (!channel.ok()) continue;
-      ch = ep->channels.emplace(s.topic, channel.value()).first;
-    }
-    mcap::Message m;
-    m.channel_id = ch->second;
-    m.sequence = ep->sequence[s.topic]++;
-    m.log_time = static_cast<mcap::Timestamp>(s.received_wall_ns);
-    m.publish_time = static_cast<mcap::Timestamp>(s.source_wall_ns);
-    m.data = s.bytes;
-    const mcap::Status st = ep->writer->Write(m);
-    if (!st.ok()) {
-      {
-        std::lock_guard lock(mu_);
-        ++totals_.errors;
+  if (s.topic == &bus::Topic<ServiceHeartbeat>()) {
+    ServiceHeartbeat hb;
+    std::string error;
+    if (bus::DeserializeCdr(s.bytes, &hb, &error) && hb.service == "h2r-simulator") {
+      if (hb.stopping) {
+        simulators_.erase(hb.instance);
+      } else {
+        simulators_[hb.instance] = SteadyNowNs();
       }
-      Lost(*ep, st.message());
+    }
+    for (auto& [id, ep] : episodes_) WriteTo(ep.get(), s);
+    return;
+  }
+  const std::string id = EpisodeIdOf(s.bytes);
+  if (id.empty()) {
+    std::lock_guard lock(mu_);
+    ++totals_.unroutable;
+    return;
+  }
+  if (auto it = episodes_.find(id); it != episodes_.end()) {
+    WriteTo(it->second.get(), s);
+    return;
+  }
+  if (closed_.contains(id)) {
+    std::lock_guard lock(mu_);
+    ++totals_.late;
+    return;
+  }
+  // A file only for an episode that was requested: what comes before its request (the topics
+  // are not ordered with one another) waits a moment for it.
+  if (s.topic != &bus::Topic<EpisodeRequest>()) {
+    Hold(id, s);
+    return;
+  }
+  Episode* ep = Open(id);
+  std::deque<Held> held;
+  if (auto h = held_.find(id); h != held_.end()) {
+    held.swap(h->second);
+    held_.erase(h);
+    for (const Held& m : held) held_bytes_ -= m.sample.bytes.size();
+  }
+  if (!ep) {
+    std::lock_guard lock(mu_);
+    totals_.unrequested += held.size();
+    return;
+  }
+  WriteTo(ep, s);
+  for (const Held& m : held) WriteTo(ep, m.sample);
+}
+
+void Recorder::Hold(const std::string& id, const bus::CdrSample& s) {
+  auto h = held_.find(id);
+  if (held_bytes_ + s.bytes.size() > config_.held_bytes ||
+      (h == held_.end() && held_.size() >= config_.max_held_episodes)) {
+    std::lock_guard lock(mu_);
+    ++totals_.unrequested;
+    return;
+  }
+  if (h == held_.end()) h = held_.emplace(id, std::deque<Held>()).first;
+  h->second.push_back({s, SteadyNowNs()});
+  held_bytes_ += s.bytes.size();
+}
+
+void Recorder::ExpireHeld(int64_t now_ns) {
+  const auto hold = static_cast<int64_t>(config_.hold_unrequested_s * 1e9);
+  uint64_t expired = 0;
+  for (auto it = held_.begin(); it != held_.end();) {
+    if (now_ns - it->second.front().since_ns < hold) {
+      ++it;
       continue;
     }
+    for (const Held& m : it->second) held_bytes_ -= m.sample.bytes.size();
+    expired += it->second.size();
+    it = held_.erase(it);
+  }
+  if (expired == 0) return;
+  std::lock_guard lock(mu_);
+  const uint64_t before = totals_.unrequested;
+  totals_.unrequested += expired;
+  // Logged at the first and then at every 1000th, not per message: a flood must not flood the log.
+  if (before == 0 || before / 1000 != totals_.unrequested / 1000) {
+    std::cerr << "h2r-recorder: " << totals_.unrequested
+              << " messages of episodes never requested, not recorded\n";
+  }
+}
+
+void Recorder::WriteTo(Episode* ep, const bus::CdrSample& s) {
+  if (ep->lost) return;  // already reported; its file is not kept
+  auto ch = ep->channels.find(s.topic);
+  if (ch == ep->channels.end()) {
+    const std::string type(s.topic->type_name);
+    auto schema = ep->writer->AddSchema(type, "omgidl", bus::IdlText());
+    if (!schema.ok()) return;
+    auto channel = ep->writer->AddChannel(schema.value(), s.topic->name, "cdr", {});
+    if (!channel.ok()) return;
+    ch = ep->channels.emplace(s.topic, channel.value()).first;
+  }
+  mcap::Message m;
+  m.channel_id = ch->second;
+  m.sequence = ep->sequence[s.topic]++;
+  m.log_time = static_cast<mcap::Timestamp>(s.received_wall_ns);
+  m.publish_time = static_cast<mcap::Timestamp>(s.source_wall_ns);
+  m.data = s.bytes;
+  const mcap::Status st = ep->writer->Write(m);
+  if (!st.ok()) {
+    {
+      std::lock_guard lock(mu_);
+      ++totals_.errors;
+    }
+    Lost(*ep, st.message());
+    return;
+  }
+  {
     std::lock_guard lock(mu_);
     ++totals_.messages;
     ++ep->messages;
     if (ep->unflushed_since_ns == 0) ep->unflushed_since_ns = SteadyNowNs();
   }
-  if (heartbeat) return;
+  if (s.topic == &bus::Topic<ServiceHeartbeat>()) return;
+  if (s.topic != &bus::Topic<EpisodeRequest>()) ep->only_request = false;
   // Episode metadata, from the messages that carry it.
-  Episode* ep = targets.front();
   if (s.topic == &bus::Topic<EpisodeRequest>()) {
     EpisodeRequest r;
     std::string error;
@@ -280,6 +401,7 @@ void Recorder::Write(const bus::CdrSample& s) {
       ep->metadata["seed"] = std::to_string(r.seed);
       ep->metadata["participant"] = r.participant;
       ep->metadata["case"] = std::to_string(r.case_number);
+      ep->simulator_id = r.simulator_id;
     }
   } else if (s.topic == &bus::Topic<ReminderEncoding>()) {
     ReminderEncoding e;
@@ -421,6 +543,22 @@ void Recorder::Lost(Episode& ep, const std::string& error) {
   std::lock_guard lock(mu_);
   ++totals_.lost_files;
   statuses_.push_back(std::move(st));
+}
+
+void Recorder::Evict(const std::string& episode_id) {
+  auto it = episodes_.find(episode_id);
+  if (it == episodes_.end()) return;
+  const std::string temp = it->second->temp_path;
+  episodes_.erase(it);  // closes the writer
+  std::error_code ec;
+  std::filesystem::remove(temp, ec);
+  std::lock_guard lock(mu_);
+  ++totals_.evicted;
+  if (totals_.evicted == 1 || totals_.evicted % 1000 == 0) {
+    std::cerr << "h2r-recorder: " << totals_.evicted << " files of episodes that had only a "
+              << "request closed and removed, to keep at most " << config_.max_open_files
+              << " open (a flood of requests?)\n";
+  }
 }
 
 bool Recorder::MoveAside(const std::string& path, const std::string& episode_id,

@@ -69,6 +69,13 @@ struct Config {
   bool foxglove_views = true;
   foxglove::ViewsConfig views;
   std::string software_version;
+  // Bounds against floods (defence in depth): files open at once; messages of an episode not
+  // (yet) requested are held at most hold_unrequested_s for its request, within held_bytes and
+  // max_held_episodes, then counted `unrequested` and not recorded.
+  size_t max_open_files = 64;
+  double hold_unrequested_s = 2.0;
+  size_t held_bytes = 16ull << 20;
+  size_t max_held_episodes = 1024;
 };
 
 struct Totals {
@@ -82,6 +89,9 @@ struct Totals {
   uint64_t views = 0;          // foxglove view messages written
   uint64_t lost_files = 0;     // files that could not be kept whole (write errors)
   uint64_t moved_aside = 0;    // earlier files of a restarted episode moved to aborted/
+  uint64_t unrequested = 0;    // messages of episodes never requested (not recorded)
+  uint64_t evicted = 0;        // files with only a request, removed to stay within max_open_files
+  uint64_t refused = 0;        // requests refused: max_open_files of episodes in progress
   std::map<std::string, uint64_t> dropped_by_topic;
 };
 
@@ -109,7 +119,15 @@ class Recorder final {
  private:
   struct Episode;
   void WriterLoop();
+  struct Held {
+    bus::CdrSample sample;
+    int64_t since_ns;  // steady time it was held
+  };
   void Write(const bus::CdrSample& s);
+  void WriteTo(Episode* ep, const bus::CdrSample& s);
+  void Hold(const std::string& episode_id, const bus::CdrSample& s);
+  void ExpireHeld(int64_t now_ns);
+  void Evict(const std::string& episode_id);
   void WriteViews(Episode* ep, const bus::CdrSample& s);
   Episode* Open(const std::string& episode_id);
   void Close(const std::string& episode_id);
@@ -137,6 +155,9 @@ class Recorder final {
   std::map<std::string, uint64_t> shared_drops_;
   std::map<std::string, std::unique_ptr<Episode>> episodes_;  // writer thread only
   std::set<std::string> closed_;                              // writer thread only
+  std::map<std::string, std::deque<Held>> held_;  // writer thread only: awaiting a request
+  size_t held_bytes_ = 0;                         // writer thread only
+  std::map<std::string, int64_t> simulators_;     // writer thread only: instance -> last heard
   std::vector<RecordingStatus> statuses_;  // under mu_
   bool compress_ = true;  // writer thread only: false while behind (store_when_behind_bytes)
   foxglove::Views views_;  // writer thread only

@@ -30,7 +30,7 @@ using testing::Spawn;
 using testing::Stop;
 using testing::Wait;
 
-int PrivateDomain(int offset) { return testing::PrivateDomain(61, 40, offset); }
+int PrivateDomain(int offset) { return testing::PrivateDomain(61, 20, offset); }
 fs::path TempDir(const std::string& name) { return testing::TempPath("swap", name); }
 
 const std::string kBin = H2R_BIN_DIR;

@@ -74,6 +74,7 @@ TEST(Bridge, FoxgloveClientListsSubscribesAtCameraRateAndPublishesAReminder) {
   std::vector<Reminder> reminders;
   bus->Subscribe<Reminder>([&](const Reminder& r) { reminders.push_back(r); });
   bus->Advertise<CameraImage>();
+  bus->Advertise<EpisodeRequest>();
 
   // The client runs beside this loop, which publishes the camera at 30 Hz and spins the bus.
   const std::string episode = "bridge-test-" + std::to_string(getpid());
@@ -84,6 +85,13 @@ TEST(Bridge, FoxgloveClientListsSubscribesAtCameraRateAndPublishesAReminder) {
            " --reminder " +
            episode + " 'the cup on the left' > '" + (dir / "client.json").string() + "'"},
       dir / "client.log");
+  // The recorder keeps a file only for a requested episode.
+  EpisodeRequest request;
+  request.episode_id = episode;
+  request.study_id = "bridge-test";
+  request.simulator_id = "nobody";
+  for (int i = 0; i < 25; ++i) bus->Spin(20ms);  // discovery
+  bus->Publish(request);
   const auto end = std::chrono::steady_clock::now() + 25s;
   auto next = std::chrono::steady_clock::now();
   uint64_t seq = 0;

@@ -5,3 +5,10 @@ set_tests_properties(study_test PROPERTIES LABELS integration TIMEOUT 900)
 # full disk. Four studies of 16 episodes (and two resumes) one after another.
 h2r_add_test(robust_test SOURCES robust_test.cpp LIBS nlohmann_json::nlohmann_json h2r_mcap)
 set_tests_properties(robust_test PROPERTIES LABELS integration TIMEOUT 2400)
+# Defence in depth without DDS Security: forgeries, floods and a second study on one domain.
+add_executable(h2r-test-intruder intruder.cpp)
+target_link_libraries(h2r-test-intruder PRIVATE h2r_bus CLI11::CLI11)
+set_target_properties(h2r-test-intruder PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+h2r_add_test(defence_test SOURCES defence_test.cpp LIBS nlohmann_json::nlohmann_json h2r_mcap)
+add_dependencies(defence_test h2r-test-intruder)
+set_tests_properties(defence_test PROPERTIES LABELS integration TIMEOUT 900)

@@ -79,13 +79,14 @@ nlohmann::json Report(const fs::path& out) {
   return nlohmann::json::parse(Slurp(out / "report.json"), nullptr, false);
 }
 
-// What an episode decided, independent of wall-clock timing.
+// What an episode decided: the words, where the model looked and the correction it chose.
+// These depend on the seed alone. The physical outcome (success, reason) is not compared: in
+// real-time mode the correction lands at a sim time that depends on the machine's load, and a
+// borderline grasp can go either way (issue 21's lockstep mode removes that).
 nlohmann::json Decisions(const nlohmann::json& e) {
   return {{"reminder", e.value("reminder", nlohmann::json())},
           {"attention_peak_cell", e.value("attention_peak_cell", nlohmann::json())},
-          {"correction", e.value("correction", nlohmann::json())},
-          {"success", e.value("success", nlohmann::json())},
-          {"reason", e.value("reason", nlohmann::json())}};
+          {"correction", e.value("correction", nlohmann::json())}};
 }
 
 std::map<std::string, nlohmann::json> DecisionsById(const nlohmann::json& report) {

@@ -73,3 +73,6 @@ set_tests_properties(test_mcap_conformance PROPERTIES TIMEOUT 300)
 # The Foxglove views the recorder writes beside their sources (no DDS traffic).
 h2r_add_test(test_recorder_views SOURCES test_recorder_views.cpp
   LIBS h2r_recorder_core h2r_recording_tools)
+# The recorder core against floods: files only for requested episodes, at most max_open_files.
+h2r_add_test(test_recorder_bounds SOURCES test_recorder_bounds.cpp
+  LIBS h2r_recorder_core h2r_mcap)

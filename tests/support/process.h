@@ -23,8 +23,9 @@ namespace h2r::testing {
 /// A DDS domain for this test process in [first, first + count). Each test binary that joins
 /// DDS has a band of domains of its own, so tests that ctest runs side by side never share a
 /// domain; the process id spreads concurrent runs of one binary over its band. The bands:
-///   bus_test 1-20, study_test 21-40, robust_test 41-60, swap_test 61-100, netns_test 101-160,
-///   console_browser_test 161-200, the recorder tests 201-230, secure_test 231-250.
+///   bus_test 1-20, study_test 21-40, robust_test 41-60, swap_test 61-80, defence_test 81-90,
+///   secure_test 91-100, netns_test 101-160, console_browser_test 161-200, the recorder tests
+///   201-230 (Cyclone's largest domain id is 230).
 inline int PrivateDomain(int first, int count, int offset = 0) {
   return first + (static_cast<int>(getpid()) * 7 + offset) % count;
 }
