@@ -51,7 +51,10 @@ struct ViewMessage {
 struct ViewsConfig {
   int jpeg_quality = 80;        ///< for rgb8 frames (JPEG frames pass through as they are)
   double scene_rate_hz = 10.0;  ///< scene updates per second of sim time, per episode
-  size_t frames_kept = 16;      ///< robot frames kept per episode for the attention views
+  /// Robot frames kept per episode for the attention views. The attention map names the frame
+  /// it used and arrives after the path's latency; at a real-time factor of 5 a loaded machine
+  /// saw 16 frames go by first (the view was missing), so 48 (about 11 MB at 320 x 240).
+  size_t frames_kept = 48;
   double heat_opacity = 0.55;   ///< of the heat map over the frame
 };
 

@@ -995,6 +995,7 @@ int RunStudy(const StudyOptions& given) {
   // Versions of everything that served, then stop what we started.
   nlohmann::json service_list = nlohmann::json::array();
   for (const auto& [inst, s] : seen) {
+    if (s.service == kStudyService) continue;  // the study itself (or one refused at its start)
     service_list.push_back({{"service", s.service}, {"version", s.version}, {"instance", inst},
                             {"host", s.host}});
   }

@@ -50,9 +50,10 @@ TEST(Swap, LiveEncoderSwapMidStudy) {
   const fs::path out = TempDir("live"), log = TempDir("live.log"), enc_log = TempDir("bow.log");
   const pid_t study = Spawn({kBin + "/h2r", "study", "--participants", "3", "--grid", "paper",
                              "--seed", "5", "--domain", std::to_string(domain), "--out",
-                             out.string()},
+                             out.string(), "--swap-grace", "120"},
                             log);
-  // Two episodes served by the LSTM encoder, then the swap.
+  // Two episodes served by the LSTM encoder, then the swap (the bag-of-words encoder fits itself
+  // at start: 10 s on an idle machine, 27 s seen on a loaded one; hence the longer grace).
   pid_t lstm = 0;
   for (int i = 0; i < 1200 && lstm == 0; ++i) {
     std::this_thread::sleep_for(100ms);
