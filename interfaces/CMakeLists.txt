@@ -26,7 +26,8 @@ add_custom_target(h2r_version
 
 # h2r_bus: the bus seam, its Cyclone and in-memory implementations, the service edge.
 add_library(h2r_bus
-  bus/topics.cpp bus/cyclone_bus.cpp bus/memory_bus.cpp bus/service_host.cpp bus/cli.cpp ${_idl_c}
+  bus/topics.cpp bus/cyclone_bus.cpp bus/memory_bus.cpp bus/service_host.cpp bus/cli.cpp
+  bus/security.cpp ${_idl_c}
   ${_version_c})
 add_dependencies(h2r_bus h2r_version)
 target_include_directories(h2r_bus PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

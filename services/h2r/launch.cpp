@@ -14,6 +14,7 @@
 
 #include "bus/cli.h"
 #include "bus/service_host.h"
+#include "secure_env.h"
 #include "study.h"
 #include "supervisor.h"
 
@@ -77,7 +78,9 @@ bool LoadManifest(const std::string& path, Manifest* m, std::string* error) {
     *error = path + ": a manifest is a map with 'hosts' and 'services'";
     return false;
   }
-  if (!OnlyKeys(root, {"domain", "cyclonedds", "hosts", "services"}, path, error)) return false;
+  if (!OnlyKeys(root, {"domain", "cyclonedds", "hosts", "services", "security"}, path, error)) {
+    return false;
+  }
   const fs::path dir = fs::absolute(path).parent_path();
   try {
     if (root["domain"]) {
@@ -101,6 +104,21 @@ bool LoadManifest(const std::string& path, Manifest* m, std::string* error) {
           return false;
         }
         m->cyclonedds = p.string();
+      }
+    }
+    if (const YAML::Node sec = root["security"]) {
+      if (!sec.IsMap() || !sec["pki"]) {
+        *error = path + ":" + Line(sec) + ": security must be a map with 'pki' (and 'protection')";
+        return false;
+      }
+      if (!OnlyKeys(sec, {"pki", "protection"}, path, error)) return false;
+      const fs::path p(sec["pki"].as<std::string>());
+      m->security.pki_dir = (p.is_absolute() ? p : dir / p).string();
+      if (sec["protection"]) m->security.protection = sec["protection"].as<std::string>();
+      std::string why;
+      if (!bus::CheckProtection(m->security.protection, &why)) {
+        *error = path + ":" + Line(sec["protection"]) + ": " + why;
+        return false;
       }
     }
     const YAML::Node hosts = root["hosts"];
@@ -243,6 +261,7 @@ int RunLaunch(const LaunchOptions& o) {
   std::string cyclone_xml;  // generated configuration, written next to the logs
   bool uri_from_env = false;
   std::vector<std::string> temp_files;
+  bus::Security security = o.security;
   auto cleanup = [&] {
     for (const std::string& f : temp_files) std::remove(f.c_str());
   };
@@ -270,6 +289,7 @@ int RunLaunch(const LaunchOptions& o) {
       return bus::kExitUsage;
     }
     if (!o.domain_given) domain = m.domain;
+    if (!o.security.enabled()) security = m.security;
     if (m.cyclonedds == "unicast") {
       if (!UnicastCycloneXml(m, o.host, &cyclone_xml, &error)) {
         std::cerr << "h2r launch: " << error << "\n";
@@ -351,10 +371,22 @@ int RunLaunch(const LaunchOptions& o) {
     uri_from_env = true;
   }
   if (!uri_from_env) setenv("CYCLONEDDS_URI", cyclone_uri.c_str(), 1);
+  SecureEnv secure;
+  std::vector<std::string> programs;
+  for (const ChildSpec& s : specs) programs.push_back(s.argv[0]);
+  if (!secure.Prepare(security, domain, std::getenv("CYCLONEDDS_URI"), programs, "", &error)) {
+    std::cerr << "h2r launch: " << error << "\n";
+    cleanup();
+    return bus::kExitUsage;
+  }
+  for (ChildSpec& s : specs) s.env = secure.ChildEnv(s.argv[0]);
 
   if (o.dry_run) {
     std::cout << "CYCLONEDDS_URI=" << std::getenv("CYCLONEDDS_URI")
               << (cyclone_xml.empty() ? "" : "  (generated at launch; --print-cyclonedds shows it)")
+              << (security.enabled() ? "  + each service's identity of " + security.pki_dir +
+                                           " (" + security.protection + ")"
+                                     : std::string())
               << "\n";
     for (const ChildSpec& s : specs) {
       for (size_t i = 0; i < s.argv.size(); ++i) std::cout << (i ? " " : "") << s.argv[i];

@@ -14,6 +14,10 @@
 //       host: sim
 //       args: [--id, sim-a]        # optional, passed after --domain D
 //       config: {max_concurrent_episodes: 2}   # optional: a map (written to a file) or a path
+//   security: {pki: /etc/h2r/pki, protection: encrypted}   # optional: DDS Security, every
+//                                  # service under its identity (docs/security.md); the PKI
+//                                  # path is relative to the manifest; protection defaults
+//                                  # to authenticated
 //
 // `h2r launch --manifest FILE --host sim` starts the services of group "sim". With
 // `cyclonedds: unicast` it writes a Cyclone configuration for that group (its own address as
@@ -24,6 +28,8 @@
 #include <cstdint>
 #include <string>
 #include <vector>
+
+#include "bus/security.h"
 
 namespace h2r::front {
 
@@ -43,6 +49,7 @@ struct Manifest {
   std::string cyclonedds = "loopback";  // "loopback", "unicast" or an absolute XML path
   std::vector<std::pair<std::string, std::string>> hosts;  // group -> address, in file order
   std::vector<ManifestService> services;
+  bus::Security security;  // `security:` (pki_dir "" : none)
 };
 
 // Reads and checks a manifest. False with *error ("FILE:LINE: unknown key 'hsot'") when the
@@ -66,6 +73,7 @@ struct LaunchOptions {
   std::string host;                    // --host GROUP (required with a manifest)
   bool print_cyclonedds = false;       // print the group's CYCLONEDDS_URI and exit
   bool dry_run = false;                // print the command lines and exit
+  bus::Security security;              // --secure DIR / --protection (over the manifest's)
 };
 
 // Starts the services and supervises them until SIGINT/SIGTERM or until every one has

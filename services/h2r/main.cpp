@@ -10,6 +10,7 @@
 #include "model_flag.h"
 #include "launch.h"
 #include "sheets.h"
+#include "secure_env.h"
 #include "study.h"
 #include "analysis/trust_stats.h"
 
@@ -113,6 +114,7 @@ int main(int argc, char** argv) {
   study_cmd->add_option("--listen", study.listen,
                         "with --console: ADDR:PORT the console serves on (default "
                         "127.0.0.1:8080; beyond 127.0.0.1 it asks for an access code)");
+  front::AddSecurityOptions(study_cmd, &study.security);
   study_cmd->add_option("--access-code", study.access_code,
                         "with --console: the participants' access code (default: random "
                         "beyond 127.0.0.1)");
@@ -132,6 +134,7 @@ int main(int argc, char** argv) {
   launch_cmd->add_flag("--print-cyclonedds", launch.print_cyclonedds,
                        "with --manifest: print the group's Cyclone DDS configuration and exit");
   launch_cmd->add_flag("--dry-run", launch.dry_run, "print the command lines and exit");
+  front::AddSecurityOptions(launch_cmd, &launch.security);
 
   // h2r trust-stats
   std::string csv;
@@ -236,6 +239,7 @@ int main(int argc, char** argv) {
   replay_cmd->add_option("--exclude", replay.exclude, "leave out topics matching this regex");
   replay_cmd->add_option("--start-offset", replay.start_offset_s, "skip this many seconds");
   replay_cmd->add_flag("--loop", replay.loop, "start again at the end");
+  front::AddSecurityOptions(replay_cmd, &replay.security);
   replay_cmd->add_option("--domain", domain, "DDS domain (default: $H2R_DOMAIN or 0)")
       ->check(CLI::Range(0, 230));
 

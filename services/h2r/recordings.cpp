@@ -22,6 +22,7 @@
 #include "info.h"
 #include "mcap/reader.h"
 #include "recover.h"
+#include "secure_env.h"
 
 namespace h2r::front {
 namespace fs = std::filesystem;
@@ -339,6 +340,12 @@ int RunReplay(const ReplayOptions& o) {
   setenv("CYCLONEDDS_URI", ("file://" + std::string(H2R_SOURCE_DIR) +
                             "/deploy/cyclonedds/loopback.xml").c_str(), 0);
   std::string error;
+  SecureEnv secure;
+  if (!secure.Prepare(o.security, o.domain, std::getenv("CYCLONEDDS_URI"), {}, "replay", &error)) {
+    std::cerr << "h2r replay: " << error << "\n";
+    return bus::kExitUsage;
+  }
+  secure.ApplySelf();
   // Keep-all writers: a reader that falls behind slows the replay down, it never loses a
   // message of the recording.
   auto bus = bus::CycloneBus::Create(o.domain, &error, bus::CycloneBus::Writers::kKeepAll);

@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "bus/security.h"
 #include "score.h"
 
 namespace h2r::front {
@@ -26,6 +27,7 @@ struct ReplayOptions {
   double start_offset_s = 0;    // skip this much of the start of each file
   bool loop = false;
   uint32_t domain = 0;
+  bus::Security security;       // --secure DIR: publish under the PKI's "replay" identity
 };
 int RunReplay(const ReplayOptions& options);
 

@@ -21,6 +21,7 @@
 #include "bus/service_host.h"
 #include "console_study.h"
 #include "score.h"
+#include "secure_env.h"
 #include "supervisor.h"
 #include "analysis/trust_stats.h"
 
@@ -346,6 +347,12 @@ int RunStudy(const StudyOptions& o) {
       return bus::kExitFailure;
     }
   }
+  SecureEnv secure;
+  if (!secure.Prepare(o.security, o.domain, std::getenv("CYCLONEDDS_URI"),
+                      o.launch ? services : std::vector<std::string>{}, "study", &error)) {
+    std::cerr << "h2r study: " << error << "\n";
+    return bus::kExitUsage;
+  }
   if (o.launch) {
     const std::string bin = BinDir();
     for (const std::string& name : services) {
@@ -362,6 +369,7 @@ int RunStudy(const StudyOptions& o) {
         for (std::string& a : ConsoleServiceArgs(name, o, console)) spec.argv.push_back(a);
       }
       spec.log_path = (fs::path(o.out_dir) / "logs" / (name + ".log")).string();
+      spec.env = secure.ChildEnv(name);
       if (!supervisor.Start(spec, &error)) {
         std::cerr << "h2r study: " << error << "\n";
         return bus::kExitFailure;
@@ -369,6 +377,7 @@ int RunStudy(const StudyOptions& o) {
     }
   }
 
+  secure.ApplySelf();
   auto bus = bus::CycloneBus::Create(o.domain, &error);
   if (!bus) {
     std::cerr << "h2r study: " << error << "\n";
@@ -682,6 +691,10 @@ int RunStudy(const StudyOptions& o) {
   report["services"] = service_list;
   report["model_versions"] = model_versions;
   report["notes"] = notes;
+  report["study"]["security"] =
+      o.security.enabled() ? nlohmann::json({{"pki", o.security.pki_dir},
+                                             {"protection", o.security.protection}})
+                           : nlohmann::json();
 
   const fs::path out(o.out_dir);
   std::ofstream(out / "report.json") << report.dump(2) << "\n";

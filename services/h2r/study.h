@@ -7,6 +7,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "bus/security.h"
 #include "messages.h"
 
 namespace h2r::front {
@@ -38,6 +39,8 @@ struct StudyOptions {
   // The command as it was typed ("h2r study --reminders set.jsonl ..."), for the report;
   // "" : the report spells out the options instead.
   std::string command_line;
+  // --secure DIR: every service, and the study itself, under its identity of this PKI.
+  bus::Security security;
 };
 
 // The paper's case number of (scenario, mistake): 1..4 as in the paper, 5..8 for the rest

@@ -51,6 +51,18 @@ bool Supervisor::Start(const ChildSpec& spec, std::string* error) {
   }
   const ServicePriority priority =
       ServicePriorityOf(fs::path(spec.argv[0]).filename().string());
+  // The child's environment, made before fork: ours with spec.env set over it.
+  std::vector<std::string> env_strings = spec.env;
+  for (char** e = environ; *e != nullptr; ++e) {
+    const std::string entry(*e);
+    const std::string name = entry.substr(0, entry.find('='));
+    bool replaced = false;
+    for (const std::string& s : spec.env) replaced |= s.substr(0, s.find('=')) == name;
+    if (!replaced) env_strings.push_back(entry);
+  }
+  std::vector<char*> envp;
+  for (const std::string& e : env_strings) envp.push_back(const_cast<char*>(e.c_str()));
+  envp.push_back(nullptr);
   const pid_t parent = getpid();
   const pid_t pid = fork();
   if (pid < 0) {
@@ -91,7 +103,7 @@ bool Supervisor::Start(const ChildSpec& spec, std::string* error) {
     std::vector<char*> argv;
     for (const std::string& a : spec.argv) argv.push_back(const_cast<char*>(a.c_str()));
     argv.push_back(nullptr);
-    execv(argv[0], argv.data());
+    execve(argv[0], argv.data(), envp.data());
     _exit(127);
   }
   children_.push_back({spec, pid, true});

@@ -13,6 +13,8 @@ struct ChildSpec {
   std::string name;                // "h2r-simulator", shown in every report
   std::vector<std::string> argv;   // argv[0] is the program path
   std::string log_path;            // stdout+stderr go here ("" : inherit)
+  std::vector<std::string> env;    // "NAME=value", set in the child's environment (its
+                                   // DDS Security identity's CYCLONEDDS_URI)
 };
 
 struct ChildExit {

@@ -46,7 +46,7 @@ TEST(Bridge, FoxgloveClientListsSubscribesAtCameraRateAndPublishesAReminder) {
   if (!fs::exists(kJs / "node_modules/@foxglove/ws-protocol")) {
     GTEST_SKIP() << "run npm ci in " << kJs;
   }
-  // The recorder tests' band (201-230), at an offset of this binary's own.
+  // The recorder tests' band (201-226), at an offset of this binary's own.
   const int domain = recorder::testing::PrivateDomain(17);
   const fs::path dir = recorder::testing::FreshTempDir("bridge");
   setenv("CYCLONEDDS_URI",

@@ -22,9 +22,9 @@ inline std::filesystem::path FreshTempDir(const std::string& name) {
   return h2r::testing::FreshTempDir("rec", name);
 }
 
-/// A DDS domain in 201..230 for this test process (the recorder tests' band; see
+/// A DDS domain in 201..226 for this test process (the recorder tests' band; see
 /// h2r::testing::PrivateDomain).
-inline int PrivateDomain(int offset) { return h2r::testing::PrivateDomain(201, 30, offset); }
+inline int PrivateDomain(int offset) { return h2r::testing::PrivateDomain(201, 26, offset); }
 
 /// Why the reference readers cannot run here ("" when they can).
 inline std::string ReferenceReadersMissing() {

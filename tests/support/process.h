@@ -24,7 +24,8 @@ namespace h2r::testing {
 /// DDS has a band of domains of its own, so tests that ctest runs side by side never share a
 /// domain; the process id spreads concurrent runs of one binary over its band. The bands:
 ///   bus_test 1-20, study_test 21-60, swap_test 61-100, netns_test 101-160,
-///   console_browser_test 161-200, the recorder tests 201-230.
+///   console_browser_test 161-200, the recorder tests 201-226, secure_study_test 227-230.
+/// (230 is the last: Cyclone's DDS Security parser takes no domain id above it.)
 inline int PrivateDomain(int first, int count, int offset = 0) {
   return first + (static_cast<int>(getpid()) * 7 + offset) % count;
 }
