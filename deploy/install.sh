@@ -15,6 +15,7 @@ packages=(
   wordnet-base hunspell-en-us
   python3-scipy
   iproute2 procps
+  openssl libddsc0debian
   libboost-dev chromium-headless-shell
 )
 

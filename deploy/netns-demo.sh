@@ -7,11 +7,14 @@
 #   10.99.0.3 study  instructor, trust tracker, recorder, and `h2r study --no-launch`
 # DDS discovers the peers by unicast (deploy/cyclonedds/multi-host.xml). Then, with
 # --compare, the same study on one host (loopback) and an episode-by-episode comparison: the
-# outcomes must be the same. Needs root (ip netns). Everything it made is removed on exit,
-# whatever happens.
+# outcomes must be the same. With --secure, every participant on both (services, study) runs
+# under its DDS Security identity of a PKI made for the run (deploy/security/make-pki.sh;
+# docs/security.md). Needs root (ip netns). Everything it made is removed on exit, whatever
+# happens.
 #
 #   sudo deploy/netns-demo.sh [--bin DIR] [--out DIR] [--participants N] [--grid paper|full]
 #                             [--seed S] [--domain D] [--compare]
+#                             [--secure [--protection authenticated|encrypted]]
 # Exit status: 0 when the study completed (and, with --compare, every episode matched),
 # 1 when it failed, 2 on bad usage, 77 when network namespaces cannot be made here.
 set -euo pipefail
@@ -24,6 +27,8 @@ participants=1
 grid=paper
 seed=7
 compare=0
+secure=0
+protection=authenticated
 domain=$(( 1 + ($$ % 200) ))
 while [[ $# -gt 0 ]]; do
   case "$1" in
@@ -34,7 +39,9 @@ while [[ $# -gt 0 ]]; do
     --seed) seed="$2"; shift 2 ;;
     --compare) compare=1; shift ;;
     --domain) domain="$2"; shift 2 ;;
-    -h|--help) sed -n '2,17p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    --secure) secure=1; shift ;;
+    --protection) protection="$2"; shift 2 ;;
+    -h|--help) sed -n '2,20p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "netns-demo: unknown argument '$1' (--help)" >&2; exit 2 ;;
   esac
 done
@@ -44,6 +51,11 @@ tag="h2r$$"                       # names of this run's namespaces and links (<=
 [[ -n "$out" ]] || out="$(mktemp -d /tmp/h2r-netns-XXXXXX)"
 mkdir -p "$out"
 out="$(cd "$out" && pwd)"
+security=()
+if [[ $secure -eq 1 ]]; then
+  "$root/deploy/security/make-pki.sh" "$out/pki" --force
+  security=(--secure "$out/pki" --protection "$protection")
+fi
 
 hosts=(sim model study)
 declare -A address=([sim]=10.99.0.1 [model]=10.99.0.2 [study]=10.99.0.3)
@@ -112,17 +124,18 @@ for h in "${hosts[@]}"; do
   mkdir -p "$out/logs/$h"
   ip netns exec "$tag-$h" unshare --uts sh -c \
     "hostname h2r-$h; exec \"$bin/h2r\" launch --manifest \"$manifest\" --host $h --domain $domain \
-       --logs \"$out/logs/$h\" --out \"$out/three-hosts/recordings\"" \
+       --logs \"$out/logs/$h\" --out \"$out/three-hosts/recordings\" ${security[*]}" \
     > "$out/logs/$h/launch.log" 2>&1 &
   launch_pids+=($!)
 done
 "$bin/h2r" launch --manifest "$manifest" --host study --print-cyclonedds > "$out/logs/study/study-cyclonedds.xml"
-echo "netns-demo: three-host study (participants $participants, grid $grid, seed $seed)"
+echo "netns-demo: three-host study (participants $participants, grid $grid, seed $seed$(
+  [[ $secure -eq 1 ]] && echo ", DDS Security $protection"))"
 set +e
 ip netns exec "$tag-study" unshare --uts sh -c \
   "hostname h2r-study; CYCLONEDDS_URI=file://$out/logs/study/study-cyclonedds.xml exec \"$bin/h2r\" \
      study --no-launch --participants $participants --grid $grid --seed $seed --domain $domain \
-     --out \"$out/three-hosts\"" 2> "$out/three-hosts.log"
+     --out \"$out/three-hosts\" ${security[*]}" 2> "$out/three-hosts.log"
 rc=$?
 set -e
 tail -n 3 "$out/three-hosts.log" | tr '\r' '\n' | tail -n 3
@@ -148,7 +161,7 @@ if [[ $compare -eq 1 ]]; then
   echo "netns-demo: the same study on one host (loopback, domain $((domain + 1)))"
   set +e
   "$bin/h2r" study --participants "$participants" --grid "$grid" --seed "$seed" \
-    --domain $((domain + 1)) --out "$out/one-host" 2> "$out/one-host.log"
+    --domain $((domain + 1)) --out "$out/one-host" "${security[@]}" 2> "$out/one-host.log"
   rc=$?
   set -e
   if [[ $rc -ne 0 ]]; then

@@ -118,10 +118,15 @@ std::string SecureUri(const std::string& base_uri, const std::string& security_x
   return base_uri.empty() ? security_xml : base_uri + "," + security_xml;
 }
 
-bool CheckIdentity(uint32_t domain, const std::string& uri, std::string* error) {
+bool CheckIdentity(uint32_t domain, const std::string& security_xml, std::string* error) {
+  const std::string quiet =
+      "<CycloneDDS><Domain Id=\"any\"><General><Interfaces><NetworkInterface "
+      "address=\"127.0.0.1\"/></Interfaces><AllowMulticast>false</AllowMulticast></General>"
+      "<Discovery><ParticipantIndex>none</ParticipantIndex></Discovery>"
+      "<Tracing><Verbosity>none</Verbosity></Tracing></Domain></CycloneDDS>";
   LogCapture capture;
   dds_set_log_sink(&CaptureLog, &capture);
-  const dds_entity_t d = dds_create_domain(domain, uri.c_str());
+  const dds_entity_t d = dds_create_domain(domain, SecureUri(quiet, security_xml).c_str());
   dds_entity_t pp = d;
   if (d >= 0) pp = dds_create_participant(domain, nullptr, nullptr);
   if (pp >= 0) dds_delete(pp);
@@ -131,6 +136,11 @@ bool CheckIdentity(uint32_t domain, const std::string& uri, std::string* error) 
   std::lock_guard lock(capture.mu);
   *error = std::string(dds_strretcode(pp)) +
            (capture.text.empty() ? "" : " (Cyclone DDS: " + capture.text + ")");
+  // Cyclone does not say which signed document failed.
+  if (capture.text.find("PKCS7") != std::string::npos) {
+    *error += "; the governance or permissions file is not signed by the permissions CA as it is "
+              "(changed after signing, or signed by another PKI)";
+  }
   return false;
 }
 

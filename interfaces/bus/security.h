@@ -35,10 +35,12 @@ bool SecurityXml(const Security& security, const std::string& identity, std::str
 // `base_uri` (a CYCLONEDDS_URI: "file://..." or XML) with `security_xml` merged after it.
 std::string SecureUri(const std::string& base_uri, const std::string& security_xml);
 
-// Joins `domain` once with configuration `uri` and leaves: Cyclone checks the identity
-// (certificate chain and validity, private key, governance and permissions signatures and
-// validity) when a participant is made. False with *error holding Cyclone's own reasons.
-bool CheckIdentity(uint32_t domain, const std::string& uri, std::string* error);
+// Makes a participant on `domain` under `security_xml` (SecurityXml) and deletes it: Cyclone
+// checks the identity (certificate chain and validity, private key, governance and
+// permissions signatures and validity, that they cover the domain) when a participant is
+// made. It runs on loopback with no peers, so nobody on the domain sees it. False with
+// *error holding Cyclone's own reasons.
+bool CheckIdentity(uint32_t domain, const std::string& security_xml, std::string* error);
 
 // Where Cyclone's security plugins are (libdds_security_auth.so and the others): next to
 // libddsc, or in Debian's libddsc0debian/ beside it. "" when not found.

@@ -27,14 +27,13 @@ bool SecureEnv::Prepare(const bus::Security& security, uint32_t domain,
     if (uri_.contains(id)) continue;
     std::string xml;
     if (!bus::SecurityXml(security, id, &xml, error)) return false;
-    const std::string uri = bus::SecureUri(base_uri, xml);
     std::string why;
-    if (!bus::CheckIdentity(domain, uri, &why)) {
+    if (!bus::CheckIdentity(domain, xml, &why)) {
       *error = "identity '" + id + "' of " + security.pki_dir + " (" + security.protection +
                ") cannot join DDS domain " + std::to_string(domain) + ": " + why;
       return false;
     }
-    uri_[id] = uri;
+    uri_[id] = bus::SecureUri(base_uri, xml);
   }
   return true;
 }

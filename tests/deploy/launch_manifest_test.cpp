@@ -70,6 +70,12 @@ TEST(Manifest, BadManifestsNameTheLine) {
       {hosts + "domain: 999\nservices:\n  - {service: renderer, host: a}\n", "domain must be 0..230"},
       {hosts + "cyclonedds: nowhere.xml\nservices:\n  - {service: renderer, host: a}\n",
        "cyclonedds must be loopback, unicast or an existing XML file"},
+      {hosts + "security: /etc/pki\nservices:\n  - {service: renderer, host: a}\n",
+       ":3: security must be a map with 'pki'"},
+      {hosts + "security: {pki: p, protect: encrypted}\nservices:\n  - {service: renderer, host: a}\n",
+       "unknown key 'protect'"},
+      {hosts + "security: {pki: p, protection: secret}\nservices:\n  - {service: renderer, host: a}\n",
+       ":3: protection must be 'authenticated' or 'encrypted'"},
   };
   int i = 0;
   for (const Case& c : cases) {
@@ -84,6 +90,26 @@ TEST(Manifest, BadManifestsNameTheLine) {
   std::string error;
   EXPECT_FALSE(LoadManifest("/nonexistent/manifest.yaml", &m, &error));
   EXPECT_NE(error.find("cannot open"), std::string::npos) << error;
+}
+
+TEST(Manifest, SecurityNamesThePkiRelativeToTheManifest) {
+  const fs::path p = Write("secure.yaml",
+                           "hosts:\n  a: {address: 10.0.0.1}\nsecurity: {pki: pki, protection: "
+                           "encrypted}\nservices:\n  - {service: corrector, host: a}\n");
+  Manifest m;
+  std::string error;
+  ASSERT_TRUE(LoadManifest(p.string(), &m, &error)) << error;
+  EXPECT_EQ(m.security.pki_dir, (p.parent_path() / "pki").string());
+  EXPECT_EQ(m.security.protection, "encrypted");
+  // Without `security:`, none.
+  ASSERT_TRUE(LoadManifest(kManifests + "one-host.yaml", &m, &error)) << error;
+  EXPECT_FALSE(m.security.enabled());
+  // A manifest's PKI that is not there is refused by `h2r launch` before anything starts.
+  auto [code, out] = RunCommand(std::string(H2R_BIN_DIR) + "/h2r launch --manifest " +
+                                p.string() + " --host a --dry-run");
+  EXPECT_EQ(code, 2) << out;
+  EXPECT_NE(out.find("no such PKI directory"), std::string::npos) << out;
+  fs::remove(p);
 }
 
 TEST(Manifest, UnicastConfigurationPerGroup) {

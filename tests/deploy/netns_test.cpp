@@ -1,7 +1,9 @@
 // Three hosts, each a network namespace with its own address on a bridge, multicast off:
 // deploy/netns-demo.sh runs the study across them (simulator and renderer; encoder, fusion
 // and corrector; instructor, trust tracker, recorder and the study) and then on one host with
-// the same seed. Every episode must have the same outcome. Needs root: skipped otherwise.
+// the same seed. Every episode must have the same outcome; the same again with DDS Security
+// (--secure: every participant under its identity, both studies). Needs root: skipped
+// otherwise.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -43,7 +45,8 @@ nlohmann::json Decisions(nlohmann::json e) {
   return e;
 }
 
-TEST(MultiHost, ThreeNamespacesSameOutcomesAsOneHost) {
+// `options`: more options for netns-demo.sh ("--secure").
+void ThreeNamespacesSameOutcomesAsOneHost(const std::string& options) {
   if (geteuid() != 0) GTEST_SKIP() << "network namespaces need root (CI runs as root)";
   if (RunCommand("ip netns list").first != 0) GTEST_SKIP() << "no `ip netns` here (iproute2)";
   const fs::path out = fs::temp_directory_path() / ("h2r-netns-test-" + std::to_string(getpid()));
@@ -73,7 +76,7 @@ TEST(MultiHost, ThreeNamespacesSameOutcomesAsOneHost) {
     auto [code, text] = RunCommand(std::string(H2R_SOURCE_DIR) + "/deploy/netns-demo.sh --bin " +
                                    H2R_BIN_DIR + " --out " + out.string() +
                                    " --participants 1 --grid paper --seed 7 --compare --domain " +
-                                   std::to_string(domain));
+                                   std::to_string(domain) + " " + options);
     if (code == 77) GTEST_SKIP() << "cannot create network namespaces here: " << text;
     // Whatever happened, the namespaces are gone.
     std::smatch m;
@@ -128,7 +131,18 @@ TEST(MultiHost, ThreeNamespacesSameOutcomesAsOneHost) {
   const std::string xml = Slurp(out / "logs" / "model" / "cyclonedds-model.xml");
   EXPECT_NE(xml.find("<AllowMulticast>false</AllowMulticast>"), std::string::npos) << xml;
   EXPECT_NE(xml.find("10.99.0.2"), std::string::npos);
+  if (!options.empty()) {
+    EXPECT_EQ(three["study"]["security"]["protection"], "authenticated") << three["study"].dump();
+    EXPECT_EQ(one["study"]["security"]["protection"], "authenticated") << one["study"].dump();
+  }
   fs::remove_all(out);
+}
+
+TEST(MultiHost, ThreeNamespacesSameOutcomesAsOneHost) { ThreeNamespacesSameOutcomesAsOneHost(""); }
+
+// The two runs of this binary follow each other, so they share its domains.
+TEST(MultiHost, ThreeNamespacesSecureSameOutcomesAsOneHost) {
+  ThreeNamespacesSameOutcomesAsOneHost("--secure");
 }
 
 }  // namespace

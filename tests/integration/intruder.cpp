@@ -39,6 +39,8 @@ dds_qos_t* MakeQos(h2r::bus::Qos profile) {
   dds_qos_t* qos = dds_create_qos();
   dds_qset_reliability(qos, DDS_RELIABILITY_RELIABLE, DDS_SECS(10));
   dds_qset_durability(qos, DDS_DURABILITY_VOLATILE);
+  // What it hears and who matches it are others, never itself.
+  dds_qset_ignorelocal(qos, DDS_IGNORELOCAL_PARTICIPANT);
   switch (profile) {
     case h2r::bus::Qos::kControl: dds_qset_history(qos, DDS_HISTORY_KEEP_ALL, 0); break;
     case h2r::bus::Qos::kState: dds_qset_history(qos, DDS_HISTORY_KEEP_LAST, 64); break;
@@ -119,7 +121,10 @@ int main(int argc, char** argv) {
     const std::string name(info.name);
     ep.topic = dds_create_topic(pp, info.descriptor, name.c_str(), qos, nullptr);
     if (ep.topic < 0) {
-      out["topics"][name] = dds_strretcode(ep.topic);
+      // Access control may refuse the topic itself: then no writer or reader either.
+      const std::string why = std::string("topic: ") + dds_strretcode(ep.topic);
+      if (write) out["writers"][name] = why;
+      if (read) out["readers"][name] = why;
     } else {
       if (write) {
         ep.writer = dds_create_writer(pp, ep.topic, qos, nullptr);
@@ -176,6 +181,13 @@ int main(int argc, char** argv) {
       s.detail = "forged";
       Write(eps["h2r/EpisodeStatus"], s);
     }
+    // And an episode of its own: the arm moving for a stranger.
+    EpisodeRequest r;
+    r.episode_id = ids.back();
+    r.study_id = "intruder";
+    r.participant = "intruder";
+    r.seed = static_cast<uint64_t>(round);
+    Write(eps["h2r/EpisodeRequest"], r);
     // Count what arrives and who matched.
     for (auto& [name, ep] : eps) {
       if (ep.reader > 0) {

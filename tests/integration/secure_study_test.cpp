@@ -31,14 +31,18 @@ using testing::Wait;
 
 // This test's band: 227-230 (tests/support/process.h).
 int PrivateDomain(int offset) { return testing::PrivateDomain(227, 4, offset); }
-fs::path Temp(const std::string& name) { return testing::TempPath("secure", name); }
+// This run's temporary path `name` (Fresh: with whatever was there removed first).
+fs::path Temp(const std::string& name) {
+  return fs::temp_directory_path() / ("h2r-secure-" + std::to_string(getpid()) + "-" + name);
+}
+fs::path Fresh(const std::string& name) { return testing::TempPath("secure", name); }
 const std::string kBin = H2R_BIN_DIR;
 const std::string kLoopback = "file://" + std::string(H2R_SOURCE_DIR) +
                               "/deploy/cyclonedds/loopback.xml";
 
 // A fresh PKI (deploy/security/make-pki.sh), made once per test binary run.
 fs::path MakePki(const std::string& name, const std::string& options = "") {
-  const fs::path dir = Temp(name);
+  const fs::path dir = Fresh(name);
   const auto [rc, out] = RunCommand(std::string(H2R_SOURCE_DIR) + "/deploy/security/make-pki.sh " +
                                     dir.string() + " " + options + " 2>&1");
   EXPECT_EQ(rc, 0) << out;
@@ -99,7 +103,7 @@ TEST(SecureStudy, IntrudersAreShutOutAndOutcomesEqualAnInsecureStudy) {
 
   // 1. The reference, without security, with a listening intruder: on an open domain it
   //    matches the study's writers and hears the world.
-  const fs::path plain = Temp("plain");
+  const fs::path plain = Fresh("plain");
   const pid_t spy = StartIntruder(kLoopback, plain_domain, Temp("spy.json"), {}, true);
   const pid_t plain_study = Spawn(StudyArgs(plain_domain, plain), Temp("plain.log"));
   ASSERT_EQ(Wait(plain_study, 300s), 0) << Slurp(Temp("plain.log"));
@@ -118,7 +122,7 @@ TEST(SecureStudy, IntrudersAreShutOutAndOutcomesEqualAnInsecureStudy) {
   std::string renderer_xml, error;
   ASSERT_TRUE(bus::SecurityXml({pki.string(), "authenticated"}, "renderer", &renderer_xml, &error))
       << error;
-  const fs::path secure = Temp("secure");
+  const fs::path secure = Fresh("secure");
   const pid_t stranger = StartIntruder(kLoopback, secure_domain, Temp("stranger.json"), ids, false);
   const pid_t insider = StartIntruder(bus::SecureUri(kLoopback, renderer_xml), secure_domain,
                                       Temp("insider.json"), ids, false);
@@ -179,13 +183,17 @@ TEST(SecureStudy, IntrudersAreShutOutAndOutcomesEqualAnInsecureStudy) {
   EXPECT_EQ(secure_counts, plain_counts);
   EXPECT_EQ(secure_counts.size(), 4u);
   EXPECT_TRUE(ServicesOnDomain(secure_domain).empty());
-  for (const char* name : {"pki", "plain", "secure"}) fs::remove_all(Temp(name));
+  for (const char* name : {"pki", "plain", "secure", "plain.log", "secure.log", "spy.json",
+                           "spy.json.log", "stranger.json", "stranger.json.log", "insider.json",
+                           "insider.json.log"}) {
+    fs::remove_all(Temp(name));
+  }
 }
 
 // A study with broken credentials stops at once, before any service starts, naming what is
 // wrong, and exits 2.
 void ExpectRefused(const std::vector<std::string>& args, const std::vector<std::string>& words) {
-  const fs::path log = Temp("refused.log");
+  const fs::path log = Fresh("refused.log");
   const auto t0 = std::chrono::steady_clock::now();
   const pid_t pid = Spawn(args, log);
   EXPECT_EQ(Wait(pid, 60s), 2) << Slurp(log);
@@ -215,7 +223,8 @@ TEST(SecureStudy, BadCredentialsAreOneReadableErrorAndExit2) {
     g.replace(at, 33, "<enable_join_access_control>fals");
     std::ofstream(pki / "governance-encrypted.p7s") << g;
   }
-  ExpectRefused(study(pki, "encrypted"), {"cannot join DDS domain", "overnance"});
+  ExpectRefused(study(pki, "encrypted"),
+                {"cannot join DDS domain", "governance or permissions file is not signed"});
   // Expired certificates.
   const fs::path expired = MakePki("pki-expired", "--expired");
   ExpectRefused(study(expired), {"cannot join DDS domain", "xpired"});
@@ -224,7 +233,9 @@ TEST(SecureStudy, BadCredentialsAreOneReadableErrorAndExit2) {
                  "h2r-corrector", "--secure", expired.string()},
                 {"h2r launch", "identity 'corrector'"});
   EXPECT_TRUE(ServicesOnDomain(domain).empty());
-  for (const char* name : {"pki-bad", "pki-expired", "bad-out"}) fs::remove_all(Temp(name));
+  for (const char* name : {"pki-bad", "pki-expired", "bad-out", "refused.log"}) {
+    fs::remove_all(Temp(name));
+  }
 }
 
 }  // namespace
