@@ -44,9 +44,9 @@ if [[ -e "$dir/identity_ca.pem" && $force -eq 0 ]]; then
 fi
 
 # identity | publishes | subscribes ("*" : every h2r topic). Every service publishes its
-# heartbeat (ServiceHeartbeat), which the study and the simulator read to know who is up.
-# RecordingStatus and the console's topics are listed even where a build lacks them: a rule
-# for a topic that does not exist grants nothing.
+# heartbeat (ServiceHeartbeat), which the study and the simulator read to know who is up; the
+# recorder reports each file kept or lost on RecordingStatus, which the study reads. A rule
+# for a topic that a build lacks grants nothing.
 table=(
   "simulator|WorldState EpisodeStatus EpisodeOutcome ServiceHeartbeat|EpisodeRequest Interruption Reminder CorrectionCommand CameraImage ServiceHeartbeat"
   "renderer|CameraImage SegmentationImage ServiceHeartbeat|WorldState EpisodeOutcome"
@@ -57,7 +57,7 @@ table=(
   "corrector|CorrectionCommand ServiceHeartbeat|AttentionMap WorldState EpisodeOutcome"
   "trust-tracker|TrustEstimate ServiceHeartbeat|TrustReport EpisodeOutcome"
   "recorder|ServiceHeartbeat RecordingStatus|*"
-  "study|EpisodeRequest|ServiceHeartbeat EpisodeRequest EpisodeOutcome Reminder HumanAnnotation ReminderEncoding AttentionMap CorrectionCommand TrustReport"
+  "study|EpisodeRequest|ServiceHeartbeat RecordingStatus EpisodeRequest EpisodeOutcome Reminder HumanAnnotation ReminderEncoding AttentionMap CorrectionCommand TrustReport"
   "replay|*|"
 )
 
