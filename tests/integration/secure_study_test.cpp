@@ -29,8 +29,8 @@ using testing::Spawn;
 using testing::Stop;
 using testing::Wait;
 
-// This test's band: 227-230 (tests/support/process.h).
-int PrivateDomain(int offset) { return testing::PrivateDomain(227, 4, offset); }
+// This test's band: 91-100 (tests/support/process.h).
+int PrivateDomain(int offset) { return testing::PrivateDomain(91, 10, offset); }
 // This run's temporary path `name` (Fresh: with whatever was there removed first).
 fs::path Temp(const std::string& name) {
   return fs::temp_directory_path() / ("h2r-secure-" + std::to_string(getpid()) + "-" + name);
@@ -58,7 +58,7 @@ std::vector<std::string> StudyArgs(int domain, const fs::path& out) {
 pid_t StartIntruder(const std::string& uri, int domain, const fs::path& out,
                     const std::vector<std::string>& episodes, bool listen_only) {
   std::vector<std::string> args = {"/usr/bin/env", "CYCLONEDDS_URI=" + uri,
-                                   kBin + "/../tests/intruder", "--domain",
+                                   kBin + "/../tests/h2r-test-secure-intruder", "--domain",
                                    std::to_string(domain), "--out", out.string()};
   for (const std::string& e : episodes) args.insert(args.end(), {"--episode", e});
   if (listen_only) args.push_back("--listen-only");
