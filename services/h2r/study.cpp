@@ -25,6 +25,7 @@
 #include "durable_file.h"
 #include "recording_status.h"
 #include "score.h"
+#include "secure_env.h"
 #include "study_robust.h"
 #include "supervisor.h"
 #include "analysis/trust_stats.h"
@@ -390,6 +391,12 @@ int RunStudy(const StudyOptions& given) {
       return bus::kExitFailure;
     }
   }
+  SecureEnv secure;
+  if (!secure.Prepare(o.security, o.domain, std::getenv("CYCLONEDDS_URI"),
+                      o.launch ? services : std::vector<std::string>{}, "study", &error)) {
+    std::cerr << "h2r study: " << error << "\n";
+    return bus::kExitUsage;
+  }
   const bool recording = o.launch && std::find(services.begin(), services.end(),
                                                "h2r-recorder") != services.end();
 
@@ -421,6 +428,7 @@ int RunStudy(const StudyOptions& given) {
   }
   const bool work_left = done_before < plan.size();
 
+  secure.ApplySelf();
   auto bus = bus::CycloneBus::Create(o.domain, &error);
   if (!bus) {
     std::cerr << "h2r study: " << error << "\n";
@@ -491,6 +499,7 @@ int RunStudy(const StudyOptions& given) {
         for (std::string& a : ConsoleServiceArgs(name, o, console)) spec.argv.push_back(a);
       }
       spec.log_path = (out / "logs" / (name + ".log")).string();
+      spec.env = secure.ChildEnv(name);
       if (!supervisor.Start(spec, &error)) {
         std::cerr << "h2r study: " << error << "\n";
         return bus::kExitFailure;
@@ -1134,6 +1143,10 @@ int RunStudy(const StudyOptions& given) {
   report["not_run"] = unrun;
   report["notes"] = notes;
   report["ignored_messages"] = ignored;
+  report["study"]["security"] =
+      o.security.enabled() ? nlohmann::json({{"pki", o.security.pki_dir},
+                                             {"protection", o.security.protection}})
+                           : nlohmann::json();
 
   // The outputs, each whole or absent under its name; what could not be written is named.
   const auto write_csv = [&](const std::string& temp, std::string* e) {

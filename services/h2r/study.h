@@ -7,6 +7,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "bus/security.h"
 #include "messages.h"
 
 namespace h2r::front {
@@ -47,6 +48,8 @@ struct StudyOptions {
   // (launched) or declared dead (--no-launch).
   double stall_timeout_s = 30.0;
   bool resume = false;             // --resume: continue the study in out_dir (study.json)
+  // --secure DIR: every service, and the study itself, under its identity of this PKI.
+  bus::Security security;
 };
 
 // A service silent this long (no heartbeat; they come once a second) is called stalled.
