@@ -118,9 +118,8 @@ void ThreeNamespacesSameOutcomesAsOneHost(const std::string& options) {
   // Each service answered from the host the manifest put it on.
   std::map<std::string, std::string> host_of;
   for (const auto& s : three["services"]) host_of[s["service"]] = s["host"];
-  // The eight services and the study, which announces itself by heartbeat too.
-  EXPECT_EQ(host_of.size(), 9u) << three["services"].dump();
-  EXPECT_EQ(host_of["h2r-study"], "h2r-study");
+  // The eight services (the study's own heartbeat is not listed among them).
+  EXPECT_EQ(host_of.size(), 8u) << three["services"].dump();
   EXPECT_EQ(host_of["h2r-simulator"], "h2r-sim");
   EXPECT_EQ(host_of["h2r-renderer"], "h2r-sim");
   EXPECT_EQ(host_of["h2r-language-encoder"], "h2r-model");

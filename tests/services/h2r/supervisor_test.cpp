@@ -44,7 +44,7 @@ std::string PolicyAndNice(const fs::path& dir, const std::string& program) {
   Supervisor supervisor;
   std::string error;
   const fs::path log = dir / (program + ".log");
-  EXPECT_TRUE(supervisor.Start({program, {script.string()}, log.string()}, &error)) << error;
+  EXPECT_TRUE(supervisor.Start({program, {script.string()}, log.string(), {}}, &error)) << error;
   for (int i = 0; i < 500 && supervisor.running() > 0; ++i) {
     supervisor.Reap();
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
@@ -118,9 +118,9 @@ TEST_F(SupervisorTest, FailedChildIsRestartedWithBackoffUntilTheLimit) {
   std::string error;
   const fs::path fail_log = dir_ / "fail.log", ok_log = dir_ / "ok.log";
   ASSERT_TRUE(supervisor.Start({"failing", {CountingScript(dir_, "failing", 3).string()},
-                                fail_log.string()}, &error)) << error;
+                                fail_log.string(), {}}, &error)) << error;
   ASSERT_TRUE(supervisor.Start({"clean", {CountingScript(dir_, "clean", 0).string()},
-                                ok_log.string()}, &error)) << error;
+                                ok_log.string(), {}}, &error)) << error;
   std::vector<ChildExit> exits;
   std::vector<ChildRestart> restarts;
   for (int i = 0; i < 1000; ++i) {
@@ -165,7 +165,7 @@ TEST_F(SupervisorTest, StopAllCancelsPendingRestarts) {
   Supervisor supervisor(policy);
   std::string error;
   const fs::path log = dir_ / "f.log";
-  ASSERT_TRUE(supervisor.Start({"f", {CountingScript(dir_, "f", 1).string()}, log.string()},
+  ASSERT_TRUE(supervisor.Start({"f", {CountingScript(dir_, "f", 1).string()}, log.string(), {}},
                                &error));
   for (int i = 0; i < 400 && supervisor.restarts_pending() == 0; ++i) {
     supervisor.Reap();
