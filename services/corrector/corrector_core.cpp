@@ -1,7 +1,9 @@
 #include "corrector_core.h"
 
 #include <algorithm>
+#include <cmath>
 
+#include "grounding.h"
 #include "model/model.h"
 #include "sim/render/camera.h"
 
@@ -36,6 +38,25 @@ void CorrectorCore::OnWorld(const WorldState& world) {
   while (states.size() > 1 && states.front().sim_time_ns < world.sim_time_ns - kHistoryNs) {
     states.pop_front();
   }
+}
+
+void CorrectorCore::OnImage(const CameraImage& image) {
+  if (image.camera != "robot" || image.encoding != "rgb8" || image.width == 0 ||
+      image.data.size() != static_cast<size_t>(image.width) * image.height * 3) {
+    return;
+  }
+  auto& frames = frames_[image.episode_id];
+  if (!frames.empty() && image.sim_time_ns < frames.back().sim_time_ns) frames.clear();
+  frames.push_back(image);
+  while (frames.size() > 1 && frames.front().sim_time_ns < image.sim_time_ns - kHistoryNs) {
+    frames.pop_front();
+  }
+}
+
+void CorrectorCore::OnEncoding(const ReminderEncoding& encoding) {
+  auto& words = words_[encoding.episode_id];
+  words.push_back({encoding.sim_time_ns, encoding.tokens});
+  while (words.size() > 4) words.pop_front();
 }
 
 const WorldState* CorrectorCore::WorldAt(const std::string& episode_id,
@@ -111,6 +132,73 @@ CorrectionCommand CorrectorCore::Decide(const AttentionMap& m) const {
   normalize(objects);
   normalize(places);
 
+  // What the words say about the object and the place meant, grounded on the attended frame's
+  // pixels: each share weighted by exp(score), with a floor so that words can outvote a map
+  // that rests elsewhere.
+  const std::vector<std::string>* tokens = nullptr;
+  if (const auto w = words_.find(m.episode_id); w != words_.end()) {
+    for (const Words& said : w->second) {
+      if (said.sim_time_ns == m.sim_time_ns) tokens = &said.tokens;
+    }
+  }
+  const CameraImage* frame = nullptr;
+  if (const auto f = frames_.find(m.episode_id); f != frames_.end()) {
+    for (const CameraImage& image : f->second) {
+      if (image.world_seq == m.image_world_seq && image.sim_time_ns == m.image_sim_time_ns) {
+        frame = &image;
+      }
+    }
+  }
+  bool place_grounded = false;
+  if (tokens != nullptr) {
+    const Reading reading = ReadDescription(*tokens);
+    View view;
+    if (frame != nullptr) {
+      view.rgb = frame->data.data();
+      view.width = static_cast<int>(frame->width);
+      view.height = static_cast<int>(frame->height);
+      view.intrinsics = frame->intrinsics;
+      view.camera_pose = frame->camera_pose;
+    }
+    Surroundings around;
+    for (const PlaceInfo& p : world.places) {
+      around.things.push_back({p.id, p.kind, p.pose, p.extents});
+      if (p.kind == "seat") around.person = p.pose.position;
+    }
+    for (const ObjectInfo& o : world.objects) {
+      around.things.push_back({o.id, o.category, o.pose, o.extents});
+    }
+    around.current_target = world.plan.target_object;
+    // Weighs `shares` (normalised, by id) by the words' fit; true if the words chose at all.
+    auto weigh = [&](const Description& words, std::vector<std::pair<std::string, double>>& shares,
+                     const std::vector<Candidate>& candidates) {
+      std::vector<Looks> looks;
+      for (const Candidate& c : candidates) looks.push_back(PoolLooks(view, c.pose, c.extents));
+      const std::vector<double> score = GroundingScores(words, candidates, looks, around);
+      bool any = false;
+      for (double g : score) any = any || std::abs(g) > 1e-9;
+      if (!any) return false;
+      for (size_t i = 0; i < shares.size(); ++i) {
+        shares[i].second = (shares[i].second + 0.05) * std::exp(score[i]);
+      }
+      normalize(shares);
+      return true;
+    };
+    std::vector<Candidate> object_candidates, place_candidates;
+    for (const auto& [id, share] : objects) {
+      for (const Candidate& c : around.things) {
+        if (c.id == id) object_candidates.push_back(c);
+      }
+    }
+    for (const auto& [id, share] : places) {
+      for (const Candidate& c : around.things) {
+        if (c.id == id) place_candidates.push_back(c);
+      }
+    }
+    weigh(reading.object, objects, object_candidates);
+    place_grounded = weigh(reading.place, places, place_candidates);
+  }
+
   // Every (kind, argument) the model proposes, split over the targets it can apply to.
   model::Fusion fusion;
   fusion.grid_cols = static_cast<int>(m.grid_cols);
@@ -132,10 +220,13 @@ CorrectionCommand CorrectorCore::Decide(const AttentionMap& m) const {
       case CorrectionKind::kChangePlacement: {
         // What the robot already intends is no correction: the person's attention may rest on
         // the wrong place itself ("not that bin!"), so that place is not a candidate.
+        // Words that name the destination keep the intended place's share: when they name the
+        // place the robot already means, a placement change is not what they ask for.
         double total = 0;
         for (const auto& [id, share] : places) {
           if (!(id == world.plan.target_place && c.relation == world.plan.relation)) total += share;
         }
+        if (place_grounded) total = 1;
         for (const auto& [id, share] : places) {
           if (id == world.plan.target_place && c.relation == world.plan.relation) continue;
           c.target_place = id;

@@ -4,12 +4,18 @@
 // P(target | attention); the arg max is chosen. P(target | attention) is the share of an
 // attention map on the target's projected box: for another object to take (retarget) the
 // target layer's map (where the words say to act), for a place the second attention layer's.
+// When the words describe the object or place meant (colour, darkness, size, position,
+// landmark: grounding.h), each candidate's share is weighted by how well the pixels inside its
+// box and its position fit the words; a destination the robot already intends ("put it in the
+// red bin" on the way to the red bin) then makes a placement change unlikely.
 // A reminder the robot could not use, or an
 // answer it is not sure of, gives a safe hold instead: nothing risky moves the robot.
 //
 // Reads:  AttentionMap, WorldState (the last seconds per episode: the candidates come from the
 //         state at the attended frame's time, so that a replay, which plays the world on past
-//         the original correction, names the same objects), EpisodeOutcome (forget it).
+//         the original correction, names the same objects), CameraImage (the robot camera's
+//         frames of the last seconds: the attended frame's pixels), ReminderEncoding (the
+//         words' tokens), EpisodeOutcome (forget it).
 // Writes: CorrectionCommand (the choice, its probability, the ranked alternatives).
 #pragma once
 
@@ -33,7 +39,15 @@ class CorrectorCore final {
 
   // Keeps the states of the last kHistoryNs of sim time per episode.
   void OnWorld(const WorldState& world);
-  void Forget(const std::string& episode_id) { worlds_.erase(episode_id); }
+  // Keeps the robot camera's rgb8 frames of the last kHistoryNs per episode.
+  void OnImage(const CameraImage& image);
+  // Keeps the tokens of the episode's last few reminders.
+  void OnEncoding(const ReminderEncoding& encoding);
+  void Forget(const std::string& episode_id) {
+    worlds_.erase(episode_id);
+    frames_.erase(episode_id);
+    words_.erase(episode_id);
+  }
   CorrectionCommand Decide(const AttentionMap& attention) const;
 
   static constexpr int64_t kHistoryNs = 2'000'000'000;
@@ -46,6 +60,12 @@ class CorrectorCore final {
   std::string served_by_;
   Config config_;
   std::map<std::string, std::deque<WorldState>> worlds_;  // by episode, in sim-time order
+  std::map<std::string, std::deque<CameraImage>> frames_;  // by episode, in sim-time order
+  struct Words {
+    int64_t sim_time_ns = 0;
+    std::vector<std::string> tokens;
+  };
+  std::map<std::string, std::deque<Words>> words_;  // by episode, the last few reminders
 };
 
 // The share of `attention` (row-major grid over the frame of `camera`) that falls on the

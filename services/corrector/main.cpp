@@ -8,7 +8,8 @@
 int main(int argc, char** argv) {
   using namespace h2r;
   CLI::App app{"h2r-corrector: turns the attention into the robot's correction.\n"
-               "Reads AttentionMap, WorldState; writes CorrectionCommand."};
+               "Reads AttentionMap, WorldState, CameraImage, ReminderEncoding; writes "
+               "CorrectionCommand."};
   bus::CommonFlags flags;
   bus::AddCommonFlags(app, flags);
   if (auto code = bus::ParseCommandLine(app, argc, argv)) return *code;
@@ -29,6 +30,8 @@ int main(int argc, char** argv) {
   bus::Bus& bus = host->bus();
   bus.Advertise<CorrectionCommand>();
   bus.Subscribe<WorldState>([&](const WorldState& w) { core.OnWorld(w); });
+  bus.Subscribe<CameraImage>([&](const CameraImage& i) { core.OnImage(i); });
+  bus.Subscribe<ReminderEncoding>([&](const ReminderEncoding& e) { core.OnEncoding(e); });
   bus.Subscribe<AttentionMap>([&](const AttentionMap& m) { bus.Publish(core.Decide(m)); });
   bus.Subscribe<EpisodeOutcome>([&](const EpisodeOutcome& o) { core.Forget(o.episode_id); });
   return host->Run(std::chrono::milliseconds(100));

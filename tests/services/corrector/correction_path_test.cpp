@@ -66,16 +66,18 @@ class CorrectionPath : public ::testing::Test {
   };
 
   // One reminder through the three cores, as the services chain them.
-  Result Run(const std::string& text) {
+  Result Run(const std::string& text, const Scene* scene = nullptr) {
+    if (scene == nullptr) scene = scene_;
     encoder::EncoderCore enc(model_, "h2r-language-encoder@test");
     fusion::FusionCore fus(model_, "h2r-attention-fusion@test");
     corrector::CorrectorCore cor("h2r-corrector@test");
     const std::string id = "path-" + std::to_string(++episodes_);
-    WorldState w = scene_->world;
+    WorldState w = scene->world;
     w.episode_id = id;
-    CameraImage img = scene_->image;
+    CameraImage img = scene->image;
     img.episode_id = id;
     cor.OnWorld(w);
+    cor.OnImage(img);
     fus.OnImage(img);
     Reminder r;
     r.episode_id = id;
@@ -85,6 +87,7 @@ class CorrectionPath : public ::testing::Test {
     r.published_wall_ns = WallNowNs();
     Result out;
     out.encoding = enc.Encode(r);
+    cor.OnEncoding(out.encoding);
     auto map = fus.OnEncoding(out.encoding, WallNowNs());
     EXPECT_TRUE(map.has_value()) << "the alert's frame is there, so fusion answers at once";
     if (!map) return out;
@@ -213,6 +216,53 @@ TEST_F(CorrectionPath, RetargetFollowsTheTargetAttention) {
     ++tried;
   }
   EXPECT_GE(tried, 2) << "the scene has at least two other cups";
+}
+
+// Every other cup, named by its colour alone, is the one the robot turns to: the words are
+// grounded on the pixels inside each cup's box (the robot does not read the scene's colours).
+TEST_F(CorrectionPath, EachCupNamedByItsColourIsTaken) {
+  const sim::Layout layout = sim::MakeLayout(Scenario::kKitchen, 11);
+  int tried = 0;
+  for (const ObjectInfo& o : layout.objects) {
+    if (o.category != "cup" || o.id == scene_->world.plan.target_object) continue;
+    SCOPED_TRACE(o.id + " " + o.color);
+    const Result r = Run("not that one, the " + o.color + " one");
+    ASSERT_EQ(r.command.status, Status::kOk) << r.command.reason;
+    EXPECT_EQ(r.command.choice.kind, CorrectionKind::kRetarget) << Describe(r.command.choice);
+    EXPECT_EQ(r.command.choice.target_object, o.id) << Describe(r.command.choice);
+    ++tried;
+  }
+  EXPECT_GE(tried, 2);
+}
+
+// The factory: the dark gear named by its darkness; and a reminder that names the problem, the
+// fix and the destination the robot already means ("the red bin") is no placement change.
+TEST_F(CorrectionPath, FactoryWordsGroundOnGearsAndBins) {
+  uint64_t seed = 0;
+  std::string defective;
+  for (uint64_t s = 1; s < 200 && seed == 0; ++s) {
+    const sim::Layout l = sim::MakeLayout(Scenario::kFactory, s);
+    for (const ObjectInfo& o : l.objects) {
+      if (o.id == l.truth.target_object && o.color == "dark grey") seed = s, defective = o.id;
+    }
+  }
+  ASSERT_NE(seed, 0u);
+  const Scene region = AlertScene(Scenario::kFactory, Mistake::kWrongRegion, seed);
+  const Result r = Run("no not that one, take the dark one", &region);
+  ASSERT_EQ(r.command.status, Status::kOk) << r.command.reason;
+  EXPECT_EQ(r.command.choice.kind, CorrectionKind::kRetarget) << Describe(r.command.choice);
+  EXPECT_EQ(r.command.choice.target_object, defective) << Describe(r.command.choice);
+
+  const Scene push = AlertScene(Scenario::kFactory, Mistake::kWrongAction, seed);
+  const Result a = Run("do not push it, pick it up and put it in the red bin", &push);
+  EXPECT_NE(a.command.choice.kind, CorrectionKind::kChangePlacement)
+      << Describe(a.command.choice) << " (the robot already means the red bin)";
+  // The same words on the way to the wrong bin: then they do ask for the other bin.
+  const Scene bin = AlertScene(Scenario::kFactory, Mistake::kWrongSpatialRelation, seed);
+  const Result b = Run("no, put it in the red bin", &bin);
+  ASSERT_EQ(b.command.status, Status::kOk) << b.command.reason;
+  EXPECT_EQ(b.command.choice.kind, CorrectionKind::kChangePlacement) << Describe(b.command.choice);
+  EXPECT_EQ(b.command.choice.target_place, "reject_bin") << Describe(b.command.choice);
 }
 
 }  // namespace
