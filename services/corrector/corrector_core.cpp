@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 
 #include "grounding.h"
 #include "model/model.h"
@@ -150,8 +151,18 @@ CorrectionCommand CorrectorCore::Decide(const AttentionMap& m) const {
     }
   }
   bool place_grounded = false;
+  // The relation to the one place the words name ("to the left of the plate", in the person's
+  // frame), when there is a single place of the kind to be left or right of.
+  std::optional<Relation> named_relation;
   if (tokens != nullptr) {
     const Reading reading = ReadDescription(*tokens);
+    if (places.size() == 1) {
+      if (reading.place.lateral != 0) {
+        named_relation = reading.place.lateral > 0 ? Relation::kRightOf : Relation::kLeftOf;
+      } else if (reading.place.depth != 0) {
+        named_relation = reading.place.depth > 0 ? Relation::kInFrontOf : Relation::kBehind;
+      }
+    }
     View view;
     if (frame != nullptr) {
       view.rgb = frame->data.data();
@@ -197,6 +208,15 @@ CorrectionCommand CorrectorCore::Decide(const AttentionMap& m) const {
     }
     weigh(reading.object, objects, object_candidates);
     place_grounded = weigh(reading.place, places, place_candidates);
+    // A destination the words name clearly (one place far ahead of the others: a colour, a side)
+    // is the only one: a placement elsewhere contradicts them.
+    if (place_grounded) {
+      auto best = std::max_element(places.begin(), places.end(),
+                                   [](const auto& a, const auto& b) { return a.second < b.second; });
+      if (best->second > 0.9) {
+        for (auto& [id, share] : places) share = (&share == &best->second) ? 1.0 : 0.0;
+      }
+    }
   }
 
   // Every (kind, argument) the model proposes, split over the targets it can apply to.
@@ -227,10 +247,13 @@ CorrectionCommand CorrectorCore::Decide(const AttentionMap& m) const {
           if (!(id == world.plan.target_place && c.relation == world.plan.relation)) total += share;
         }
         if (place_grounded) total = 1;
+        // A relation the words name is the one meant; when it is the one the robot already
+        // intends, a placement change is not what they ask for.
+        const double fit = !named_relation || c.relation == *named_relation ? 1.0 : 0.0;
         for (const auto& [id, share] : places) {
           if (id == world.plan.target_place && c.relation == world.plan.relation) continue;
           c.target_place = id;
-          ranked.push_back({c, choice.probability * (total > 0 ? share / total : 0)});
+          ranked.push_back({c, choice.probability * fit * (total > 0 ? share / total : 0)});
         }
         break;
       }
@@ -241,6 +264,12 @@ CorrectionCommand CorrectorCore::Decide(const AttentionMap& m) const {
         break;
       default: ranked.push_back({c, choice.probability}); break;
     }
+  }
+  // What the words ruled out goes to what they left: the candidates' probabilities sum to one.
+  double sum = 0;
+  for (const RankedCorrection& r : ranked) sum += r.probability;
+  if (sum > 0) {
+    for (RankedCorrection& r : ranked) r.probability /= sum;
   }
   std::stable_sort(ranked.begin(), ranked.end(),
                    [](const auto& a, const auto& b) { return a.probability > b.probability; });

@@ -226,7 +226,7 @@ Reading ReadDescription(const std::vector<std::string>& t) {
     }
     if (ObjectNoun(w) || PlaceNoun(w)) {
       Description* group = ObjectNoun(w) ? &out.object : &out.place;
-      if (w == "side") group = default_group();  // "on the left side"
+      if (w == "side") group = &out.place;  // "on the left side (of the plate)"
       if (!negated) flush(group);
       pending = Description{};
       last_noun = group;
