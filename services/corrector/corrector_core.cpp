@@ -156,7 +156,9 @@ CorrectionCommand CorrectorCore::Decide(const AttentionMap& m) const {
   std::optional<Relation> named_relation;
   if (tokens != nullptr) {
     const Reading reading = ReadDescription(*tokens);
-    if (places.size() == 1) {
+    if (reading.place.inside) {
+      named_relation = Relation::kInside;
+    } else if (places.size() == 1) {
       if (reading.place.lateral != 0) {
         named_relation = reading.place.lateral > 0 ? Relation::kRightOf : Relation::kLeftOf;
       } else if (reading.place.depth != 0) {
@@ -206,7 +208,23 @@ CorrectionCommand CorrectorCore::Decide(const AttentionMap& m) const {
         if (c.id == id) place_candidates.push_back(c);
       }
     }
-    weigh(reading.object, objects, object_candidates);
+    // The object the words describe may be the one the robot already handles ("grab the dark
+    // gear, don't push it"): it competes with the others, and its share is no retarget's.
+    const ObjectInfo* current = nullptr;
+    for (const ObjectInfo& o : world.objects) {
+      if (o.id == world.plan.target_object) current = &o;
+    }
+    if (current != nullptr && !objects.empty()) {
+      auto with_current = objects;
+      with_current.emplace_back(current->id, mass_of(target_map, current->pose, current->extents));
+      normalize(with_current);
+      auto candidates = object_candidates;
+      candidates.push_back({current->id, current->category, current->pose, current->extents});
+      if (weigh(reading.object, with_current, candidates)) {
+        with_current.pop_back();
+        objects = with_current;  // the current target's share is dropped, not spread
+      }
+    }
     place_grounded = weigh(reading.place, places, place_candidates);
     // A destination the words name clearly (one place far ahead of the others: a colour, a side)
     // is the only one: a placement elsewhere contradicts them.

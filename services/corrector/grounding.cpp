@@ -227,7 +227,13 @@ Reading ReadDescription(const std::vector<std::string>& t) {
     if (ObjectNoun(w) || PlaceNoun(w)) {
       Description* group = ObjectNoun(w) ? &out.object : &out.place;
       if (w == "side") group = &out.place;  // "on the left side (of the plate)"
-      if (!negated) flush(group);
+      if (!negated) {
+        flush(group);
+        // One goes into a container, not beside it.
+        if (In(w, {"bin", "bins", "box", "basket", "bucket", "container", "crate", "tub"})) {
+          out.place.inside = true;
+        }
+      }
       pending = Description{};
       last_noun = group;
       continue;
@@ -361,7 +367,7 @@ std::vector<double> GroundingScores(const Description& words,
         d = std::min(d, std::hypot(candidates[i].pose.position.x - m->pose.position.x,
                                    candidates[i].pose.position.y - m->pose.position.y));
       }
-      f[i] = d < 1e9 ? -d : 0;
+      f[i] = d < 1e9 ? -d : -1.0;  // the landmark itself is not next to itself
     }
     add(f, 0.03, 2.0);
   }

@@ -58,9 +58,10 @@ struct Description {
   int depth = 0;               // +1 near the person (front), -1 near the robot (back, far)
   std::vector<std::string> landmarks;  // categories or kinds next to which it lies; "it": the
                                        // robot's current target
+  bool inside = false;         // a place: a container ("in the bin", "to the red box")
   bool Empty() const {
     return hues.empty() && lightness == 0 && size == 0 && lateral == 0 && !middle &&
-           depth == 0 && landmarks.empty();
+           depth == 0 && landmarks.empty() && !inside;
   }
 };
 // A reminder's description of the object it means and of the place it names: each colour,

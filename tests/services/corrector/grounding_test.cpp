@@ -22,6 +22,9 @@ TEST(ReadDescription, ColourGoesWithItsNoun) {
   EXPECT_TRUE(Has(r.place.hues, Hue::kRed));
   EXPECT_EQ(r.place.lateral, -1);
   EXPECT_EQ(r.object.lateral, 0);
+  EXPECT_TRUE(r.place.inside);  // a bin is gone into
+  EXPECT_FALSE(Read("put it to the left of the plate").place.inside);
+  EXPECT_EQ(Read("put it to the left of the plate").place.lateral, -1);
   // "dark" before a colour is its shade, not darkness.
   const Reading b = Read("take the dark blue mug");
   EXPECT_TRUE(Has(b.object.hues, Hue::kBlue));
