@@ -154,6 +154,10 @@ CorrectionCommand CorrectorCore::Decide(const AttentionMap& m) const {
   // The relation to the one place the words name ("to the left of the plate", in the person's
   // frame), when there is a single place of the kind to be left or right of.
   std::optional<Relation> named_relation;
+  // How much the words' description of an object fits the one the robot handles now, against
+  // the others of its kind (-1: they describe none): a fix of how it handles that object
+  // (action, grasp) is as likely as that.
+  double current_share = -1;
   if (tokens != nullptr) {
     const Reading reading = ReadDescription(*tokens);
     if (reading.place.inside) {
@@ -221,6 +225,7 @@ CorrectionCommand CorrectorCore::Decide(const AttentionMap& m) const {
       auto candidates = object_candidates;
       candidates.push_back({current->id, current->category, current->pose, current->extents});
       if (weigh(reading.object, with_current, candidates)) {
+        current_share = with_current.back().second;
         with_current.pop_back();
         objects = with_current;  // the current target's share is dropped, not spread
       }
@@ -278,7 +283,7 @@ CorrectionCommand CorrectorCore::Decide(const AttentionMap& m) const {
       case CorrectionKind::kChangeAction:
       case CorrectionKind::kChangeGrasp:
         c.target_object = world.plan.target_object;  // the object the robot holds or nears
-        ranked.push_back({c, choice.probability});
+        ranked.push_back({c, choice.probability * (current_share >= 0 ? current_share : 1.0)});
         break;
       default: ranked.push_back({c, choice.probability}); break;
     }

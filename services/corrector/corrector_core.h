@@ -6,8 +6,11 @@
 // target layer's map (where the words say to act), for a place the second attention layer's.
 // When the words describe the object or place meant (colour, darkness, size, position,
 // landmark: grounding.h), each candidate's share is weighted by how well the pixels inside its
-// box and its position fit the words; a destination the robot already intends ("put it in the
-// red bin" on the way to the red bin) then makes a placement change unlikely.
+// box and its position fit the words; a destination or relation the words name clearly rules
+// out placements elsewhere (so "put it in the red bin" on the way to the red bin asks for no
+// placement change); an object described as the one the robot handles makes a retarget
+// unlikely, one described as another makes a change of action or grasp unlikely. What the
+// words rule out goes to the candidates left: the ranked probabilities are renormalised.
 // A reminder the robot could not use, or an
 // answer it is not sure of, gives a safe hold instead: nothing risky moves the robot.
 //
