@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <optional>
 #include <string_view>
 
@@ -164,6 +165,7 @@ Reading ReadDescription(const std::vector<std::string>& t) {
     if (pending.size) g.size = pending.size;
     if (pending.lateral) g.lateral = pending.lateral;
     if (pending.middle) g.middle = true;
+    if (pending.ordinal) g.ordinal = pending.ordinal;
     if (pending.depth) g.depth = pending.depth;
     g.landmarks.insert(g.landmarks.end(), pending.landmarks.begin(), pending.landmarks.end());
     pending = Description{};
@@ -267,11 +269,21 @@ Reading ReadDescription(const std::vector<std::string>& t) {
       pending.lateral = FrameBefore(t, i) > 0 ? +1 : -1;
     } else if (In(w, {"middle", "center", "centre", "central", "between"})) {
       pending.middle = true;
-    } else if (In(w, {"front", "nearest", "closest", "nearer", "closer"})) {
-      pending.depth = +1;
-    } else if (In(w, {"back", "rear", "far", "farthest", "furthest", "farther", "further",
-                      "behind"})) {
-      pending.depth = -1;
+    } else if (In(w, {"first", "1st", "second", "2nd", "third", "3rd", "fourth", "4th"})) {
+      pending.ordinal = In(w, {"first", "1st"})    ? 1
+                        : In(w, {"second", "2nd"}) ? 2
+                        : In(w, {"third", "3rd"})  ? 3
+                                                   : 4;
+    } else if (In(w, {"front", "nearest", "closest", "nearer", "closer", "back", "rear", "far",
+                      "farthest", "furthest", "farther", "further", "behind"})) {
+      // Near (front) is the person's side, far (back) the robot's; "from you" or "you" right
+      // after ("furthest from you", "nearest you") turns it round.
+      int depth = In(w, {"front", "nearest", "closest", "nearer", "closer"}) ? +1 : -1;
+      for (size_t k = i + 1; k < t.size() && k <= i + 3; ++k) {
+        if (In(t[k], {"you", "robot", "arm"})) depth = -depth;
+        if (In(t[k], {"you", "robot", "arm", "me"}) || ClauseBreak(t[k])) break;
+      }
+      pending.depth = depth;
     } else {
       continue;
     }
@@ -328,7 +340,21 @@ std::vector<double> GroundingScores(const Description& words,
     }
   }
   // Positions in the person's frame: the person faces the robot (-x), so their right is +y.
-  if (words.lateral != 0) {
+  if (words.lateral != 0 && words.ordinal > 0) {
+    // The n-th of the row of everything of the kind, counted from the side named.
+    std::vector<double> row;
+    for (const Candidate& c : around.things) {
+      if (c.category == candidates[0].category) row.push_back(words.lateral * c.pose.position.y);
+    }
+    std::sort(row.begin(), row.end(), std::greater<double>());
+    if (static_cast<size_t>(words.ordinal) <= row.size()) {
+      const double nth = row[words.ordinal - 1];
+      for (size_t i = 0; i < n; ++i) {
+        f[i] = -std::abs(words.lateral * candidates[i].pose.position.y - nth);
+      }
+      add(f, 0.03, 3.0);
+    }
+  } else if (words.lateral != 0) {
     for (size_t i = 0; i < n; ++i) f[i] = words.lateral * candidates[i].pose.position.y;
     add(f, 0.03, 2.0);
   }

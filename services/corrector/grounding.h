@@ -55,6 +55,7 @@ struct Description {
   int size = 0;                // +1 big, -1 small
   int lateral = 0;             // +1 right, -1 left, in the person's frame (the robot's flipped)
   bool middle = false;         // "middle", "centre", "between"
+  int ordinal = 0;             // with `lateral`: the n-th from that side ("the second from the left")
   int depth = 0;               // +1 near the person (front), -1 near the robot (back, far)
   std::vector<std::string> landmarks;  // categories or kinds next to which it lies; "it": the
                                        // robot's current target

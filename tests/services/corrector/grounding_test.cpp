@@ -51,6 +51,10 @@ TEST(ReadDescription, FramesPositionsAndLandmarks) {
   EXPECT_EQ(Read("the one closest to me").object.depth, +1);
   EXPECT_EQ(Read("the big one at the back").object.depth, -1);
   EXPECT_EQ(Read("the big one at the back").object.size, +1);
+  EXPECT_EQ(Read("the gear furthest from you").object.depth, +1);  // far from the robot
+  EXPECT_EQ(Read("the cup furthest from me").object.depth, -1);
+  EXPECT_EQ(Read("the cup nearest you").object.depth, -1);
+  EXPECT_EQ(Read("the second cup from your left").object.ordinal, 2);
   const Reading j = Read("no, the one next to the jug");
   ASSERT_EQ(j.object.landmarks.size(), 1u);
   EXPECT_EQ(j.object.landmarks[0], "pitcher");
@@ -86,6 +90,11 @@ TEST(GroundingScores, ColourPositionAndLandmark) {
   EXPECT_EQ(best("the one on your left"), "c");
   EXPECT_EQ(best("the one next to the jug"), "c");
   EXPECT_EQ(best("the one in the middle"), "b");
+  // The row counts the current target too: "a" at -0.3 is second from my left when "z" is first.
+  around.things.push_back(At("z", 0.4, -0.45));
+  EXPECT_EQ(best("the second one from my left"), "a");
+  EXPECT_EQ(best("the third one from my left"), "b");
+  EXPECT_EQ(best("the first one from my right"), "c");
   // No cue, or a single candidate: no preference.
   for (double g : GroundingScores(Read("the other one").object, cups, looks, around)) {
     EXPECT_EQ(g, 0.0);
