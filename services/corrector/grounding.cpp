@@ -332,12 +332,17 @@ std::vector<double> GroundingScores(const Description& words,
       for (size_t i = 0; i < n; ++i) f[i] = words.lightness * looks[i].grey_lightness;
       add(f, 0.04, 3.0);
     }
-    if (words.size != 0) {
-      double mean_area = 0;
-      for (const Looks& l : looks) mean_area += l.area_px / n;
-      for (size_t i = 0; i < n; ++i) f[i] = words.size * looks[i].area_px;
-      add(f, 0.10 * mean_area, 1.5);
+  }
+  if (words.size != 0) {
+    // The perceived box's size, not the pixels' area: a far cup looks smaller to the camera.
+    double mean = 0;
+    for (size_t i = 0; i < n; ++i) {
+      const Vec3& e = candidates[i].extents;
+      f[i] = std::cbrt(std::max(0.0, e.x * e.y * e.z));
+      mean += f[i] / n;
     }
+    for (size_t i = 0; i < n; ++i) f[i] *= words.size;
+    add(f, 0.10 * mean, 1.5);
   }
   // Positions in the person's frame: the person faces the robot (-x), so their right is +y.
   if (words.lateral != 0 && words.ordinal > 0) {

@@ -44,7 +44,7 @@ struct Looks {
   bool visible = false;
   double hue_share[static_cast<int>(Hue::kCount)] = {};  // share of the pixels in each class
   double grey_lightness = 0;  // mean value (0..1) of the achromatic pixels (gears: dark or silver)
-  double area_px = 0;         // the silhouette's area in pixels
+  double area_px = 0;         // the silhouette's area in pixels (inside the frame)
 };
 Looks PoolLooks(const View& view, const Pose& pose, const Vec3& extents);
 

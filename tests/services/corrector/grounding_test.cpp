@@ -74,7 +74,9 @@ Candidate At(const std::string& id, double x, double y) {
 }
 
 TEST(GroundingScores, ColourPositionAndLandmark) {
-  const std::vector<Candidate> cups = {At("a", 0.4, -0.3), At("b", 0.4, 0.0), At("c", 0.4, 0.3)};
+  std::vector<Candidate> cups = {At("a", 0.4, -0.3), At("b", 0.4, 0.0), At("c", 0.4, 0.3)};
+  cups[0].extents = {0.06, 0.06, 0.08};
+  cups[2].extents = {0.10, 0.10, 0.12};
   std::vector<Looks> looks(3);
   for (Looks& l : looks) l.visible = true, l.area_px = 200;
   looks[1].hue_share[static_cast<int>(Hue::kRed)] = 0.4;
@@ -89,6 +91,8 @@ TEST(GroundingScores, ColourPositionAndLandmark) {
   EXPECT_EQ(best("the one on my left"), "a");   // the person's left is -y
   EXPECT_EQ(best("the one on your left"), "c");
   EXPECT_EQ(best("the one next to the jug"), "c");
+  EXPECT_EQ(best("the big one"), "c");  // the largest perceived box
+  EXPECT_EQ(best("the smallest cup"), "a");
   EXPECT_EQ(best("the one in the middle"), "b");
   // The row counts the current target too: "a" at -0.3 is second from my left when "z" is first.
   around.things.push_back(At("z", 0.4, -0.45));
