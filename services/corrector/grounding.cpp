@@ -160,7 +160,8 @@ Reading ReadDescription(const std::vector<std::string>& t) {
   bool into = false;                 // after "in"/"into": a bare description is a place
   auto flush = [&](Description* group) {
     Description& g = *group;
-    g.hues.insert(g.hues.end(), pending.hues.begin(), pending.hues.end());
+    // A later description of the same thing wins over an earlier one's colour.
+    if (!pending.hues.empty()) g.hues = pending.hues;
     if (pending.lightness) g.lightness = pending.lightness;
     if (pending.size) g.size = pending.size;
     if (pending.lateral) g.lateral = pending.lateral;
@@ -182,7 +183,20 @@ Reading ReadDescription(const std::vector<std::string>& t) {
                            (!ClauseBreak(t[k]) || (k == i + 1 && t[k] != "but"));
          ++k) {
       negated_at[k] = true;
-      if (ObjectNoun(t[k]) || PlaceNoun(t[k])) break;
+      if (ObjectNoun(t[k]) || PlaceNoun(t[k])) {
+        // A negated verb's destination is negated with it: "don't drop it in the green bin".
+        const bool verb = i + 1 < t.size() && ClauseBreak(t[i + 1]) && t[i + 1] != "but";
+        if (!verb || PlaceNoun(t[k]) || k + 1 >= t.size() ||
+            !In(t[k + 1], {"in", "into", "inside", "on", "onto", "to"})) {
+          break;
+        }
+        size_t end = k + 2;
+        while (end < t.size() && end < k + 7 && !ClauseBreak(t[end]) && !PlaceNoun(t[end])) ++end;
+        if (end < t.size() && PlaceNoun(t[end])) {
+          for (size_t m = k + 1; m <= end; ++m) negated_at[m] = true;
+        }
+        break;
+      }
     }
     if ((t[i] == "wrong" || t[i] == "incorrect") && i > 0 &&
         In(t[i - 1], {"is", "was", "are", "looks"})) {

@@ -37,6 +37,10 @@ TEST(ReadDescription, NegatedWordsDoNotChoose) {
   EXPECT_FALSE(Has(r.object.hues, Hue::kBlue));
   EXPECT_TRUE(Read("not the green one").object.Empty());
   EXPECT_TRUE(Read("the green one is wrong").object.Empty());
+  // A negated verb's destination is negated too; a later description of a place wins.
+  const Reading d = Read("don't drop the gear in the green bin, it goes in the red bin");
+  EXPECT_TRUE(Has(d.place.hues, Hue::kRed));
+  EXPECT_FALSE(Has(d.place.hues, Hue::kGreen));
   // A negated verb leaves the description after it alone.
   EXPECT_TRUE(Has(Read("dont push it, grab the red cup").object.hues, Hue::kRed));
 }
