@@ -390,11 +390,10 @@ std::vector<double> GroundingScores(const Description& words,
     add(f, 0.03, 2.0);
   }
   if (words.depth != 0) {
-    for (size_t i = 0; i < n; ++i) {
-      const double dx = candidates[i].pose.position.x - around.person.x;
-      const double dy = candidates[i].pose.position.y - around.person.y;
-      f[i] = -words.depth * std::hypot(dx, dy);
-    }
+    // Along the table, towards the person's side (front, "closest to me") or the robot's:
+    // the rows people see, not the straight-line distance, which the row's spread dominates.
+    const double towards = around.person.x >= 0 ? 1.0 : -1.0;
+    for (size_t i = 0; i < n; ++i) f[i] = words.depth * towards * candidates[i].pose.position.x;
     add(f, 0.03, 1.5);
   }
   for (const std::string& landmark : words.landmarks) {

@@ -98,6 +98,10 @@ TEST(GroundingScores, ColourPositionAndLandmark) {
   EXPECT_EQ(best("the big one"), "c");  // the largest perceived box
   EXPECT_EQ(best("the smallest cup"), "a");
   EXPECT_EQ(best("the one in the middle"), "b");
+  cups[1].pose.position.x = 0.30;  // nearer the robot than the others, in the middle of the row
+  EXPECT_EQ(best("the cup furthest from me"), "b");
+  EXPECT_EQ(best("the one closest to you"), "b");
+  cups[1].pose.position.x = 0.4;
   // The row counts the current target too: "a" at -0.3 is second from my left when "z" is first.
   around.things.push_back(At("z", 0.4, -0.45));
   EXPECT_EQ(best("the second one from my left"), "a");
