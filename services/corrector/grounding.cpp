@@ -160,8 +160,13 @@ Reading ReadDescription(const std::vector<std::string>& t) {
   bool into = false;                 // after "in"/"into": a bare description is a place
   auto flush = [&](Description* group) {
     Description& g = *group;
-    // A later description of the same thing wins over an earlier one's colour.
-    if (!pending.hues.empty()) g.hues = pending.hues;
+    // A later colour of the destination wins over an earlier one ("... it goes in the red bin");
+    // an object's colours add up (a later one may be another cup it is pushed towards).
+    if (group == &out.place && !pending.hues.empty()) {
+      g.hues = pending.hues;
+    } else {
+      g.hues.insert(g.hues.end(), pending.hues.begin(), pending.hues.end());
+    }
     if (pending.lightness) g.lightness = pending.lightness;
     if (pending.size) g.size = pending.size;
     if (pending.lateral) g.lateral = pending.lateral;
