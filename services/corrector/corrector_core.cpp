@@ -1,7 +1,10 @@
 #include "corrector_core.h"
 
 #include <algorithm>
+#include <cmath>
+#include <optional>
 
+#include "grounding.h"
 #include "model/model.h"
 #include "sim/render/camera.h"
 
@@ -36,6 +39,25 @@ void CorrectorCore::OnWorld(const WorldState& world) {
   while (states.size() > 1 && states.front().sim_time_ns < world.sim_time_ns - kHistoryNs) {
     states.pop_front();
   }
+}
+
+void CorrectorCore::OnImage(const CameraImage& image) {
+  if (image.camera != "robot" || image.encoding != "rgb8" || image.width == 0 ||
+      image.data.size() != static_cast<size_t>(image.width) * image.height * 3) {
+    return;
+  }
+  auto& frames = frames_[image.episode_id];
+  if (!frames.empty() && image.sim_time_ns < frames.back().sim_time_ns) frames.clear();
+  frames.push_back(image);
+  while (frames.size() > 1 && frames.front().sim_time_ns < image.sim_time_ns - kHistoryNs) {
+    frames.pop_front();
+  }
+}
+
+void CorrectorCore::OnEncoding(const ReminderEncoding& encoding) {
+  auto& words = words_[encoding.episode_id];
+  words.push_back({encoding.sim_time_ns, encoding.tokens});
+  while (words.size() > 4) words.pop_front();
 }
 
 const WorldState* CorrectorCore::WorldAt(const std::string& episode_id,
@@ -111,6 +133,115 @@ CorrectionCommand CorrectorCore::Decide(const AttentionMap& m) const {
   normalize(objects);
   normalize(places);
 
+  // What the words say about the object and the place meant, grounded on the attended frame's
+  // pixels: each share weighted by exp(score), with a floor so that words can outvote a map
+  // that rests elsewhere.
+  const std::vector<std::string>* tokens = nullptr;
+  if (const auto w = words_.find(m.episode_id); w != words_.end()) {
+    for (const Words& said : w->second) {
+      if (said.sim_time_ns == m.sim_time_ns) tokens = &said.tokens;
+    }
+  }
+  const CameraImage* frame = nullptr;
+  if (const auto f = frames_.find(m.episode_id); f != frames_.end()) {
+    for (const CameraImage& image : f->second) {
+      if (image.world_seq == m.image_world_seq && image.sim_time_ns == m.image_sim_time_ns) {
+        frame = &image;
+      }
+    }
+  }
+  bool place_grounded = false;
+  // The relation to the one place the words name ("to the left of the plate", in the person's
+  // frame), when there is a single place of the kind to be left or right of.
+  std::optional<Relation> named_relation;
+  // How much the words' description of an object fits the one the robot handles now, against
+  // the others of its kind (-1: they describe none): a fix of how it handles that object
+  // (action, grasp) is as likely as that.
+  double current_share = -1;
+  if (tokens != nullptr) {
+    const Reading reading = ReadDescription(*tokens);
+    if (reading.place.inside) {
+      named_relation = Relation::kInside;
+    } else if (places.size() == 1) {
+      if (reading.place.lateral != 0) {
+        named_relation = reading.place.lateral > 0 ? Relation::kRightOf : Relation::kLeftOf;
+      } else if (reading.place.depth != 0) {
+        named_relation = reading.place.depth > 0 ? Relation::kInFrontOf : Relation::kBehind;
+      }
+    }
+    View view;
+    if (frame != nullptr) {
+      view.rgb = frame->data.data();
+      view.width = static_cast<int>(frame->width);
+      view.height = static_cast<int>(frame->height);
+      view.intrinsics = frame->intrinsics;
+      view.camera_pose = frame->camera_pose;
+    }
+    Surroundings around;
+    for (const PlaceInfo& p : world.places) {
+      around.things.push_back({p.id, p.kind, p.pose, p.extents});
+      if (p.kind == "seat") around.person = p.pose.position;
+    }
+    for (const ObjectInfo& o : world.objects) {
+      around.things.push_back({o.id, o.category, o.pose, o.extents});
+    }
+    around.current_target = world.plan.target_object;
+    // Weighs `shares` (normalised, by id) by the words' fit; true if the words chose at all.
+    auto weigh = [&](const Description& words, std::vector<std::pair<std::string, double>>& shares,
+                     const std::vector<Candidate>& candidates) {
+      std::vector<Looks> looks;
+      for (const Candidate& c : candidates) looks.push_back(PoolLooks(view, c.pose, c.extents));
+      const std::vector<double> score = GroundingScores(words, candidates, looks, around);
+      bool any = false;
+      for (double g : score) any = any || std::abs(g) > 1e-9;
+      if (!any) return false;
+      for (size_t i = 0; i < shares.size(); ++i) {
+        shares[i].second = (shares[i].second + 0.05) * std::exp(score[i]);
+      }
+      normalize(shares);
+      return true;
+    };
+    std::vector<Candidate> object_candidates, place_candidates;
+    for (const auto& [id, share] : objects) {
+      for (const Candidate& c : around.things) {
+        if (c.id == id) object_candidates.push_back(c);
+      }
+    }
+    for (const auto& [id, share] : places) {
+      for (const Candidate& c : around.things) {
+        if (c.id == id) place_candidates.push_back(c);
+      }
+    }
+    // The object the words describe may be the one the robot already handles ("grab the dark
+    // gear, don't push it"): it competes with the others, and its share is no retarget's.
+    const ObjectInfo* current = nullptr;
+    for (const ObjectInfo& o : world.objects) {
+      if (o.id == world.plan.target_object) current = &o;
+    }
+    if (current != nullptr && !objects.empty()) {
+      auto with_current = objects;
+      with_current.emplace_back(current->id, mass_of(target_map, current->pose, current->extents));
+      normalize(with_current);
+      auto candidates = object_candidates;
+      candidates.push_back({current->id, current->category, current->pose, current->extents});
+      if (weigh(reading.object, with_current, candidates)) {
+        current_share = with_current.back().second;
+        with_current.pop_back();
+        objects = with_current;  // the current target's share is dropped, not spread
+      }
+    }
+    place_grounded = weigh(reading.place, places, place_candidates);
+    // A destination the words name clearly (one place far ahead of the others: a colour, a side)
+    // is the only one: a placement elsewhere contradicts them.
+    if (place_grounded) {
+      auto best = std::max_element(places.begin(), places.end(),
+                                   [](const auto& a, const auto& b) { return a.second < b.second; });
+      if (best->second > 0.9) {
+        for (auto& [id, share] : places) share = (&share == &best->second) ? 1.0 : 0.0;
+      }
+    }
+  }
+
   // Every (kind, argument) the model proposes, split over the targets it can apply to.
   model::Fusion fusion;
   fusion.grid_cols = static_cast<int>(m.grid_cols);
@@ -132,24 +263,36 @@ CorrectionCommand CorrectorCore::Decide(const AttentionMap& m) const {
       case CorrectionKind::kChangePlacement: {
         // What the robot already intends is no correction: the person's attention may rest on
         // the wrong place itself ("not that bin!"), so that place is not a candidate.
+        // Words that name the destination keep the intended place's share: when they name the
+        // place the robot already means, a placement change is not what they ask for.
         double total = 0;
         for (const auto& [id, share] : places) {
           if (!(id == world.plan.target_place && c.relation == world.plan.relation)) total += share;
         }
+        if (place_grounded) total = 1;
+        // A relation the words name is the one meant; when it is the one the robot already
+        // intends, a placement change is not what they ask for.
+        const double fit = !named_relation || c.relation == *named_relation ? 1.0 : 0.0;
         for (const auto& [id, share] : places) {
           if (id == world.plan.target_place && c.relation == world.plan.relation) continue;
           c.target_place = id;
-          ranked.push_back({c, choice.probability * (total > 0 ? share / total : 0)});
+          ranked.push_back({c, choice.probability * fit * (total > 0 ? share / total : 0)});
         }
         break;
       }
       case CorrectionKind::kChangeAction:
       case CorrectionKind::kChangeGrasp:
         c.target_object = world.plan.target_object;  // the object the robot holds or nears
-        ranked.push_back({c, choice.probability});
+        ranked.push_back({c, choice.probability * (current_share >= 0 ? current_share : 1.0)});
         break;
       default: ranked.push_back({c, choice.probability}); break;
     }
+  }
+  // What the words ruled out goes to what they left: the candidates' probabilities sum to one.
+  double sum = 0;
+  for (const RankedCorrection& r : ranked) sum += r.probability;
+  if (sum > 0) {
+    for (RankedCorrection& r : ranked) r.probability /= sum;
   }
   std::stable_sort(ranked.begin(), ranked.end(),
                    [](const auto& a, const auto& b) { return a.probability > b.probability; });
