@@ -54,7 +54,7 @@ table=(
   "console|EpisodeRequest Interruption Reminder HumanAnnotation TrustReport ServiceHeartbeat|EpisodeStatus WorldState CameraImage CorrectionCommand EpisodeOutcome ServiceHeartbeat"
   "language-encoder|ReminderEncoding ServiceHeartbeat|Reminder"
   "attention-fusion|AttentionMap ServiceHeartbeat|ReminderEncoding CameraImage EpisodeOutcome"
-  "corrector|CorrectionCommand ServiceHeartbeat|AttentionMap WorldState EpisodeOutcome"
+  "corrector|CorrectionCommand ServiceHeartbeat|AttentionMap WorldState EpisodeOutcome CameraImage ReminderEncoding"
   "trust-tracker|TrustEstimate ServiceHeartbeat|TrustReport EpisodeOutcome"
   "recorder|ServiceHeartbeat RecordingStatus|*"
   "study|EpisodeRequest ServiceHeartbeat|ServiceHeartbeat RecordingStatus EpisodeRequest EpisodeOutcome Reminder HumanAnnotation ReminderEncoding AttentionMap CorrectionCommand TrustReport"
