@@ -5,8 +5,9 @@ find_package(Boost 1.74 REQUIRED)
 
 add_library(h2r_console_core console_core.cpp)
 target_include_directories(h2r_console_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(h2r_console_core PUBLIC h2r_messages h2r_sim nlohmann_json::nlohmann_json
-                                       PRIVATE h2r_participant h2r_camera h2r_analysis)
+target_link_libraries(h2r_console_core PUBLIC h2r_messages h2r_sim h2r_participant
+                                              nlohmann_json::nlohmann_json
+                                       PRIVATE h2r_camera h2r_analysis)
 
 add_library(h2r_console_web web_server.cpp)
 target_include_directories(h2r_console_web PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

@@ -31,6 +31,7 @@
 
 #include "interruption.h"
 #include "messages.h"
+#include "participant/console_plan.h"
 #include "sim/episode.h"
 
 namespace h2r::console {
@@ -47,17 +48,11 @@ struct Config {
   std::string language = "en";        // Reminder.language when the page does not say
 };
 
-// One participant's place in the study: the episodes the study assigns to them, in order.
-struct Slot {
-  std::string participant;            // the planned id ("p001"); replaced by an entered one
-  std::vector<EpisodeRequest> episodes;
-};
-
-// The study's plan as `h2r study --console` writes it (console_plan.json):
-// {"study_id": "...", "slots": [{"participant": "p001", "episodes": [{"episode_id", "scenario",
-// "mistake", "seed", "case_number", "correction_deadline_s"}, ...]}, ...]}.
-bool PlanFromJson(const nlohmann::json& j, std::vector<Slot>* slots, std::string* error);
-nlohmann::json PlanToJson(const std::string& study_id, const std::vector<Slot>& slots);
+// The study's plan (participant/console_plan.h), shared with `h2r study --console`.
+using participant::PlanFromJson;
+using participant::PlanToJson;
+using participant::Slot;
+using participant::ValidParticipantId;
 
 // What one call produced: messages to publish, in this order, and what to tell browsers.
 struct Outbox {

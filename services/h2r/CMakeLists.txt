@@ -8,7 +8,7 @@ target_include_directories(h2r_front PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(h2r_front PRIVATE H2R_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(h2r_front PUBLIC h2r_bus h2r_analysis h2r_model h2r_participant h2r_render
                                         h2r_recording_tools h2r_mcap h2r_render_offline
-                                        h2r_console_core h2r_foxglove h2r_durable_file
+                                        h2r_foxglove h2r_durable_file
                                         nlohmann_json::nlohmann_json
                                  PRIVATE Boost::headers)
 

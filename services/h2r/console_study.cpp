@@ -9,7 +9,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "console_core.h"
+#include "participant/console_plan.h"
 
 namespace h2r::front {
 namespace fs = std::filesystem;
@@ -24,7 +24,7 @@ bool PrepareConsoleStudy(const StudyOptions& o, const std::vector<EpisodeRequest
     return false;
   }
   // One place per participant, their episodes in the plan's order.
-  std::vector<console::Slot> slots;
+  std::vector<participant::Slot> slots;
   for (const EpisodeRequest& r : plan) {
     if (slots.empty() || slots.back().participant != r.participant) {
       slots.push_back({r.participant, {}});
@@ -38,7 +38,7 @@ bool PrepareConsoleStudy(const StudyOptions& o, const std::vector<EpisodeRequest
   c->renderer_config = (dir / "renderer.yaml").string();
   c->recorder_config = (dir / "recorder.yaml").string();
   fs::remove(c->address_file, ec);
-  std::ofstream(c->plan_path) << console::PlanToJson(study_id, slots).dump(2) << "\n";
+  std::ofstream(c->plan_path) << participant::PlanToJson(study_id, slots).dump(2) << "\n";
   // People watch in real time, each participant on an episode of their own at once.
   const int at_once = std::clamp(static_cast<int>(slots.size()), 1, 8);
   std::ofstream(c->simulator_config) << "max_real_time_factor: 1\nmax_concurrent_episodes: "
