@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "sim/render/camera.h"
 
@@ -14,9 +15,13 @@ struct SimulatedPanel::Watch {
   ParticipantTrust* trust;  // the participant's, carried across their episodes
   std::mt19937_64 rng;
   double reaction_time_s = 0;
-  double noticed_at_s = -1;  // sim time the mistake first showed
+  int64_t reaction_ns = 0;
+  int64_t noticed_ns = -1;   // sim time the mistake first showed
   bool alerted = false;
   double alert_sim_s = 0;
+  int64_t seen_ns = -1;      // the newest state taken in
+  int64_t promised_ns = std::numeric_limits<int64_t>::min();  // the last quiet_until sent
+  uint32_t reminders_sent = 0;
 };
 
 WordSource GeneratedWords(Split split) {
@@ -40,7 +45,7 @@ uint64_t ParticipantIndex(const std::string& participant) {
   return h;
 }
 
-void SimulatedPanel::OnRequest(const EpisodeRequest& request, Outputs&) {
+void SimulatedPanel::OnRequest(const EpisodeRequest& request, Outputs& out) {
   if (episodes_.contains(request.episode_id)) return;
   const uint64_t index = ParticipantIndex(request.participant);
   // The participant is the same person in every episode; their moment-to-moment noise
@@ -59,7 +64,30 @@ void SimulatedPanel::OnRequest(const EpisodeRequest& request, Outputs&) {
       std::mt19937_64(person_seed ^ (request.seed * 0x9E3779B97F4A7C15ull)), 0});
   std::normal_distribution<double> rt(config_.reaction_time_mean_s, config_.reaction_time_sd_s);
   w->reaction_time_s = std::max(config_.reaction_time_min_s, rt(w->rng));
+  w->reaction_ns = std::llround(w->reaction_time_s * 1e9);
+  Watch& ref = *w;
   episodes_[request.episode_id] = std::move(w);
+  Promise(ref, out);
+}
+
+void SimulatedPanel::Promise(Watch& w, Outputs& out) {
+  int64_t quiet = -1;  // not again: no mistake to notice, or spoken
+  if (!w.alerted && w.request.mistake != Mistake::kNone) {
+    quiet = w.noticed_ns >= 0
+                ? w.noticed_ns + w.reaction_ns
+                : std::max<int64_t>(w.seen_ns, 0) +
+                      std::llround(config_.reaction_time_min_s * 1e9);
+  }
+  const bool changed = (quiet < 0) != (w.promised_ns < 0) || w.noticed_ns >= 0;
+  if (quiet == w.promised_ns) return;
+  if (!changed && quiet - w.promised_ns < kProgressStepNs) return;
+  w.promised_ns = quiet;
+  WatchProgress p;
+  p.episode_id = w.request.episode_id;
+  p.sim_time_ns = w.seen_ns;
+  p.quiet_until_sim_ns = quiet;
+  p.reminders_sent = w.reminders_sent;
+  out.progress.push_back(std::move(p));
 }
 
 void SimulatedPanel::OnWorld(const WorldState& world, Outputs& out) {
@@ -67,12 +95,10 @@ void SimulatedPanel::OnWorld(const WorldState& world, Outputs& out) {
   if (it == episodes_.end()) return;
   Watch& w = *it->second;
   if (w.alerted || w.request.mistake == Mistake::kNone) return;
-  const double t = static_cast<double>(world.sim_time_ns) * 1e-9;
-  if (w.noticed_at_s < 0) {
-    if (!sim::MistakeVisible(w.layout, world)) return;
-    w.noticed_at_s = t;
-  }
-  if (t >= w.noticed_at_s + w.reaction_time_s) Alert(w, world, out);
+  w.seen_ns = std::max(w.seen_ns, world.sim_time_ns);
+  if (w.noticed_ns < 0 && sim::MistakeVisible(w.layout, world)) w.noticed_ns = world.sim_time_ns;
+  if (w.noticed_ns >= 0 && world.sim_time_ns >= w.noticed_ns + w.reaction_ns) Alert(w, world, out);
+  Promise(w, out);
 }
 
 std::vector<uint32_t> FocusCells(Scenario scenario, uint64_t seed, const Pose& pose,
@@ -154,6 +180,7 @@ void SimulatedPanel::Alert(Watch& w, const WorldState& world, Outputs& out) {
   before.level = w.trust->LevelBefore(w.request.mistake, w.request.scenario, w.rng);
 
   out.reminders.push_back(std::move(r));
+  ++w.reminders_sent;
   out.annotations.push_back(std::move(a));
   out.trust.push_back(std::move(before));
 }

@@ -6,8 +6,15 @@
 // The words come from a WordSource: the reminder generator for the simulated panel, the
 // request's own text for `h2r study --reminders`, and (later) a person at a console.
 //
+// In lockstep (h2r study --lockstep) the simulator steps an episode only as far as the panel's
+// WatchProgress allows: before it has noticed the mistake the panel promises silence for its
+// shortest reaction time past the newest state it has seen; once it has noticed, until the
+// moment it will speak; after the reminder, for good. So the reminder falls at the sim time the
+// person means, whatever the messages' delays, and every decision depends on the seeds alone.
+//
 // Reads:  EpisodeRequest, WorldState, EpisodeOutcome.
-// Writes: Reminder, HumanAnnotation (scoring and labels only), TrustReport (before, after).
+// Writes: Reminder, HumanAnnotation (scoring and labels only), TrustReport (before, after),
+//         WatchProgress (lockstep; `watcher` is left for the edge to fill).
 #pragma once
 
 #include <functional>
@@ -21,6 +28,7 @@
 #include "participant/trust_model.h"
 #include "participant/reminders.h"
 #include "sim/episode.h"
+#include "watch_progress.h"
 
 namespace h2r::participant {
 
@@ -39,7 +47,12 @@ struct Outputs {
   std::vector<Reminder> reminders;
   std::vector<HumanAnnotation> annotations;
   std::vector<TrustReport> trust;
+  std::vector<WatchProgress> progress;
 };
+
+// A new promise goes out when it reaches this much sim time past the last one (or the panel
+// noticed, or spoke): about ten WatchProgress a second of sim time.
+inline constexpr int64_t kProgressStepNs = 100'000'000;
 
 // Writes the reminder for a noticed mistake. Returns the text ("" when it cannot).
 using WordSource = std::function<std::string(const ReminderContext& context,
@@ -61,6 +74,7 @@ class SimulatedPanel final {
  private:
   struct Watch;
   void Alert(Watch& w, const WorldState& world, Outputs& out);
+  void Promise(Watch& w, Outputs& out);
 
   Config config_;
   WordSource words_;

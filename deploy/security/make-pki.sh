@@ -48,9 +48,9 @@ fi
 # recorder reports each file kept or lost on RecordingStatus, which the study reads. A rule
 # for a topic that a build lacks grants nothing.
 table=(
-  "simulator|WorldState EpisodeStatus EpisodeOutcome ServiceHeartbeat|EpisodeRequest Interruption Reminder CorrectionCommand CameraImage ServiceHeartbeat"
+  "simulator|WorldState EpisodeStatus EpisodeOutcome ServiceHeartbeat|EpisodeRequest Interruption Reminder CorrectionCommand CameraImage ServiceHeartbeat WatchProgress"
   "renderer|CameraImage SegmentationImage ServiceHeartbeat|WorldState EpisodeOutcome"
-  "instructor|Reminder HumanAnnotation TrustReport ServiceHeartbeat|EpisodeRequest WorldState EpisodeOutcome"
+  "instructor|Reminder HumanAnnotation TrustReport ServiceHeartbeat WatchProgress|EpisodeRequest WorldState EpisodeOutcome"
   "console|EpisodeRequest Interruption Reminder HumanAnnotation TrustReport ServiceHeartbeat|EpisodeStatus WorldState CameraImage CorrectionCommand EpisodeOutcome ServiceHeartbeat"
   "language-encoder|ReminderEncoding ServiceHeartbeat|Reminder"
   "attention-fusion|AttentionMap ServiceHeartbeat|ReminderEncoding CameraImage EpisodeOutcome"

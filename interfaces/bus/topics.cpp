@@ -8,6 +8,7 @@
 #include "h2r.h"
 #include "interruption.h"
 #include "recording_status.h"
+#include "watch_progress.h"
 
 extern "C" const char kH2rIdlText[];  // generated from h2r.idl by CMake
 
@@ -164,6 +165,8 @@ void FromC(const Seq& in, std::vector<T>& out) {
   F(dropped) F(late)
 #define RECORDING_STATUS(F)                                                                  \
   F(episode_id) F(sim_time_ns) F(ok) F(closed) F(path) F(error) F(messages) F(recorder)
+#define WATCH_PROGRESS(F)                                                                    \
+  F(episode_id) F(sim_time_ns) F(quiet_until_sim_ns) F(reminders_sent) F(watcher)
 
 H2R_DEFINE_CONVERT(Vec3, h2r_Vec3, VEC3)
 H2R_DEFINE_CONVERT(Quat, h2r_Quat, QUAT)
@@ -195,6 +198,7 @@ H2R_DEFINE_CONVERT(CorrectionCommand, h2r_CorrectionCommand, CORRECTION_COMMAND)
 H2R_DEFINE_CONVERT(ServiceHeartbeat, h2r_ServiceHeartbeat, SERVICE_HEARTBEAT)
 H2R_DEFINE_CONVERT(Interruption, h2r_Interruption, INTERRUPTION)
 H2R_DEFINE_CONVERT(RecordingStatus, h2r_RecordingStatus, RECORDING_STATUS)
+H2R_DEFINE_CONVERT(WatchProgress, h2r_WatchProgress, WATCH_PROGRESS)
 
 // --- the table ---------------------------------------------------------------------------
 
@@ -237,6 +241,7 @@ H2R_TOPIC(CorrectionCommand, Qos::kControl)
 H2R_TOPIC(ServiceHeartbeat, Qos::kLiveness)
 H2R_TOPIC(Interruption, Qos::kControl)
 H2R_TOPIC(RecordingStatus, Qos::kControl)
+H2R_TOPIC(WatchProgress, Qos::kControl)
 
 const std::vector<const TopicInfo*>& AllTopics() {
   static const std::vector<const TopicInfo*> all = {
@@ -245,7 +250,7 @@ const std::vector<const TopicInfo*>& AllTopics() {
       &Topic<Reminder>(),         &Topic<HumanAnnotation>(),   &Topic<TrustReport>(),
       &Topic<TrustEstimate>(),    &Topic<ReminderEncoding>(),  &Topic<AttentionMap>(),
       &Topic<CorrectionCommand>(), &Topic<ServiceHeartbeat>(), &Topic<Interruption>(),
-      &Topic<RecordingStatus>()};
+      &Topic<RecordingStatus>(),  &Topic<WatchProgress>()};
   return all;
 }
 

@@ -1,4 +1,5 @@
 // h2r-attention-fusion: region features and the two stacked attention layers on the bus.
+#include <algorithm>
 #include <iostream>
 
 #include "bus/cli.h"
@@ -14,6 +15,11 @@ int main(int argc, char** argv) {
   bus::AddCommonFlags(app, flags);
   std::string model_path = DefaultModelPath();
   app.add_option("--model", model_path, "model checkpoint, or 'none'");
+  bool lockstep = false;
+  app.add_flag("--lockstep", lockstep,
+               "wait for the alert's frame as long as it takes (up to 30 s of wall time, instead "
+               "of frame_wait_s): in lockstep the frame always comes, and the choice of frame "
+               "must not depend on delivery timing");
   if (auto code = bus::ParseCommandLine(app, argc, argv)) return *code;
   fusion::Config config;
   std::string error;
@@ -31,6 +37,7 @@ int main(int argc, char** argv) {
                  "frames_behind >= 0 are required\n";
     return bus::kExitUsage;
   }
+  if (lockstep) config.frame_wait_s = std::max(config.frame_wait_s, 30.0);
   std::unique_ptr<model::Model> model;
   if (!LoadModelFlag(model_path, &model, &error)) {
     std::cerr << "h2r-attention-fusion: " << error << "\n";

@@ -72,6 +72,26 @@ const WorldState* CorrectorCore::WorldAt(const std::string& episode_id,
   return best;
 }
 
+bool CorrectorCore::HasInputs(const AttentionMap& m) const {
+  if (m.status != Status::kOk) return true;  // a hold needs nothing more
+  const auto w = worlds_.find(m.episode_id);
+  if (w == worlds_.end() || w->second.empty() ||
+      w->second.back().sim_time_ns < m.image_sim_time_ns) {
+    return false;
+  }
+  const auto said = words_.find(m.episode_id);
+  if (said == words_.end() ||
+      std::none_of(said->second.begin(), said->second.end(),
+                   [&](const Words& x) { return x.sim_time_ns == m.sim_time_ns; })) {
+    return false;
+  }
+  const auto f = frames_.find(m.episode_id);
+  return f != frames_.end() &&
+         std::any_of(f->second.begin(), f->second.end(), [&](const CameraImage& image) {
+           return image.world_seq == m.image_world_seq && image.sim_time_ns == m.image_sim_time_ns;
+         });
+}
+
 CorrectionCommand CorrectorCore::Decide(const AttentionMap& m) const {
   CorrectionCommand cmd;
   cmd.episode_id = m.episode_id;

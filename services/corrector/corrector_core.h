@@ -52,6 +52,10 @@ class CorrectorCore final {
     words_.erase(episode_id);
   }
   CorrectionCommand Decide(const AttentionMap& attention) const;
+  // Whether everything Decide reads for `attention` has come: the world state and the camera
+  // frame of the attended moment and the reminder's words (they travel on other topics, so they
+  // may come after the map). The edge holds a map until then, or until its wait runs out.
+  bool HasInputs(const AttentionMap& attention) const;
 
   static constexpr int64_t kHistoryNs = 2'000'000'000;
 

@@ -1,5 +1,7 @@
 // h2r-corrector: picks the most likely correction (the paper's eq. 1) on the bus.
+#include <chrono>
 #include <iostream>
+#include <vector>
 
 #include "bus/cli.h"
 #include "bus/service_host.h"
@@ -12,6 +14,11 @@ int main(int argc, char** argv) {
                "CorrectionCommand."};
   bus::CommonFlags flags;
   bus::AddCommonFlags(app, flags);
+  bool lockstep = false;
+  app.add_flag("--lockstep", lockstep,
+               "wait for the attended frame, its world state and the words as long as they take "
+               "(up to 30 s of wall time; else 50 ms), so the choice never depends on delivery "
+               "timing");
   if (auto code = bus::ParseCommandLine(app, argc, argv)) return *code;
   corrector::Config config;
   std::string error;
@@ -32,7 +39,26 @@ int main(int argc, char** argv) {
   bus.Subscribe<WorldState>([&](const WorldState& w) { core.OnWorld(w); });
   bus.Subscribe<CameraImage>([&](const CameraImage& i) { core.OnImage(i); });
   bus.Subscribe<ReminderEncoding>([&](const ReminderEncoding& e) { core.OnEncoding(e); });
-  bus.Subscribe<AttentionMap>([&](const AttentionMap& m) { bus.Publish(core.Decide(m)); });
-  bus.Subscribe<EpisodeOutcome>([&](const EpisodeOutcome& o) { core.Forget(o.episode_id); });
-  return host->Run(std::chrono::milliseconds(100));
+  // A map whose frame, world state or words have not come yet waits for them, briefly in real
+  // time (they are nearly always here first), for as long as a lockstep path may take.
+  using Clock = std::chrono::steady_clock;
+  const auto wait = lockstep ? std::chrono::milliseconds(30000) : std::chrono::milliseconds(50);
+  std::vector<std::pair<AttentionMap, Clock::time_point>> pending;
+  auto decide_ready = [&] {
+    const auto now = Clock::now();
+    std::erase_if(pending, [&](const auto& p) {
+      if (!core.HasInputs(p.first) && now < p.second) return false;
+      bus.Publish(core.Decide(p.first));
+      return true;
+    });
+  };
+  bus.Subscribe<AttentionMap>([&](const AttentionMap& m) {
+    pending.emplace_back(m, Clock::now() + wait);
+    decide_ready();
+  });
+  bus.Subscribe<EpisodeOutcome>([&](const EpisodeOutcome& o) {
+    std::erase_if(pending, [&](const auto& p) { return p.first.episode_id == o.episode_id; });
+    core.Forget(o.episode_id);
+  });
+  return host->Run(std::chrono::milliseconds(5), decide_ready);
 }

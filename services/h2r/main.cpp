@@ -89,8 +89,22 @@ int main(int argc, char** argv) {
   study_cmd->add_option("--out", study.out_dir, "output directory (report.json, report.md, "
                                                 "trust.csv, trust_curves.png, recordings/)");
   study_cmd->add_flag("--no-launch", no_launch, "use services already running on the domain");
-  study_cmd->add_option("--concurrency", study.concurrency, "episodes in flight at once")
+  study_cmd->add_option("--concurrency", study.concurrency,
+                        "episodes in flight at once (default: " +
+                            std::to_string(front::kLockstepConcurrency) +
+                            " in lockstep, 1 in real time); a participant's own episodes run one "
+                            "after another")
       ->check(CLI::Range(1, 64));
+  bool real_time = false, lockstep_flag = false;
+  study_cmd->add_flag("--lockstep", lockstep_flag,
+                      "sim time is the only clock (the default for the simulated panel): the "
+                      "simulator waits for the frames, the participant's reminder and the "
+                      "correction, so the outcome is the same on any machine under any load; "
+                      "the correction path's wall-clock latency is still measured");
+  study_cmd->add_flag("--real-time", real_time,
+                      "paced by the wall clock (max 5x real time), as with people at the console "
+                      "(always for --console); for latency studies")
+      ->excludes("--lockstep");
   study_cmd->add_option("--reminders", study.reminders_file,
                         "JSONL of {scenario, mistake, seed, text}: run exactly these episodes "
                         "with these words (other fields, e.g. writer and sheet, are kept in "
@@ -314,6 +328,7 @@ int main(int argc, char** argv) {
     if (!resume_dir.empty()) {
       // A resumed study runs as it was planned: its settings come from DIR/study.json.
       for (const char* flag : {"--participants", "--grid", "--seed", "--out", "--concurrency",
+                               "--lockstep", "--real-time",
                                "--reminders", "--model", "--correction-deadline",
                                "--episode-timeout", "--swap-grace", "--stall-timeout",
                                "--max-restarts", "--max-attempts"}) {
@@ -336,6 +351,15 @@ int main(int argc, char** argv) {
       std::cerr << "h2r study: --console and --reminders exclude each other (people write "
                    "their own words)\n";
       return bus::kExitUsage;
+    }
+    if (study.console && lockstep_flag) {
+      std::cerr << "h2r study: --console runs in real time (people are not paced by sim "
+                   "time); leave out --lockstep\n";
+      return bus::kExitUsage;
+    }
+    study.lockstep = !real_time && !study.console;
+    if (!study_cmd->count("--concurrency") && study.lockstep) {
+      study.concurrency = front::kLockstepConcurrency;
     }
     // People take their time: one participant by default, and an episode may last minutes.
     if (study.participants == 0) study.participants = study.console ? 1 : kDefaultParticipants;

@@ -89,6 +89,11 @@ const std::vector<std::string>& AllServices() {
   return all;
 }
 
+bool LockstepService(const std::string& service) {
+  return service == "h2r-simulator" || service == "h2r-attention-fusion" ||
+         service == "h2r-corrector";
+}
+
 int CaseNumber(Scenario scenario, Mistake mistake) {
   const bool k = scenario == Scenario::kKitchen;
   switch (mistake) {
@@ -240,8 +245,8 @@ std::string ReportMarkdown(const nlohmann::json& report, const std::string& trus
   } else {
     md << st["participants"] << " participants, grid " << st["grid"].get<std::string>();
   }
-  md << ", seed " << st["seed"] << ", concurrency "
-     << st["concurrency"] << "), wall time " << Duration(st["wall_time_s"].get<double>())
+  md << ", seed " << st["seed"] << ", concurrency " << st["concurrency"]
+     << (st.value("clock", "") == "lockstep" ? ", lockstep" : ", real time") << "), wall time " << Duration(st["wall_time_s"].get<double>())
      << ", " << MetricCell(st["episodes_per_minute"], false) << " episodes per minute.\n\n";
   const auto& models = report["model_versions"];
   if (models.empty() || (models.size() == 1 && models[0] == "none")) {
@@ -495,6 +500,7 @@ int RunStudy(const StudyOptions& given) {
       if (!o.model.empty() && (name == "h2r-language-encoder" || name == "h2r-attention-fusion")) {
         spec.argv.insert(spec.argv.end(), {"--model", o.model});
       }
+      if (o.lockstep && LockstepService(name)) spec.argv.push_back("--lockstep");
       if (o.console) {
         for (std::string& a : ConsoleServiceArgs(name, o, console)) spec.argv.push_back(a);
       }
@@ -558,6 +564,13 @@ int RunStudy(const StudyOptions& given) {
       return;
     }
     collector.Add(m);
+  });
+  // The clock each episode ran under, from its simulator's "started" status: with --no-launch
+  // the services are someone else's, and the report says what they did.
+  std::map<std::string, uint64_t> clocks_seen;  // "lockstep" / "real_time" -> episodes
+  bus->Subscribe<EpisodeStatus>([&](const EpisodeStatus& s) {
+    if (s.detail.rfind("started", 0) != 0 || !collector.Find(s.episode_id)) return;
+    ++clocks_seen[s.detail.find("lockstep") != std::string::npos ? "lockstep" : "real_time"];
   });
   bus->Subscribe<TrustReport>([&](const TrustReport& m) {
     if (own(m.episode_id, "TrustReport")) collector.Add(m);
@@ -892,15 +905,33 @@ int RunStudy(const StudyOptions& given) {
   }
   const double trust_grace_s = o.console ? o.episode_timeout_s : kTrustGrace_s;
 
+  std::set<std::string> dispatched;  // planned ids handed out once (reruns go through retry)
   auto next_planned = [&]() -> std::optional<std::string> {
-    if (!retry.empty()) {
-      std::string id = retry.front();
-      retry.pop_front();
+    // A participant's episodes run one after another, in their order: their trust carries from
+    // one episode to the next, so it must not depend on which finished first.
+    std::set<std::string> busy;
+    for (const auto& [id, f] : in_flight) busy.insert(f.request.participant);
+    for (auto it = retry.begin(); it != retry.end(); ++it) {
+      if (busy.contains(plan[index_of[*it]].participant)) continue;
+      std::string id = *it;
+      retry.erase(it);
       return id;
     }
-    while (next < plan.size()) {
-      const std::string& id = plan[next++].episode_id;
-      if (!final_records.contains(id)) return id;
+    while (next < plan.size() && (final_records.contains(plan[next].episode_id) ||
+                                  dispatched.contains(plan[next].episode_id))) {
+      ++next;
+    }
+    for (size_t i = next; i < plan.size(); ++i) {
+      const EpisodeRequest& r = plan[i];
+      if (final_records.contains(r.episode_id) || dispatched.contains(r.episode_id)) continue;
+      if (busy.contains(r.participant)) continue;
+      bool earlier_pending = false;  // an earlier episode of theirs waits to run again
+      for (const std::string& again : retry) {
+        earlier_pending |= plan[index_of[again]].participant == r.participant;
+      }
+      if (earlier_pending) continue;
+      dispatched.insert(r.episode_id);
+      return r.episode_id;
     }
     return std::nullopt;
   };
@@ -1098,6 +1129,7 @@ int RunStudy(const StudyOptions& given) {
     }
     command << " --seed " << o.seed << " --concurrency " << o.concurrency;
     if (o.console) command << " --console --listen " << o.listen;
+    if (!o.console) command << (o.lockstep ? " --lockstep" : " --real-time");
   }
   const size_t ran_here = done - done_before;
   report["study"] = {
@@ -1107,6 +1139,8 @@ int RunStudy(const StudyOptions& given) {
       {"seed", o.seed},
       {"domain", o.domain},
       {"concurrency", o.concurrency},
+      {"clock", o.lockstep ? "lockstep" : "real_time"},
+      {"clocks_seen", clocks_seen},
       {"launched", o.launch},
       {"wall_time_s", std::chrono::duration<double>(Clock::now() - t0).count()},
       {"episodes_wall_time_s", episodes_wall_s},
@@ -1141,6 +1175,17 @@ int RunStudy(const StudyOptions& given) {
     if (!Ran(r)) unrun.push_back({{"episode_id", r.request->episode_id}, {"why", r.failure}});
   }
   report["not_run"] = unrun;
+  {
+    const std::string asked = o.lockstep ? "lockstep" : "real_time";
+    for (const auto& [clock, n] : clocks_seen) {
+      if (clock == asked || o.console) continue;
+      const std::string note = std::to_string(n) + " episode(s) ran in " + clock + ", not " +
+                               asked + ": the simulator on the bus was started " +
+                               (o.lockstep ? "without" : "with") + " --lockstep";
+      std::cerr << "h2r study: " << note << "\n";
+      notes.push_back(note);
+    }
+  }
   report["notes"] = notes;
   report["ignored_messages"] = ignored;
   report["study"]["security"] =

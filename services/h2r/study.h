@@ -20,6 +20,11 @@ struct StudyOptions {
   std::string out_dir = "study";
   bool launch = true;              // start the services (false: --no-launch)
   int concurrency = 1;             // episodes in flight at once
+  // Lockstep (the default for a simulated panel): sim time is the only clock, so every decision
+  // depends on the seeds and inputs alone (services/simulator/simulator_core.h). The simulator,
+  // the attention fusion and the corrector run with --lockstep. Off (--real-time): paced by the
+  // wall clock, as for people at the console and for latency studies.
+  bool lockstep = true;
   double correction_deadline_s = 2.0;
   double episode_timeout_s = 90.0; // wall; an episode with no outcome by then fails
   double discovery_timeout_s = 30.0;
@@ -51,6 +56,9 @@ struct StudyOptions {
   // --secure DIR: every service, and the study itself, under its identity of this PKI.
   bus::Security security;
 };
+
+// Episodes in flight at once in a lockstep study unless --concurrency says otherwise.
+inline constexpr int kLockstepConcurrency = 4;
 
 // A service silent this long (no heartbeat; they come once a second) is called stalled.
 inline constexpr double kHeartbeatLossSeconds = 4.0;
@@ -87,5 +95,7 @@ int RunStudy(const StudyOptions& options);
 
 // The services of the system, as launched.
 const std::vector<std::string>& AllServices();
+// The services that take --lockstep (the simulator, the attention fusion, the corrector).
+bool LockstepService(const std::string& service);
 
 }  // namespace h2r::front

@@ -93,6 +93,7 @@ nlohmann::json SettingsJson(const StudyOptions& o) {
           {"grid", o.grid},
           {"seed", o.seed},
           {"concurrency", o.concurrency},
+          {"lockstep", o.lockstep},
           {"correction_deadline_s", o.correction_deadline_s},
           {"episode_timeout_s", o.episode_timeout_s},
           {"discovery_timeout_s", o.discovery_timeout_s},
@@ -124,6 +125,7 @@ bool LoadStudyJson(const std::string& dir, StudyOptions* o, nlohmann::json* rest
     o->grid = s.at("grid").get<std::string>();
     o->seed = s.at("seed").get<uint64_t>();
     o->concurrency = s.at("concurrency").get<int>();
+    o->lockstep = s.value("lockstep", false);  // studies saved before lockstep ran in real time
     o->correction_deadline_s = s.at("correction_deadline_s").get<double>();
     o->episode_timeout_s = s.at("episode_timeout_s").get<double>();
     o->discovery_timeout_s = s.at("discovery_timeout_s").get<double>();

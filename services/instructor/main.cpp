@@ -10,7 +10,8 @@ int main(int argc, char** argv) {
   CLI::App app{"h2r-instructor: the human side: notices the robot's mistake, writes a reminder,\n"
                "reports where the mistake is and how much it trusts the robot.\n"
                "Reads EpisodeRequest, WorldState, EpisodeOutcome; writes Reminder,\n"
-               "HumanAnnotation, TrustReport."};
+               "HumanAnnotation, TrustReport, and WatchProgress (how far it has watched, for a\n"
+               "simulator in lockstep)."};
   bus::CommonFlags flags;
   bus::AddCommonFlags(app, flags);
   participant::Config config;
@@ -43,6 +44,7 @@ int main(int argc, char** argv) {
   bus.Advertise<Reminder>();
   bus.Advertise<HumanAnnotation>();
   bus.Advertise<TrustReport>();
+  bus.Advertise<WatchProgress>();
   participant::Outputs out;
   auto flush = [&] {
     for (Reminder& r : out.reminders) {
@@ -51,6 +53,10 @@ int main(int argc, char** argv) {
     }
     for (const auto& a : out.annotations) bus.Publish(a);
     for (const auto& t : out.trust) bus.Publish(t);
+    for (WatchProgress& p : out.progress) {
+      p.watcher = host->instance();
+      bus.Publish(p);
+    }
     out = {};
   };
   bus.Subscribe<EpisodeRequest>([&](const EpisodeRequest& r) { core.OnRequest(r, out); flush(); });

@@ -55,12 +55,18 @@ int RunOffline(const std::string& scenario, const std::string& mistake, uint64_t
 int main(int argc, char** argv) {
   CLI::App app{"h2r-simulator: the ODE world, the arm, the task and its mistakes.\n"
                "Reads EpisodeRequest, Interruption, Reminder, CorrectionCommand, and CameraImage and "
-               "ServiceHeartbeat (to keep in step with a live renderer); writes WorldState, "
-               "EpisodeStatus, EpisodeOutcome."};
+               "ServiceHeartbeat (to keep in step with a live renderer), WatchProgress (--lockstep); "
+               "writes WorldState, EpisodeStatus, EpisodeOutcome."};
   bus::CommonFlags flags;
   bus::AddCommonFlags(app, flags);
   std::string id;
   app.add_option("--id", id, "this simulator's id (default: its instance name)");
+  bool lockstep = false;
+  app.add_flag("--lockstep", lockstep,
+               "sim time is the only clock: each episode steps only as far as the renderer's "
+               "frames, the participant's WatchProgress and the correction allow, unpaced; a wait "
+               "longer than lockstep_wait_s (config, 30 s) fails the episode. Runs up to 16 "
+               "episodes at once unless max_concurrent_episodes says otherwise");
   bool offline = false, json = false;
   std::string scenario = "kitchen", mistake = "none", correction = "none";
   uint64_t seed = 1;
@@ -80,6 +86,8 @@ int main(int argc, char** argv) {
   if (offline) return RunOffline(scenario, mistake, seed, correction, correct_at_s, json);
 
   simulator::Config config;
+  config.lockstep = lockstep;
+  if (lockstep) config.max_concurrent_episodes = 16;
   std::string error;
   auto file = bus::ConfigFile::Load(flags.config, &error);
   if (!file || !file->Get("world_rate_hz", &config.world_rate_hz, &error) ||
@@ -92,6 +100,7 @@ int main(int argc, char** argv) {
       !file->Get("camera_frames_ahead", &config.camera_frames_ahead, &error) ||
       !file->Get("frame_wait_s", &config.frame_wait_s, &error) ||
       !file->Get("interruption_wait_s", &config.interruption_wait_s, &error) ||
+      !file->Get("lockstep_wait_s", &config.lockstep_wait_s, &error) ||
       !file->Finish(&error)) {
     std::cerr << "h2r-simulator: " << error << "\n";
     return bus::kExitUsage;
@@ -141,6 +150,7 @@ int main(int argc, char** argv) {
     core.OnCorrection(m, WallNowNs(), out);
     flush();
   });
+  if (lockstep) bus.Subscribe<WatchProgress>([&](const WatchProgress& m) { core.OnWatch(m); });
 
   // Flow control: the renderer's robot-camera frames say how far it has got; its heartbeats
   // (once a second) say whether one is alive at all. A renderer not heard from for
@@ -177,12 +187,15 @@ int main(int argc, char** argv) {
       reported_waits = core.frames_waited_out();
     }
     if (core.idle()) return;
-    const double budget = config.max_real_time_factor > 0
+    const double budget = config.max_real_time_factor > 0 && !lockstep
                               ? std::min(wall_dt * config.max_real_time_factor, 0.1)
                               : slice_s;
     core.Advance(budget, WallNowNs(), out);
     flush();
     host->set_busy_episode(core.busy_episode());
+    // Unpaced: when an episode stepped, the next round comes at once (after the messages that
+    // came meanwhile), not after the tick.
+    if (core.stepped() && (lockstep || config.max_real_time_factor <= 0)) bus.Wake();
   });
   std::cerr << "h2r-simulator: waited " << core.frame_wait_total_s()
             << " s (wall) for the renderer's frames; " << core.frames_waited_out()

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <sstream>
 
 namespace h2r::simulator {
 
@@ -38,6 +40,12 @@ struct SimulatorCore::Running {
   bool frame_waited_out = false;  // went on without a frame; waits again once one comes
   bool waiting_for_frame = false;  // held at the limit since waiting_since_wall_ns
   int64_t waiting_since_wall_ns = 0;
+  // Lockstep.
+  int64_t last_world_ns = -1;       // sim time of the newest WorldState published
+  uint32_t reminders_received = 0;  // every Reminder of the episode, used or not
+  std::string hold;                 // what it waits for ("" : nothing), since hold_since_wall_ns
+  int64_t hold_since_wall_ns = 0;
+  std::string lockstep_failure;     // a wait ran past lockstep_wait_s: the episode fails
 };
 
 SimulatorCore::SimulatorCore(Config config) : config_(std::move(config)) {}
@@ -70,7 +78,7 @@ void SimulatorCore::Start(const EpisodeRequest& request, int64_t wall_ns, Output
   r->last_phase = r->episode->phase();
   Running& ref = *r;
   running_[request.episode_id] = std::move(r);
-  PublishStatus(ref, "started", out);
+  PublishStatus(ref, config_.lockstep ? "started (lockstep)" : "started", out);
   Publish(ref, out);
 }
 
@@ -92,6 +100,7 @@ void SimulatorCore::OnReminder(const Reminder& reminder, int64_t wall_ns, Output
   auto it = running_.find(reminder.episode_id);
   if (it == running_.end()) return;
   Running& r = *it->second;
+  ++r.reminders_received;  // counted even when not used: the watcher counts what it sent
   if (r.episode->done()) return;
   const bool answer = r.asked && r.awaiting_words;  // the person answers the robot's question
   if (r.reminder_received && !answer) return;  // one interruption per episode
@@ -100,8 +109,12 @@ void SimulatorCore::OnReminder(const Reminder& reminder, int64_t wall_ns, Output
   r.reminder_received = true;
   if (!answer) r.alert_sim_time_s = static_cast<double>(reminder.sim_time_ns) * 1e-9;
   r.reminder_published_wall_ns = reminder.published_wall_ns;
+  // In lockstep sim time stands still until the correction comes; the wall-time limit is only
+  // for a path that has failed.
   r.deadline_wall_ns =
-      wall_ns + static_cast<int64_t>(r.request.correction_deadline_s * 1e9);
+      wall_ns + static_cast<int64_t>(
+                    (config_.lockstep ? config_.lockstep_wait_s : r.request.correction_deadline_s) *
+                    1e9);
   r.waiting_for_correction = true;
   r.episode->Pause();
   PublishStatus(r, answer ? "the person answered the robot's question"
@@ -158,6 +171,61 @@ void SimulatorCore::OnCorrection(const CorrectionCommand& command, int64_t wall_
   PublishStatus(r, r.note, out);
 }
 
+void SimulatorCore::OnWatch(const WatchProgress& progress) {
+  if (!config_.lockstep || progress.episode_id.empty()) return;
+  if (std::find(finished_.begin(), finished_.end(), progress.episode_id) != finished_.end()) return;
+  auto [it, fresh] = watch_.try_emplace(progress.episode_id);
+  if (fresh) {
+    watch_order_.push_back(progress.episode_id);
+    // Promises for episodes never requested here (another simulator's) are kept only so long.
+    constexpr size_t kKept = 4096;
+    for (size_t i = 0; watch_order_.size() > kKept && i < watch_order_.size();) {
+      const std::string& id = watch_order_[i];
+      const bool mine = running_.contains(id) ||
+                        std::any_of(queue_.begin(), queue_.end(),
+                                    [&](const EpisodeRequest& q) { return q.episode_id == id; });
+      if (mine) {
+        ++i;
+        continue;
+      }
+      watch_.erase(id);
+      watch_order_.erase(watch_order_.begin() + static_cast<std::ptrdiff_t>(i));
+    }
+  }
+  WatchProgress& kept = watch_[progress.episode_id][progress.watcher];
+  if (progress.reminders_sent < kept.reminders_sent) return;  // older than the one kept
+  kept = progress;
+}
+
+std::string SimulatorCore::LockstepHold(Running& r, int64_t* bound_ns) const {
+  *bound_ns = std::numeric_limits<int64_t>::max();
+  auto w = watch_.find(r.request.episode_id);
+  if (w == watch_.end() || w->second.empty()) return "the participant's first WatchProgress";
+  for (const auto& [watcher, p] : w->second) {
+    if (p.reminders_sent > r.reminders_received) return "the Reminder that " + watcher + " sent";
+    if (p.quiet_until_sim_ns >= 0) *bound_ns = std::min(*bound_ns, p.quiet_until_sim_ns);
+  }
+  if (r.last_world_ns >= *bound_ns) {
+    return "WatchProgress past sim time " + std::to_string(*bound_ns) + " ns";
+  }
+  return "";
+}
+
+bool SimulatorCore::HoldTooLong(Running& r, const std::string& why, int64_t wall_ns) {
+  if (r.hold != why) {  // something new to wait for: the last wait was answered
+    r.hold = why;
+    r.hold_since_wall_ns = wall_ns;
+  }
+  if (wall_ns - r.hold_since_wall_ns <= static_cast<int64_t>(config_.lockstep_wait_s * 1e9)) {
+    return false;
+  }
+  std::ostringstream detail;
+  detail << "lockstep: waited " << config_.lockstep_wait_s << " s of wall time for " << why
+         << " at sim time " << r.episode->sim_time_s() << " s";
+  r.lockstep_failure = detail.str();
+  return true;
+}
+
 void SimulatorCore::OnFrame(const std::string& episode_id, int64_t sim_time_ns) {
   auto it = running_.find(episode_id);
   if (it == running_.end()) return;
@@ -178,6 +246,7 @@ void SimulatorCore::Advance(double sim_budget_s, int64_t wall_ns, Outputs& out) 
   const int64_t camera_period_ns =
       static_cast<int64_t>(std::llround(1e9 / std::max(config_.camera_rate_hz, 1e-3)));
   std::vector<std::string> done;
+  stepped_ = false;
   for (auto& [id, rp] : running_) {
     Running& r = *rp;
     sim::Episode& ep = *r.episode;
@@ -194,6 +263,15 @@ void SimulatorCore::Advance(double sim_budget_s, int64_t wall_ns, Outputs& out) 
       PublishStatus(r, r.note, out);
     }
     if (r.waiting_for_correction) {
+      if (wall_ns >= r.deadline_wall_ns && config_.lockstep) {
+        r.waiting_for_correction = false;
+        std::ostringstream detail;
+        detail << "lockstep: no CorrectionCommand within " << config_.lockstep_wait_s
+               << " s of wall time after the reminder (the correction path failed)";
+        r.lockstep_failure = detail.str();
+        done.push_back(id);
+        continue;
+      }
       if (wall_ns >= r.deadline_wall_ns) {
         r.waiting_for_correction = false;
         r.note = "no correction within " + std::to_string(r.request.correction_deadline_s) +
@@ -205,9 +283,18 @@ void SimulatorCore::Advance(double sim_budget_s, int64_t wall_ns, Outputs& out) 
       }
     }
     int64_t end_ns = ep.sim_time_ns() + static_cast<int64_t>(sim_budget_s * 1e9);
+    int64_t bound_ns = std::numeric_limits<int64_t>::max();  // lockstep: the watchers' promise
+    if (config_.lockstep) {
+      const std::string why = LockstepHold(r, &bound_ns);
+      if (!why.empty()) {
+        if (HoldTooLong(r, why, wall_ns)) done.push_back(id);
+        continue;
+      }
+    }
     // Flow control: no further than camera_frames_ahead camera periods (and one world-state
     // period) beyond the newest frame delivered, or beyond where waiting for frames began.
-    if (config_.sync_with_renderer && renderer_alive_ && !r.frame_waited_out) {
+    // In lockstep it never goes on without the frames.
+    if (config_.sync_with_renderer && renderer_alive_ && (config_.lockstep || !r.frame_waited_out)) {
       if (r.frame_ns < 0 && r.sync_base_ns < 0) r.sync_base_ns = ep.sim_time_ns();
       const int64_t base = std::max(r.frame_ns, r.sync_base_ns);
       const int64_t limit_ns =
@@ -216,6 +303,13 @@ void SimulatorCore::Advance(double sim_budget_s, int64_t wall_ns, Outputs& out) 
         if (!r.waiting_for_frame) {
           r.waiting_for_frame = true;
           r.waiting_since_wall_ns = wall_ns;
+        }
+        if (config_.lockstep) {
+          if (HoldTooLong(r, "the renderer's frame of sim time " + std::to_string(base) + " ns",
+                          wall_ns)) {
+            done.push_back(id);
+          }
+          continue;
         }
         if (wall_ns - r.waiting_since_wall_ns < static_cast<int64_t>(config_.frame_wait_s * 1e9)) {
           continue;  // the renderer is behind: hold the world where it is
@@ -232,8 +326,11 @@ void SimulatorCore::Advance(double sim_budget_s, int64_t wall_ns, Outputs& out) 
       r.waiting_for_frame = false;
       if (!renderer_alive_) ++frames_waited_out_;  // the renderer went away meanwhile
     }
-    while (!ep.done() && ep.sim_time_ns() < end_ns && !r.waiting_for_correction) {
+    r.hold.clear();
+    while (!ep.done() && ep.sim_time_ns() < end_ns && !r.waiting_for_correction &&
+           r.last_world_ns < bound_ns) {
       ep.Step();
+      stepped_ = true;
       if (ep.sim_time_ns() >= r.next_world_ns) {
         Publish(r, out);
         r.next_world_ns += world_period_ns;
@@ -259,6 +356,7 @@ void SimulatorCore::Publish(Running& r, Outputs& out) {
   w.episode_id = r.request.episode_id;
   w.seq = r.seq++;
   w.sim_time_ns = r.episode->sim_time_ns();
+  r.last_world_ns = w.sim_time_ns;
   out.world.push_back(std::move(w));
 }
 
@@ -281,7 +379,11 @@ void SimulatorCore::Finish(Running& r, int64_t wall_ns, Outputs& out) {
   o.episode_id = r.request.episode_id;
   o.sim_time_ns = r.episode->sim_time_ns();
   o.simulator_id = config_.simulator_id;
-  if (r.held) {
+  if (!r.lockstep_failure.empty()) {
+    o.success = false;
+    o.reason = "lockstep_timeout";
+    o.detail = r.lockstep_failure;
+  } else if (r.held) {
     o.success = false;
     o.reason = "held";
     o.detail = r.note;
@@ -302,6 +404,8 @@ void SimulatorCore::Finish(Running& r, int64_t wall_ns, Outputs& out) {
   o.served_by = r.served_by;
   out.outcomes.push_back(std::move(o));
   finished_.push_back(r.request.episode_id);
+  watch_.erase(r.request.episode_id);
+  std::erase(watch_order_, r.request.episode_id);
   if (finished_.size() > 100000) finished_.erase(finished_.begin(), finished_.begin() + 50000);
 }
 

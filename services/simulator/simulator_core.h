@@ -4,7 +4,8 @@
 // Reads:  EpisodeRequest (start an episode), Interruption (a person stopped the arm: pause and
 //         wait for their words), Reminder (the human interrupts: pause),
 //         CorrectionCommand (apply the fix, resume), CameraImage (flow control: which world
-//         state the renderer has shown), ServiceHeartbeat (whether a renderer is alive).
+//         state the renderer has shown), ServiceHeartbeat (whether a renderer is alive),
+//         WatchProgress (lockstep: how far the simulated participant has watched).
 // Writes: WorldState (at world_rate_hz of sim time), EpisodeStatus (every phase change),
 //         EpisodeOutcome (once per episode).
 #pragma once
@@ -17,6 +18,7 @@
 #include "interruption.h"
 #include "messages.h"
 #include "sim/episode.h"
+#include "watch_progress.h"
 
 namespace h2r::simulator {
 
@@ -45,6 +47,17 @@ struct Config {
   // many wall seconds for their Reminder (and again for their answer when the robot holds and
   // asks), then carries on with its plan.
   double interruption_wait_s = 120.0;
+  // Lockstep (h2r study --lockstep): sim time is the only clock. An episode steps only as far as
+  // every input it needs has come: the renderer's frames (no going on without them), the
+  // watcher's promise (WatchProgress: it advances until it has published a WorldState at or past
+  // quiet_until_sim_ns, and holds while a reminder the watcher sent is on its way), the
+  // correction (sim time stands still from the reminder to the CorrectionCommand, with no
+  // deadline in sim time). What it waits for longer than lockstep_wait_s of wall time fails the
+  // episode (reason "lockstep_timeout", the detail says what it waited for): the path is declared
+  // failed rather than the world going on differently. Then every decision depends on the seeds
+  // and inputs alone. Off: real time, paced by the wall clock (max_real_time_factor).
+  bool lockstep = false;
+  double lockstep_wait_s = 30.0;
 };
 
 // What one call produced, to publish in this order.
@@ -69,6 +82,8 @@ class SimulatorCore final {
   void OnReminder(const Reminder& reminder, int64_t wall_ns, Outputs& out);
   // Applies the correction (or holds, or resumes) and measures the promptness.
   void OnCorrection(const CorrectionCommand& command, int64_t wall_ns, Outputs& out);
+  // Lockstep: a watcher's newest promise for an episode (kept for one not started yet too).
+  void OnWatch(const WatchProgress& progress);
   // Advances every running, unpaused episode by up to `sim_budget_s` (less where it waits for
   // the renderer's frames); checks deadlines of paused ones against wall_ns; finishes episodes
   // that are done.
@@ -88,6 +103,8 @@ class SimulatorCore final {
   double frame_wait_total_s() const { return static_cast<double>(frame_wait_total_ns_) * 1e-9; }
 
   bool idle() const { return running_.empty() && queue_.empty(); }
+  // True when the last Advance stepped some episode (in lockstep: more may be ready at once).
+  bool stepped() const { return stepped_; }
   // The episode being served (first running one), empty when idle.
   std::string busy_episode() const;
   size_t running() const { return running_.size(); }
@@ -97,6 +114,11 @@ class SimulatorCore final {
   struct Running;
   void Start(const EpisodeRequest& request, int64_t wall_ns, Outputs& out);
   void Finish(Running& r, int64_t wall_ns, Outputs& out);
+  // Lockstep: why the episode may not step now ("" : it may), and the sim time up to which it may
+  // publish world states (its watchers' promise).
+  std::string LockstepHold(Running& r, int64_t* bound_ns) const;
+  // Lockstep: holds the episode; true when it has waited past lockstep_wait_s (then it fails).
+  bool HoldTooLong(Running& r, const std::string& why, int64_t wall_ns);
   void Publish(Running& r, Outputs& out);
   void PublishStatus(Running& r, const std::string& detail, Outputs& out);
 
@@ -104,6 +126,11 @@ class SimulatorCore final {
   std::map<std::string, std::unique_ptr<Running>> running_;
   std::vector<EpisodeRequest> queue_;
   std::vector<std::string> finished_;  // ids already served, so a duplicate is ignored
+  // Lockstep: each episode's watchers and their newest promise (by watcher), for episodes
+  // running, queued or not yet requested here (a promise may arrive before its request).
+  std::map<std::string, std::map<std::string, WatchProgress>> watch_;
+  std::vector<std::string> watch_order_;  // episode ids in watch_, oldest first (bounded)
+  bool stepped_ = false;
   bool renderer_alive_ = false;
   uint64_t frames_waited_out_ = 0;
   int64_t frame_wait_total_ns_ = 0;
