@@ -3,7 +3,7 @@ find_package(Boost 1.74 REQUIRED)
 
 # h2r: the front end (study, launch, recordings tools, model tools, trust statistics).
 add_library(h2r_front score.cpp supervisor.cpp study.cpp study_robust.cpp console_study.cpp launch.cpp
-            dataset.cpp recordings.cpp sheets.cpp foxglove_bridge.cpp secure_env.cpp)
+            dataset.cpp diff.cpp recordings.cpp sheets.cpp foxglove_bridge.cpp secure_env.cpp)
 target_include_directories(h2r_front PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(h2r_front PRIVATE H2R_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(h2r_front PUBLIC h2r_bus h2r_analysis h2r_model h2r_participant h2r_render

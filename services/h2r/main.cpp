@@ -4,6 +4,7 @@
 #include "bus/cli.h"
 #include "bus/service_host.h"
 #include "dataset.h"
+#include "diff.h"
 #include "foxglove_bridge.h"
 #include "recordings.h"
 #include "model/train.h"
@@ -255,6 +256,17 @@ int main(int argc, char** argv) {
   score_cmd->add_option("--compare", compare_dirs, "A B: episode-by-episode table of two "
                                                    "recording sets (versions)")
       ->expected(2);
+  front::DiffOptions diff;
+  CLI::App* diff_cmd = app.add_subcommand(
+      "diff", "whether two studies came out the same apart from the wall clock: report.json's "
+              "episodes and every recording, message by message (exit 0 the same, 1 not)");
+  diff_cmd->add_option("A", diff.a, "a study's --out folder, or a folder of recordings")
+      ->required();
+  diff_cmd->add_option("B", diff.b, "the other")->required();
+  diff_cmd->add_option("--tolerance", diff.tolerance,
+                       "relative tolerance for report.json's numbers (default 1e-9)")
+      ->check(CLI::NonNegativeNumber);
+  diff_cmd->add_option("--show", diff.shown, "differences printed (default 10; all are counted)");
   front::ReplayOptions replay;
   CLI::App* replay_cmd = app.add_subcommand("replay", "re-publish recordings with their timing");
   replay_cmd->add_option("FILES", replay.files, "recordings")->required()->check(CLI::ExistingFile);
@@ -293,6 +305,7 @@ int main(int argc, char** argv) {
     return front::RunBridge(bridge);
   }
   if (info_cmd->parsed()) return front::RunInfo(info_file, info_json);
+  if (diff_cmd->parsed()) return front::RunDiff(diff, std::cout, std::cerr);
   if (sheets_cmd->parsed()) return front::RunSheets(sheets);
   if (recover_cmd->parsed()) return front::RunRecover(recover_in, recover_out);
   if (score_cmd->parsed()) {

@@ -1,5 +1,6 @@
 #include "renderer_core.h"
 
+#include <algorithm>
 #include <cmath>
 
 namespace h2r::renderer {
@@ -14,6 +15,15 @@ bool RendererCore::Due(const WorldState& world) {
   it->second += (missed + 1) * period;
   ++frames_;
   return true;
+}
+
+void RendererCore::Forget(const std::string& episode_id) {
+  if (std::find(ended_.begin(), ended_.end(), episode_id) != ended_.end()) return;
+  ended_.push_back(episode_id);
+  while (ended_.size() > kEndedKept) {
+    next_frame_ns_.erase(ended_.front());
+    ended_.pop_front();
+  }
 }
 
 CameraImage RendererCore::MakeImage(const WorldState& world, const render::Frame& frame,

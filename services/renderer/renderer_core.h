@@ -9,6 +9,7 @@
 // passes without a world state and skipped() stays 0; it counts what is skipped regardless.
 #pragma once
 
+#include <deque>
 #include <map>
 #include <string>
 
@@ -34,7 +35,12 @@ class RendererCore final {
   // True when `world` is the first state at or past the episode's next frame time. Counts
   // frames skipped when states arrive with gaps (a frame time passed with no state).
   bool Due(const WorldState& world);
-  void Forget(const std::string& episode_id) { next_frame_ns_.erase(episode_id); }
+  // The episode has ended (its outcome came). Its frame clock is kept a while longer: its last
+  // world states may still be on their way (they travel on another topic than the outcome), and
+  // they must be drawn as they would have been had they come first. The clocks of the
+  // kEndedKept episodes that ended last are kept.
+  void Forget(const std::string& episode_id);
+  static constexpr size_t kEndedKept = 64;
 
   CameraImage MakeImage(const WorldState& world, const render::Frame& frame,
                         const std::string& camera) const;
@@ -47,6 +53,7 @@ class RendererCore final {
  private:
   Config config_;
   std::map<std::string, int64_t> next_frame_ns_;
+  std::deque<std::string> ended_;  // episodes whose outcome came, oldest first
   uint64_t frames_ = 0;
   uint64_t skipped_ = 0;
 };
