@@ -292,6 +292,15 @@ std::vector<ViewMessage> Views::OnCameraImage(const CameraImage& image) {
     f.height = static_cast<uint32_t>(rgb.rows);
     f.rgb.assign(rgb.data, rgb.data + rgb.total() * 3);
     frames_.push_back(std::move(f));
+    // A map that came first and waits for this frame.
+    for (auto it = waiting_.begin(); it != waiting_.end();) {
+      if (it->episode_id == image.episode_id && it->image_world_seq == image.world_seq) {
+        for (ViewMessage& v : AttentionViews(*it, frames_.back())) out.push_back(std::move(v));
+        it = waiting_.erase(it);
+      } else {
+        ++it;
+      }
+    }
   }
   return out;
 }
@@ -323,12 +332,25 @@ std::vector<ViewMessage> Views::OnAttentionMap(const AttentionMap& map) {
   auto frame = std::find_if(frames_.rbegin(), frames_.rend(), [&](const Frame& f) {
     return f.episode_id == map.episode_id && f.world_seq == map.image_world_seq;
   });
-  if (frame == frames_.rend()) {
+  if (frame != frames_.rend()) return AttentionViews(map, *frame);
+  // Not kept: gone (older than every frame kept of the episode), or not come yet.
+  const bool gone = std::any_of(frames_.begin(), frames_.end(), [&](const Frame& f) {
+    return f.episode_id == map.episode_id && f.world_seq > map.image_world_seq;
+  });
+  constexpr size_t kWaitingKept = 64;
+  if (gone || config_.frames_kept == 0 || waiting_.size() >= kWaitingKept) {
     ++attention_without_frame_;
-    return out;
+  } else {
+    waiting_.push_back(map);
   }
-  const cv::Mat rgb(static_cast<int>(frame->height), static_cast<int>(frame->width), CV_8UC3,
-                    frame->rgb.data());
+  return out;
+}
+
+std::vector<ViewMessage> Views::AttentionViews(const AttentionMap& map, const Frame& frame) const {
+  std::vector<ViewMessage> out;
+  const size_t cells = static_cast<size_t>(map.grid_rows) * map.grid_cols;
+  const cv::Mat rgb(static_cast<int>(frame.height), static_cast<int>(frame.width), CV_8UC3,
+                    const_cast<uint8_t*>(frame.rgb.data()));
   auto view = [&](const char* topic, const std::vector<float>& grid, const char* frame_id) {
     out.push_back({topic, kCompressedImage, map.episode_id, map.sim_time_ns,
                    EncodeCompressedImage(map.sim_time_ns, frame_id,
@@ -345,6 +367,8 @@ std::vector<ViewMessage> Views::OnAttentionMap(const AttentionMap& map) {
 
 void Views::Forget(const std::string& episode_id) {
   std::erase_if(frames_, [&](const Frame& f) { return f.episode_id == episode_id; });
+  attention_without_frame_ += std::erase_if(
+      waiting_, [&](const AttentionMap& m) { return m.episode_id == episode_id; });
 }
 
 }  // namespace h2r::foxglove

@@ -68,13 +68,15 @@ class Views final {
   /// The scene, at most scene_rate_hz per episode (the first state of an episode always).
   std::vector<ViewMessage> OnWorldState(const WorldState& world);
   /// The two attention views, when the frame the fusion used is still kept and the map is sound.
+  /// A map that comes before its frame (they travel on different topics) waits for the frame:
+  /// OnCameraImage then returns its views too.
   std::vector<ViewMessage> OnAttentionMap(const AttentionMap& map);
   /// Drops the frames kept for an episode (call on its EpisodeOutcome). Its scene schedule is
   /// kept (among the last kSceneClocksKept episodes'), so that states after the outcome follow
   /// the same schedule: the same messages always give the same views, live or replayed.
   void Forget(const std::string& episode_id);
 
-  /// Attention maps whose frame was no longer (or never) kept.
+  /// Attention maps whose frame was no longer (or never) kept (one still waiting at Forget too).
   uint64_t attention_without_frame() const { return attention_without_frame_; }
 
  private:
@@ -92,8 +94,11 @@ class Views final {
 
   static constexpr size_t kSceneClocksKept = 1024;
 
+  std::vector<ViewMessage> AttentionViews(const AttentionMap& map, const Frame& frame) const;
+
   ViewsConfig config_;
   std::deque<Frame> frames_;  // newest last, at most frames_kept per episode
+  std::vector<AttentionMap> waiting_;  // maps whose frame has not come yet
   std::vector<SceneClock> scene_clocks_;
   uint64_t attention_without_frame_ = 0;
 };

@@ -138,10 +138,24 @@ TEST(Views, AttentionIsLaidOverTheFrameTheFusionUsed) {
   // The target layer's heat is in the opposite corner: red there, blue where the second was hot.
   EXPECT_GT(target.at<cv::Vec3b>(22, 30)[2], target.at<cv::Vec3b>(22, 30)[0]);
   EXPECT_GT(target.at<cv::Vec3b>(1, 1)[0], target.at<cv::Vec3b>(1, 1)[2]);
-  // A map whose frame is not kept, or that is unusable, gives nothing.
-  map.image_world_seq = 99;
+  // A map whose frame has not come yet waits for it: the frame brings the views along.
+  map.image_world_seq = 9;
+  EXPECT_TRUE(views.OnAttentionMap(map).empty());
+  EXPECT_EQ(views.attention_without_frame(), 0u);
+  const auto with_frame = views.OnCameraImage(Frame("ep", 9, 0, 0, 0));
+  ASSERT_EQ(with_frame.size(), 3u);  // the camera view, then the two attention views
+  EXPECT_EQ(with_frame[1].topic, kAttentionSecondTopic);
+  EXPECT_EQ(with_frame[2].topic, kAttentionTargetTopic);
+  // A map whose frame is gone (older than the frames kept), or that is unusable, gives nothing.
+  map.image_world_seq = 3;
   EXPECT_TRUE(views.OnAttentionMap(map).empty());
   EXPECT_EQ(views.attention_without_frame(), 1u);
+  // One still waiting when the episode is forgotten is counted then.
+  map.image_world_seq = 99;
+  EXPECT_TRUE(views.OnAttentionMap(map).empty());
+  views.Forget("ep");
+  EXPECT_EQ(views.attention_without_frame(), 2u);
+  views.OnCameraImage(Frame("ep", 7, 0, 0, 0));
   map.image_world_seq = 7;
   map.attention2.resize(5);
   EXPECT_TRUE(views.OnAttentionMap(map).empty());

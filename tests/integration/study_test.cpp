@@ -23,6 +23,7 @@ using namespace std::chrono_literals;
 using testing::ServicesOnDomain;
 using testing::Slurp;
 using testing::Spawn;
+using testing::Stop;
 using testing::Wait;
 
 // study_test keeps 21-40 of its band; robust_test has 41-60.
@@ -146,6 +147,39 @@ TEST(Study, KilledServiceIsNamedAndNothingHangs) {
   EXPECT_GT(not_run, 0);
   std::this_thread::sleep_for(500ms);
   EXPECT_TRUE(ServicesOnDomain(domain).empty()) << "orphans left behind";
+}
+
+// Lockstep (the default): sim time is the only clock, so a study gives the same episodes and the
+// same recordings, apart from the wall clock, on an idle machine and on one where two CPU hogs
+// compete for both cores (the determinism check, small: 16 episodes).
+TEST(Study, LockstepGivesTheSameStudyIdleAndUnderLoad) {
+  const int domain = PrivateDomain(5);
+  const fs::path idle = TempDir("lockstep-idle"), loaded = TempDir("lockstep-loaded");
+  auto args = StudyArgs(domain, idle, "paper");
+  args[3] = "4";  // 16 episodes
+  const fs::path log = TempDir("lockstep-idle.log");
+  ASSERT_EQ(Wait(Spawn(args, log), 600s), 0) << Slurp(log);
+
+  std::vector<pid_t> hogs;
+  for (int i = 0; i < 2; ++i) hogs.push_back(Spawn({"sh", "-c", "while :; do :; done"}, "/dev/null"));
+  args[args.size() - 3] = loaded.string();  // --out
+  ASSERT_EQ(args[args.size() - 4], "--out");
+  const fs::path log2 = TempDir("lockstep-loaded.log");
+  const int code = Wait(Spawn(args, log2), 900s);
+  for (pid_t h : hogs) Stop(h, 1s);
+  ASSERT_EQ(code, 0) << Slurp(log2);
+
+  const auto report = nlohmann::json::parse(Slurp(loaded / "report.json"));
+  EXPECT_EQ(report["study"]["clock"], "lockstep");
+  EXPECT_EQ(report["study"]["clocks_seen"]["lockstep"], 16) << report["study"].dump();
+  EXPECT_EQ(report["episodes"].size(), 16u);
+  const auto [same, text] = testing::RunCommand(std::string(H2R_BIN_DIR) + "/h2r diff " +
+                                                idle.string() + " " + loaded.string() + " 2>&1");
+  EXPECT_EQ(same, 0) << text;
+  EXPECT_NE(text.find("16 episodes compared, 0 differences"), std::string::npos) << text;
+  EXPECT_NE(text.find("16 files"), std::string::npos) << text;
+  fs::remove_all(idle);
+  fs::remove_all(loaded);
 }
 
 }  // namespace

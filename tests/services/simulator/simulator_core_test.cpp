@@ -1,6 +1,8 @@
 // SimulatorCore's flow control with the renderer: an episode runs no further than one camera
 // period (plus one world-state period) beyond the newest frame delivered, waits only while a
-// renderer is alive, and goes on after frame_wait_s of wall time without a frame.
+// renderer is alive, and goes on after frame_wait_s of wall time without a frame; a person's
+// interruption; and lockstep, where the watcher's promises, the frames and the correction are
+// waited for and sim time is the only clock.
 #include "simulator_core.h"
 
 #include <gtest/gtest.h>
@@ -167,6 +169,140 @@ TEST(SimulatorFlowControl, FramesOfOtherEpisodesAreIgnored) {
   out = {};
   core.Advance(1.0, 1 * kMs, out);
   EXPECT_LE(Newest(out, 0), 77 * kMs);
+}
+
+// Lockstep: the episode steps only as far as the watcher's promise, holds while its reminder is
+// on its way, never goes on without the renderer's frames, and fails what waits too long.
+Config LockstepConfig() {
+  Config c = TestConfig();
+  c.lockstep = true;
+  c.lockstep_wait_s = 5;
+  c.sync_with_renderer = false;  // the watcher alone, unless a test turns frames on
+  return c;
+}
+
+WatchProgress Promise(const std::string& episode, int64_t quiet_ns, uint32_t sent = 0) {
+  WatchProgress p;
+  p.episode_id = episode;
+  p.quiet_until_sim_ns = quiet_ns;
+  p.reminders_sent = sent;
+  p.watcher = "panel";
+  return p;
+}
+
+TEST(SimulatorLockstep, HoldsUntilTheWatchersFirstPromise) {
+  SimulatorCore core(LockstepConfig());
+  Outputs out;
+  core.OnRequest(Request("e1"), 0, out);
+  EXPECT_EQ(out.status.front().detail, "started (lockstep)");
+  out = {};
+  core.Advance(1.0, 1 * kMs, out);
+  EXPECT_TRUE(out.world.empty()) << "stepped before anyone watched";
+  EXPECT_FALSE(core.stepped());
+}
+
+TEST(SimulatorLockstep, StepsUntilAWorldStateAtThePromiseAndNoFurther) {
+  SimulatorCore core(LockstepConfig());
+  Outputs out;
+  core.OnWatch(Promise("e1", 255 * kMs));  // a promise may come before the request
+  core.OnRequest(Request("e1"), 0, out);
+  for (int i = 0; i < 5; ++i) core.Advance(1.0, (1 + i) * kMs, out);
+  ASSERT_FALSE(out.world.empty());
+  EXPECT_EQ(out.world.back().sim_time_ns, 260 * kMs);  // the first state at or past 255 ms
+  // A promise further on lets it go on, to exactly there again.
+  core.OnWatch(Promise("e1", 400 * kMs));
+  out = {};
+  core.Advance(1.0, 10 * kMs, out);
+  core.Advance(1.0, 11 * kMs, out);
+  ASSERT_FALSE(out.world.empty());
+  EXPECT_EQ(out.world.back().sim_time_ns, 400 * kMs);
+}
+
+TEST(SimulatorLockstep, PausesWhereTheReminderWasMeantAndWaitsForTheOneOnItsWay) {
+  SimulatorCore core(LockstepConfig());
+  Outputs out;
+  core.OnWatch(Promise("e1", 300 * kMs));
+  core.OnRequest(Request("e1"), 0, out);
+  core.Advance(1.0, 1 * kMs, out);
+  // The watcher spoke at 300 ms: its promise says so before the Reminder has come.
+  core.OnWatch(Promise("e1", -1, 1));
+  out = {};
+  core.Advance(1.0, 2 * kMs, out);
+  EXPECT_TRUE(out.world.empty()) << "went on while the reminder was on its way";
+  Reminder words;
+  words.episode_id = "e1";
+  words.sim_time_ns = 300 * kMs;
+  core.OnReminder(words, 3 * kMs, out);
+  // Sim time stands still until the correction, however long (within lockstep_wait_s) it takes.
+  out = {};
+  core.Advance(1.0, 4'000 * kMs, out);
+  EXPECT_TRUE(out.world.empty());
+  CorrectionCommand none;
+  none.episode_id = "e1";
+  none.choice.kind = CorrectionKind::kNone;
+  core.OnCorrection(none, 4'001 * kMs, out);
+  out = {};
+  core.Advance(1.0, 4'002 * kMs, out);
+  ASSERT_FALSE(out.world.empty());
+  EXPECT_GT(out.world.back().sim_time_ns, 300 * kMs);
+}
+
+TEST(SimulatorLockstep, AMissingCorrectionFailsTheEpisodeInsteadOfCarryingOn) {
+  SimulatorCore core(LockstepConfig());
+  Outputs out;
+  core.OnWatch(Promise("e1", 100 * kMs));
+  core.OnRequest(Request("e1"), 0, out);
+  core.Advance(1.0, 1 * kMs, out);
+  core.OnWatch(Promise("e1", -1, 1));
+  Reminder words;
+  words.episode_id = "e1";
+  words.sim_time_ns = 100 * kMs;
+  core.OnReminder(words, 2 * kMs, out);
+  out = {};
+  core.Advance(1.0, 6'000 * kMs, out);  // past lockstep_wait_s
+  ASSERT_EQ(out.outcomes.size(), 1u);
+  EXPECT_FALSE(out.outcomes[0].success);
+  EXPECT_EQ(out.outcomes[0].reason, "lockstep_timeout");
+  EXPECT_NE(out.outcomes[0].detail.find("CorrectionCommand"), std::string::npos);
+}
+
+TEST(SimulatorLockstep, ASilentWatcherFailsTheEpisodeAfterTheWallWait) {
+  SimulatorCore core(LockstepConfig());
+  Outputs out;
+  core.OnRequest(Request("e1"), 0, out);
+  core.Advance(1.0, 1 * kMs, out);
+  out = {};
+  core.Advance(1.0, 5'500 * kMs, out);
+  ASSERT_EQ(out.outcomes.size(), 1u);
+  EXPECT_EQ(out.outcomes[0].reason, "lockstep_timeout");
+  EXPECT_NE(out.outcomes[0].detail.find("WatchProgress"), std::string::npos);
+}
+
+TEST(SimulatorLockstep, NeverGoesOnWithoutTheRenderersFrames) {
+  Config c = LockstepConfig();
+  c.sync_with_renderer = true;
+  SimulatorCore core(c);
+  core.SetRendererAlive(true);
+  Outputs out;
+  core.OnWatch(Promise("e1", -1));  // nothing to say: no mistake
+  core.OnRequest(Request("e1"), 0, out);
+  core.Advance(1.0, 1 * kMs, out);
+  const int64_t held = out.world.back().sim_time_ns;
+  out = {};
+  core.Advance(1.0, 2'000 * kMs, out);  // past frame_wait_s (0.5 s), within lockstep_wait_s
+  EXPECT_TRUE(out.world.empty()) << "went on without the frame in lockstep";
+  EXPECT_EQ(core.frames_waited_out(), 0u);
+  core.OnFrame("e1", 0);
+  core.OnFrame("e1", held - 10 * kMs);
+  core.Advance(1.0, 2'001 * kMs, out);
+  ASSERT_FALSE(out.world.empty());
+  EXPECT_GT(out.world.back().sim_time_ns, held);
+  out = {};
+  core.Advance(1.0, 2'002 * kMs, out);  // held at the next frame's limit from here on
+  core.Advance(1.0, 9'000 * kMs, out);  // no frame for longer than lockstep_wait_s
+  ASSERT_EQ(out.outcomes.size(), 1u);
+  EXPECT_EQ(out.outcomes[0].reason, "lockstep_timeout");
+  EXPECT_NE(out.outcomes[0].detail.find("renderer"), std::string::npos);
 }
 
 }  // namespace

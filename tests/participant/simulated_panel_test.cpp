@@ -1,0 +1,101 @@
+// The simulated panel's lockstep promises (WatchProgress): it never speaks before a sim time it
+// promised silence until, it promises the moment it will speak once it has noticed the mistake,
+// and after speaking it promises nothing more.
+#include "participant/simulated_panel.h"
+
+#include <gtest/gtest.h>
+
+#include "sim/episode.h"
+
+namespace h2r::participant {
+namespace {
+
+struct Watched {
+  std::vector<WatchProgress> promises;  // in the order published
+  std::vector<Reminder> reminders;
+  size_t promises_before_reminder = 0;
+};
+
+// Plays one episode's world states (every 10 ms of sim time, as the simulator publishes them)
+// to a fresh panel, the way the lockstep simulator would let it through.
+Watched Play(Scenario scenario, Mistake mistake, uint64_t seed) {
+  SimulatedPanel panel(Config{});
+  EpisodeRequest request;
+  request.episode_id = "e1";
+  request.participant = "p001";
+  request.scenario = scenario;
+  request.mistake = mistake;
+  request.seed = seed;
+  Watched run;
+  Outputs out;
+  auto take = [&] {
+    for (const Reminder& r : out.reminders) {
+      run.reminders.push_back(r);
+      if (run.reminders.size() == 1) run.promises_before_reminder = run.promises.size();
+    }
+    for (const WatchProgress& p : out.progress) run.promises.push_back(p);
+    out = {};
+  };
+  panel.OnRequest(request, out);
+  take();
+  sim::EpisodeConfig cfg;
+  cfg.scenario = scenario;
+  cfg.mistake = mistake;
+  cfg.seed = seed;
+  sim::Episode episode(cfg);
+  int64_t next_world = 0;
+  while (!episode.done() && run.reminders.empty() && episode.sim_time_s() < 15) {
+    episode.Step();
+    if (episode.sim_time_ns() < next_world) continue;
+    next_world += 10'000'000;
+    WorldState w = episode.State();
+    w.episode_id = "e1";
+    w.sim_time_ns = episode.sim_time_ns();
+    panel.OnWorld(w, out);
+    take();
+  }
+  return run;
+}
+
+TEST(SimulatedPanelLockstep, NeverSpeaksBeforeItsPromiseAndSaysWhenItWill) {
+  for (Mistake mistake : {Mistake::kWrongAction, Mistake::kWrongRegion, Mistake::kWrongPose,
+                          Mistake::kWrongSpatialRelation}) {
+    for (Scenario scenario : {Scenario::kKitchen, Scenario::kFactory}) {
+      const Watched run = Play(scenario, mistake, 11);
+      SCOPED_TRACE(std::string(Name(scenario)) + "/" + std::string(Name(mistake)));
+      ASSERT_EQ(run.reminders.size(), 1u);
+      ASSERT_FALSE(run.promises.empty());
+      // The first promise comes with the request: silence for the shortest reaction time.
+      EXPECT_EQ(run.promises.front().quiet_until_sim_ns, 250'000'000);
+      EXPECT_EQ(run.promises.front().reminders_sent, 0u);
+      const int64_t spoke = run.reminders[0].sim_time_ns;
+      int64_t last = -1;
+      for (size_t i = 0; i < run.promises_before_reminder; ++i) {
+        const WatchProgress& p = run.promises[i];
+        EXPECT_LE(p.quiet_until_sim_ns, spoke) << "promised silence past the moment it spoke";
+        EXPECT_GE(p.quiet_until_sim_ns, last) << "a promise went back";
+        last = p.quiet_until_sim_ns;
+      }
+      // The last promise before speaking named the moment: the state it spoke at is the first
+      // at or past it.
+      EXPECT_GT(spoke - last, -1);
+      EXPECT_LT(spoke - last, 10'000'001);
+      // After: nothing more to say, one reminder sent.
+      ASSERT_GT(run.promises.size(), run.promises_before_reminder);
+      EXPECT_EQ(run.promises.back().quiet_until_sim_ns, -1);
+      EXPECT_EQ(run.promises.back().reminders_sent, 1u);
+      // About ten promises per second of sim time, not one per world state.
+      EXPECT_LT(run.promises.size(), 12 * (spoke / 1'000'000'000 + 1) + 3);
+    }
+  }
+}
+
+TEST(SimulatedPanelLockstep, AnEpisodeWithoutAMistakeIsNeverWaitedFor) {
+  const Watched run = Play(Scenario::kKitchen, Mistake::kNone, 5);
+  ASSERT_EQ(run.promises.size(), 1u);
+  EXPECT_EQ(run.promises[0].quiet_until_sim_ns, -1);
+  EXPECT_TRUE(run.reminders.empty());
+}
+
+}  // namespace
+}  // namespace h2r::participant
