@@ -373,6 +373,15 @@ int RunLaunch(const LaunchOptions& o) {
       specs.push_back(std::move(spec));
     }
   }
+  if (o.lockstep) {
+    for (ChildSpec& s : specs) {
+      const std::string service = std::filesystem::path(s.argv[0]).filename().string();
+      if (LockstepService(service) &&
+          std::find(s.argv.begin(), s.argv.end(), "--lockstep") == s.argv.end()) {
+        s.argv.push_back("--lockstep");
+      }
+    }
+  }
   // An explicit CYCLONEDDS_URI in our environment wins over the loopback default only; a
   // manifest's own choice (unicast or a file) wins over the environment.
   if (std::getenv("CYCLONEDDS_URI") && cyclone_xml.empty() &&

@@ -73,6 +73,7 @@ struct LaunchOptions {
   std::string host;                    // --host GROUP (required with a manifest)
   bool print_cyclonedds = false;       // print the group's CYCLONEDDS_URI and exit
   bool dry_run = false;                // print the command lines and exit
+  bool lockstep = false;               // --lockstep to the services that take it (study.h)
   bus::Security security;              // --secure DIR / --protection (over the manifest's)
 };
 

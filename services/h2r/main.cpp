@@ -162,6 +162,9 @@ int main(int argc, char** argv) {
   launch_cmd->add_flag("--print-cyclonedds", launch.print_cyclonedds,
                        "with --manifest: print the group's Cyclone DDS configuration and exit");
   launch_cmd->add_flag("--dry-run", launch.dry_run, "print the command lines and exit");
+  launch_cmd->add_flag("--lockstep", launch.lockstep,
+                       "run the simulator, the attention fusion and the corrector with --lockstep, "
+                       "for `h2r study --no-launch` in lockstep (the default study clock)");
   front::AddSecurityOptions(launch_cmd, &launch.security);
 
   // h2r trust-stats
