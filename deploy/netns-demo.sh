@@ -5,9 +5,10 @@
 #   10.99.0.1 sim    simulator, renderer
 #   10.99.0.2 model  language encoder, attention fusion, corrector
 #   10.99.0.3 study  instructor, trust tracker, recorder, and `h2r study --no-launch`
-# DDS discovers the peers by unicast (deploy/cyclonedds/multi-host.xml). Then, with
-# --compare, the same study on one host (loopback) and an episode-by-episode comparison: the
-# outcomes must be the same. With --secure, every participant on both (services, study) runs
+# DDS discovers the peers by unicast (deploy/cyclonedds/multi-host.xml). The study runs in
+# lockstep (its default clock: the services get --lockstep). Then, with --compare, the same
+# study on one host (loopback) and an episode-by-episode comparison: the outcomes must be the
+# same, and `h2r diff` must find the two studies the same apart from the wall clock. With --secure, every participant on both (services, study) runs
 # under its DDS Security identity of a PKI made for the run (deploy/security/make-pki.sh;
 # docs/security.md). Needs root (ip netns). Everything it made is removed on exit, whatever
 # happens.
@@ -124,7 +125,7 @@ for h in "${hosts[@]}"; do
   mkdir -p "$out/logs/$h"
   ip netns exec "$tag-$h" unshare --uts sh -c \
     "hostname h2r-$h; exec \"$bin/h2r\" launch --manifest \"$manifest\" --host $h --domain $domain \
-       --logs \"$out/logs/$h\" --out \"$out/three-hosts/recordings\" ${security[*]}" \
+       --lockstep --logs \"$out/logs/$h\" --out \"$out/three-hosts/recordings\" ${security[*]}" \
     > "$out/logs/$h/launch.log" 2>&1 &
   launch_pids+=($!)
 done
@@ -179,5 +180,13 @@ if [[ $compare -eq 1 ]]; then
     exit 1
   fi
   echo "netns-demo: every episode has the same outcome on one host and on three"
+  # Lockstep (the study's clock): the same report episodes and recordings, apart from the wall
+  # clock.
+  if ! "$bin/h2r" diff "$out/one-host" "$out/three-hosts" > "$out/diff.txt"; then
+    tail -n 14 "$out/diff.txt"
+    echo "netns-demo: the studies differ apart from the wall clock ($out/diff.txt)" >&2
+    exit 1
+  fi
+  tail -n 5 "$out/diff.txt"
 fi
 echo "netns-demo: done; reports in $out"

@@ -285,7 +285,9 @@ void SimulatorCore::Advance(double sim_budget_s, int64_t wall_ns, Outputs& out) 
     int64_t end_ns = ep.sim_time_ns() + static_cast<int64_t>(sim_budget_s * 1e9);
     int64_t bound_ns = std::numeric_limits<int64_t>::max();  // lockstep: the watchers' promise
     if (config_.lockstep) {
-      const std::string why = LockstepHold(r, &bound_ns);
+      std::string why = LockstepHold(r, &bound_ns);
+      // The frames are an input like the others: without a renderer heard from, nothing steps.
+      if (why.empty() && config_.sync_with_renderer && !renderer_alive_) why = "a live renderer";
       if (!why.empty()) {
         if (HoldTooLong(r, why, wall_ns)) done.push_back(id);
         continue;

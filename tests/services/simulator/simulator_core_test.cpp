@@ -282,10 +282,13 @@ TEST(SimulatorLockstep, NeverGoesOnWithoutTheRenderersFrames) {
   Config c = LockstepConfig();
   c.sync_with_renderer = true;
   SimulatorCore core(c);
-  core.SetRendererAlive(true);
   Outputs out;
   core.OnWatch(Promise("e1", -1));  // nothing to say: no mistake
   core.OnRequest(Request("e1"), 0, out);
+  out = {};
+  core.Advance(1.0, 1 * kMs, out);
+  EXPECT_TRUE(out.world.empty()) << "stepped before any renderer was heard from";
+  core.SetRendererAlive(true);
   core.Advance(1.0, 1 * kMs, out);
   const int64_t held = out.world.back().sim_time_ns;
   out = {};
