@@ -5,7 +5,7 @@
 #include "bus/cli.h"
 #include "bus/service_host.h"
 #include "fusion_core.h"
-#include "model_flag.h"
+#include "model/model_flag.h"
 
 int main(int argc, char** argv) {
   using namespace h2r;

@@ -13,6 +13,5 @@ target_link_libraries(h2r_front PUBLIC h2r_bus h2r_analysis h2r_model h2r_partic
                                  PRIVATE Boost::headers)
 
 add_executable(h2r main.cpp)
-target_include_directories(h2r PRIVATE ${PROJECT_SOURCE_DIR}/services)
 target_compile_definitions(h2r PRIVATE H2R_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(h2r PRIVATE h2r_front)

@@ -8,7 +8,7 @@
 #include "foxglove_bridge.h"
 #include "recordings.h"
 #include "model/train.h"
-#include "model_flag.h"
+#include "model/model_flag.h"
 #include "launch.h"
 #include "sheets.h"
 #include "secure_env.h"

@@ -243,7 +243,8 @@ std::string ReportMarkdown(const nlohmann::json& report, const std::string& trus
   if (st.contains("reminders") && st["reminders"].is_string()) {
     md << "one per line of " << st["reminders"].get<std::string>();
   } else {
-    md << st["participants"] << " participants, grid " << st["grid"].get<std::string>();
+    md << st["participants"] << (st["participants"] == 1 ? " participant" : " participants")
+       << ", grid " << st["grid"].get<std::string>();
   }
   md << ", seed " << st["seed"] << ", concurrency " << st["concurrency"]
      << (st.value("clock", "") == "lockstep" ? ", lockstep" : ", real time") << "), wall time " << Duration(st["wall_time_s"].get<double>())

@@ -6,6 +6,5 @@ target_link_libraries(h2r_encoder_core PUBLIC h2r_model h2r_messages
                                        PRIVATE h2r_participant h2r_sim Eigen3::Eigen)
 
 add_executable(h2r-language-encoder main.cpp)
-target_include_directories(h2r-language-encoder PRIVATE ${PROJECT_SOURCE_DIR}/services)
 target_compile_definitions(h2r-language-encoder PRIVATE H2R_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(h2r-language-encoder PRIVATE h2r_encoder_core h2r_bus)

@@ -1,4 +1,5 @@
-// The --model flag shared by the services that load the H2R-AT model.
+// The --model flag shared by the services that load the H2R-AT model (and h2r), with the model
+// library since it is about where the model lives and how it loads.
 #pragma once
 
 #include <cstdlib>
