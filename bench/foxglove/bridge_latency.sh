@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The cost of watching: `h2r study`'s alert latency (Reminder -> CorrectionCommand, p50 over the
 # study's episodes) with `h2r bridge` serving a Foxglove client subscribed to every topic (the
-# Foxglove views included), against the same study without it, in alternating runs side by side
+# Foxglove views included), against the same study without it (in real time, the clock of
+# latency studies), in alternating runs side by side
 # (off, on, off, on, ...), each on a DDS domain of its own. Prints every run and the ratio of the
 # medians of the runs' p50s. Not a test: it asserts nothing.
 #
@@ -35,7 +36,7 @@ run() {  # run MODE INDEX -> prints "MODE p50 episodes_per_minute"
     client_pid=$!; pids+=("$client_pid")
     sleep 1
   fi
-  "$bin/h2r" study --participants 1 --grid full --domain "$domain" --out "$out/study" "$@" \
+  "$bin/h2r" study --real-time --participants 1 --grid full --domain "$domain" --out "$out/study" "$@" \
     > "$out/study.log" 2>&1
   if [ -n "$client_pid" ]; then kill "$client_pid" 2>/dev/null || true; wait "$client_pid" || true; fi
   if [ -n "$bridge_pid" ]; then kill "$bridge_pid"; wait "$bridge_pid" || true; fi

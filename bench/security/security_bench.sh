@@ -45,7 +45,7 @@ echo "security_bench: $rounds round(s) of ${modes[*]}, participants $participant
      "seed $seed, domain $domain, output $out ($(date -u +%Y-%m-%dT%H:%MZ), $(nproc) cores)"
 for r in $(seq "$rounds"); do
   for m in "${modes[@]}"; do
-    args=(study --participants "$participants" --grid "$grid" --seed "$seed" --domain "$domain"
+    args=(study --real-time --participants "$participants" --grid "$grid" --seed "$seed" --domain "$domain"
           --out "$out/$m-$r")
     [[ "$m" == plain ]] || args+=(--secure "$out/pki" --protection "$m")
     if ! "$bin/h2r" "${args[@]}" 2> "$out/$m-$r.log"; then
