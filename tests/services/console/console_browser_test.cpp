@@ -15,10 +15,12 @@
 #include <algorithm>
 #include <map>
 #include <set>
+#include <sstream>
 #include <thread>
 
 #include <nlohmann/json.hpp>
 
+#include "tests/recorder/reference_readers.h"
 #include "tests/support/process.h"
 
 namespace h2r {
@@ -98,22 +100,16 @@ TEST(ConsoleBrowser, TwoParticipantsInRealBrowsersRunThePaperCases) {
   const std::string csv = Slurp(out / "trust.csv");
 
   // The recordings, read back by `h2r score`: the same words in them.
-  // The recordings, read back by `h2r score`: the same words in them.
-  const fs::path score_log = out / "score.json";
-  const pid_t score2 = fork();
-  if (score2 == 0) {
-    if (!freopen(score_log.c_str(), "w", stdout) || !freopen("/dev/null", "w", stderr)) _exit(127);
-    execl((std::string(H2R_BIN_DIR) + "/h2r").c_str(), "h2r", "score",
-          (out / "recordings").c_str(), "--json", nullptr);
-    _exit(127);
-  }
-  ASSERT_EQ(Wait(score2, 120s), 0);
-  const auto scored = nlohmann::json::parse(Slurp(score_log));
+  const auto [score_code, score_json] = testing::RunCommand(
+      std::string(H2R_BIN_DIR) + "/h2r score '" + (out / "recordings").string() +
+      "' --json 2>/dev/null");
+  ASSERT_EQ(score_code, 0) << score_json;
+  const auto scored = nlohmann::json::parse(score_json);
   std::map<std::string, nlohmann::json> recorded;
   for (const auto& e : scored["episodes"]) recorded[e["episode_id"].get<std::string>()] = e;
 
   ASSERT_EQ(people_json["participants"].size(), 2u);
-  std::set<std::string> ids;
+  std::set<std::string> ids, stopped;
   for (const auto& p : people_json["participants"]) {
     const std::string pid = p["id"];
     ids.insert(pid);
@@ -134,6 +130,7 @@ TEST(ConsoleBrowser, TwoParticipantsInRealBrowsersRunThePaperCases) {
         EXPECT_EQ(r["reminder"], e["words"][0]) << r.dump();
         ASSERT_TRUE(recorded.contains(id)) << id;
         EXPECT_EQ(recorded[id]["reminder"], e["words"][0]);
+        stopped.insert(id);
       }
       EXPECT_EQ(r["trust"]["before"], e["before"]) << r.dump();
       EXPECT_EQ(r["trust"]["after"], e["after"]) << r.dump();
@@ -160,6 +157,38 @@ TEST(ConsoleBrowser, TwoParticipantsInRealBrowsersRunThePaperCases) {
             std::string::npos);
   EXPECT_TRUE(people_json["monitor"]["pwned"].is_null());
   EXPECT_EQ(people_json["monitor"]["injected_elements"], 0);
+  // The reference readers (npm's @mcap/core and Foxglove's omgidl decoder, tests/recorder/js)
+  // decode every message of the recordings from the schemas stored in them, the new
+  // h2r/Interruption among them (one at least in each episode the participant stopped).
+  if (const std::string why = recorder::testing::ReferenceReadersMissing(); !why.empty()) {
+    std::printf("reference readers not run: %s\n", why.c_str());
+  } else {
+    std::vector<std::string> files;
+    for (const auto& f : fs::directory_iterator(out / "recordings")) {
+      if (f.path().extension() == ".mcap") files.push_back(f.path().string());
+    }
+    EXPECT_EQ(files.size(), 8u);
+    const auto [rc, output] = testing::RunCommand(recorder::testing::ReferenceReaderCommand(files));
+    EXPECT_EQ(rc, 0) << output;
+    std::istringstream lines(output);
+    std::string line;
+    size_t read = 0, interruptions = 0;
+    while (std::getline(lines, line)) {
+      if (line.empty() || line[0] != '{') continue;
+      const auto j = nlohmann::json::parse(line);
+      ++read;
+      EXPECT_EQ(j.value("decode_errors", -1), 0) << line;
+      const std::string id = fs::path(j.value("file", "")).stem().string();
+      const int n = j["channels"].value("h2r/Interruption", 0);
+      interruptions += n;
+      if (stopped.contains(id)) {
+        EXPECT_GE(n, 1) << id << ": no Interruption recorded\n" << line;
+      }
+    }
+    EXPECT_EQ(read, files.size()) << output;
+    std::printf("reference readers: %zu recordings decoded, %zu Interruptions among them\n", read,
+                interruptions);
+  }
   for (const char* f : {"participant-watching.png", "participant-stopped.png", "monitor.png"}) {
     EXPECT_TRUE(fs::exists(shots / f)) << f;
   }
@@ -172,6 +201,8 @@ TEST(ConsoleBrowser, TwoParticipantsInRealBrowsersRunThePaperCases) {
                     fs::copy_options::overwrite_existing);
     }
   }
+  // A study's recordings are 100-300 MB: kept only when something failed, to look into.
+  if (!::testing::Test::HasFailure()) fs::remove_all(out);
 }
 
 TEST(ConsoleBrowser, HostileClientsAreRefusedCountedAndTheServiceServesOn) {
@@ -216,6 +247,12 @@ TEST(ConsoleBrowser, HostileClientsAreRefusedCountedAndTheServiceServesOn) {
   EXPECT_NE(log.find("refused too_large"), std::string::npos);
   EXPECT_NE(log.find("refused origin"), std::string::npos);
   EXPECT_LT(std::count(log.begin(), log.end(), '\n'), 200) << "a flood logged line by line";
+  // The refusals as the console counted them (docs/console.md quotes them).
+  const auto result = nlohmann::json::parse(Slurp(dir / "hostile.json"), nullptr, false);
+  if (!result.is_discarded() && result.contains("refused")) {
+    std::printf("refused: %s\n", result["refused"].dump().c_str());
+  }
+  if (!::testing::Test::HasFailure()) fs::remove_all(dir);
 }
 
 }  // namespace
