@@ -4,43 +4,26 @@
 // sampling error of 120 samples; a model that does not read the words, or a broken checkpoint,
 // falls far below them.
 #include <gtest/gtest.h>
-#include <unistd.h>
 
-#include <array>
-#include <iostream>
-#include <cstdio>
 #include <filesystem>
-#include <memory>
+#include <iostream>
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "tests/support/process.h"
+
 namespace {
 
-std::string Shell(const std::string& cmd, int* rc) {
-  std::string out;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (p == nullptr) {
-    *rc = -1;
-    return out;
-  }
-  std::array<char, 4096> buf;
-  size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) out.append(buf.data(), n);
-  *rc = pclose(p);
-  return out;
-}
+using h2r::testing::RunCommand;
 
 TEST(DefaultModel, ReadsHeldOutRemindersOnUnseenScenes) {
-  const std::filesystem::path dir = std::filesystem::temp_directory_path() /
-                                    ("h2r-default-model-" + std::to_string(getpid()));
-  std::filesystem::remove_all(dir);
+  const std::filesystem::path dir = h2r::testing::TempPath("default-model", "test-set");
   const std::string bin = std::string(H2R_BIN_DIR) + "/h2r";
-  int rc = 0;
-  Shell(bin + " dataset --samples 120 --seed 9001 --split test --out " + dir.string() +
-          " 2>/dev/null",
-      &rc);
-  ASSERT_EQ(rc, 0);
-  const std::string out = Shell(bin + " eval --data " + dir.string() + " --split test --json", &rc);
+  ASSERT_EQ(RunCommand(bin + " dataset --samples 120 --seed 9001 --split test --out " +
+                       dir.string() + " 2>/dev/null")
+                .first,
+            0);
+  const auto [rc, out] = RunCommand(bin + " eval --data " + dir.string() + " --split test --json");
   std::filesystem::remove_all(dir);
   ASSERT_EQ(rc, 0) << out;
   const auto j = nlohmann::json::parse(out);

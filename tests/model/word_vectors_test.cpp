@@ -16,6 +16,7 @@
 #include "participant/reminders.h"
 #include "sim/episode.h"
 #include "sim/scenario.h"
+#include "tests/support/process.h"
 
 namespace h2r::model {
 namespace {
@@ -23,8 +24,7 @@ namespace {
 namespace fs = std::filesystem;
 
 std::string TempPath(const std::string& name) {
-  return (fs::temp_directory_path() / ("h2r_wv_" + std::to_string(::getpid()) + "_" + name))
-      .string();
+  return h2r::testing::TempPath("wv", name).string();
 }
 
 void WriteFile(const std::string& path, const std::string& text) {
@@ -117,11 +117,7 @@ TEST(WordVectors, ConverterAndLoaderRefuseBadInput) {
   WriteFile(json, Fixture());
   ASSERT_TRUE(ReadWinkJson(json, 3, &table, &error)) << error;
   ASSERT_TRUE(WriteWordVectors(bin, table, &error)) << error;
-  std::string bytes;
-  {
-    std::ifstream in(bin, std::ios::binary);
-    bytes.assign(std::istreambuf_iterator<char>(in), {});
-  }
+  const std::string bytes = h2r::testing::Slurp(bin);
   std::string flipped = bytes;
   flipped[flipped.size() / 2] ^= 0x10;
   WriteFile(bin, flipped);

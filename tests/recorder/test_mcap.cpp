@@ -11,6 +11,7 @@
 
 #include "mcap/reader.h"
 #include "mcap/writer.h"
+#include "tests/support/process.h"
 
 namespace h2r::mcap {
 namespace {
@@ -25,14 +26,12 @@ struct Written {
 };
 
 std::string TempPath(const std::string& name) {
-  return (fs::temp_directory_path() /
-          ("h2r_mcap_test_" + std::to_string(::getpid()) + "_" + name + ".mcap"))
-      .string();
+  return h2r::testing::TempPath("mcap-test", name + ".mcap").string();
 }
 
 std::vector<uint8_t> ReadAll(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+  const std::string bytes = h2r::testing::Slurp(path);
+  return {bytes.begin(), bytes.end()};
 }
 
 // Writes `count` messages on three channels with seeded sizes, contents and (slightly

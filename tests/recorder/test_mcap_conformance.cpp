@@ -214,12 +214,8 @@ TEST(McapConformance, InfoCommandPrintsTheSameJson) {
   for (size_t i = 0; i < cases.size(); i += 8) {
     const Case& c = cases[i];
     const std::string cmd = std::string(H2R_BIN_DIR) + "/h2r info '" + c.path.string() + "' --json";
-    FILE* p = popen(cmd.c_str(), "r");
-    ASSERT_NE(p, nullptr) << cmd;
-    std::string out;
-    char buffer[4096];
-    while (size_t n = fread(buffer, 1, sizeof(buffer), p)) out.append(buffer, n);
-    EXPECT_EQ(pclose(p), 0) << c.name;
+    const auto [rc, out] = testing::RunCommand(cmd);
+    EXPECT_EQ(rc, 0) << c.name;
     ++run;
     features.insert(c.features.begin(), c.features.end());
     const json got = json::parse(out, nullptr, /*allow_exceptions=*/false);

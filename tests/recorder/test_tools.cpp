@@ -15,6 +15,7 @@
 #include "mcap/reader.h"
 #include "mcap/writer.h"
 #include "recover.h"
+#include "tests/support/process.h"
 
 namespace h2r::recorder {
 namespace {
@@ -22,14 +23,12 @@ namespace {
 namespace fs = std::filesystem;
 
 std::string TempPath(const std::string& name) {
-  return (fs::temp_directory_path() /
-          ("h2r_tools_test_" + std::to_string(::getpid()) + "_" + name + ".mcap"))
-      .string();
+  return h2r::testing::TempPath("tools-test", name + ".mcap").string();
 }
 
 std::vector<uint8_t> ReadAll(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+  const std::string bytes = h2r::testing::Slurp(path);
+  return {bytes.begin(), bytes.end()};
 }
 
 void WriteAll(const std::string& path, std::span<const uint8_t> bytes) {

@@ -18,27 +18,23 @@
 #include "participant/briefing.h"
 #include "sheets.h"
 #include "sim/offline.h"
+#include "tests/support/process.h"
 
 namespace h2r::front {
 namespace {
 
 namespace fs = std::filesystem;
 
+using h2r::testing::Slurp;
+
 std::string TempDir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("h2r-" + name + "-" + std::to_string(getpid()));
-  fs::remove_all(dir);
-  return dir.string();
+  return h2r::testing::TempPath("sheets", name).string();
 }
 
 int RunH2r(const std::string& args) {
   const std::string cmd = std::string(H2R_BIN_DIR) + "/h2r sheets " + args + " 2>/dev/null";
   const int status = std::system(cmd.c_str());
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
-
-std::string ReadFile(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), {});
 }
 
 std::vector<nlohmann::json> ReadLines(const fs::path& path) {
@@ -109,13 +105,13 @@ TEST(Sheets, OnePerCellFramesAfterTheMistakeShows) {
     EXPECT_NEAR(last, run.sim_time_s, 1e-3) << sheet << ": not the episode's end";
     EXPECT_EQ(j["outcome"], run.reason) << sheet;
     for (const auto& f : j["frames"]) {
-      const std::string png = ReadFile(fs::path(dir) / f.get<std::string>());
+      const std::string png = Slurp(fs::path(dir) / f.get<std::string>());
       EXPECT_EQ(PngSize(png), std::make_pair(640u, 480u)) << f;
     }
   }
   EXPECT_EQ(cells.size(), 8u);
   EXPECT_TRUE(fs::exists(fs::path(dir) / "index.html"));
-  const std::string readme = ReadFile(fs::path(dir) / "README.md");
+  const std::string readme = Slurp(fs::path(dir) / "README.md");
   EXPECT_NE(readme.find("disjoint from every study and every dataset"), std::string::npos);
 
   // The same options give the same sheet, bit for bit; a used folder is refused.
@@ -129,8 +125,8 @@ TEST(Sheets, OnePerCellFramesAfterTheMistakeShows) {
     found = true;
     EXPECT_EQ(j, one[0]);
     for (const auto& f : j["frames"]) {
-      EXPECT_EQ(ReadFile(fs::path(dir) / f.get<std::string>()),
-                ReadFile(fs::path(again) / f.get<std::string>()))
+      EXPECT_EQ(Slurp(fs::path(dir) / f.get<std::string>()),
+                Slurp(fs::path(again) / f.get<std::string>()))
           << f;
     }
   }
