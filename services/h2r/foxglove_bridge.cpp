@@ -9,6 +9,8 @@
 // frames (counted, and reported as the bridge's dropped count) instead of holding up the bus.
 #include "foxglove_bridge.h"
 
+#include <sys/resource.h>
+
 #include <time.h>
 
 #include <atomic>
@@ -290,6 +292,11 @@ bool ReminderFromJson(std::span<const uint8_t> bytes, Reminder* r, std::string* 
 }  // namespace
 
 int RunBridge(const BridgeOptions& o) {
+  // Watching must not slow the loop it watches: the bridge and every thread it starts (DDS's
+  // too, which inherit it) run at nice 10, below the services it serves.
+  if (setpriority(PRIO_PROCESS, 0, kBridgeNice) != 0) {
+    std::cerr << "h2r bridge: could not lower its priority (nice " << kBridgeNice << ")\n";
+  }
   setenv("CYCLONEDDS_URI",
          ("file://" + std::string(H2R_SOURCE_DIR) + "/deploy/cyclonedds/loopback.xml").c_str(), 0);
   // The channel table: every h2r topic, then the Foxglove views.

@@ -21,6 +21,9 @@ struct BridgeOptions {
 
 /// Runs until SIGINT/SIGTERM. Exit code 0, 2 for a bad address or a port in use, 1 when DDS
 /// cannot start.
+// The bridge's nice value: below the services, so that a watcher does not slow the loop.
+inline constexpr int kBridgeNice = 10;
+
 int RunBridge(const BridgeOptions& options);
 
 }  // namespace h2r::front
