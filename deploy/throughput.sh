@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Study throughput at --concurrency 1, 2, 4, with one simulator (the study launches the eight
-# services) and with two (deploy/manifests/two-simulators.yaml under `h2r launch`, the study
+# Study throughput in lockstep (the study's clock) at --concurrency 1, 2, 4, with one simulator
+# (the study launches the eight services) and with two (deploy/manifests/two-simulators.yaml under `h2r launch`, the study
 # with --no-launch). Prints one line per run with the episodes per minute the report states
 # (report.json study.episodes_per_minute: episodes over the wall time from the first request
 # to the last outcome) and writes each study under OUT/.
@@ -50,7 +50,7 @@ for s in $sims; do
     else
       [[ "$s" == 2 ]] || { echo "throughput: --simulators takes 1 and 2 (two-simulators.yaml)" >&2; exit 2; }
       mkdir -p "$dir/logs"
-      "$bin/h2r" launch --manifest "$here/manifests/two-simulators.yaml" --host local \
+      "$bin/h2r" launch --manifest "$here/manifests/two-simulators.yaml" --host local --lockstep \
         --domain "$domain" --logs "$dir/logs" --out "$dir/recordings" 2> "$dir/logs/launch.log" &
       launch_pid=$!
       "$bin/h2r" study --no-launch --participants "$participants" --grid "$grid" --concurrency "$k" \
