@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # Study throughput in lockstep (the study's clock) at --concurrency 1, 2, 4, with one simulator
 # (the study launches the eight services) and with two (deploy/manifests/two-simulators.yaml
-# under `h2r launch --lockstep`, the study with --no-launch). Prints one line per run with the episodes per minute the report states
-# (report.json study.episodes_per_minute: episodes over the wall time from the first request
-# to the last outcome) and writes each study under OUT/.
+# under `h2r launch --lockstep`, the study with --no-launch). Prints one line per run with the
+# episodes per minute the report states (report.json study.episodes_per_minute: episodes over
+# the wall time from the first request to the last outcome) and writes each study under OUT/.
 #
 #   deploy/throughput.sh [--bin DIR] [--out DIR] [--participants N] [--grid paper|full]
 #                        [--concurrency "1 2 4"] [--simulators "1 2"] [--domain D]
