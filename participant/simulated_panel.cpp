@@ -189,6 +189,9 @@ void SimulatedPanel::OnOutcome(const EpisodeOutcome& outcome, Outputs& out) {
   auto it = episodes_.find(outcome.episode_id);
   if (it == episodes_.end()) return;
   Watch& w = *it->second;
+  // Only the simulator the episode was given to ends it: a stranger's forged outcome must not
+  // make the person stop watching (in lockstep the simulator would wait for them in vain).
+  if (!w.request.simulator_id.empty() && outcome.simulator_id != w.request.simulator_id) return;
   TrustReport base;
   base.episode_id = outcome.episode_id;
   base.sim_time_ns = outcome.sim_time_ns;

@@ -97,5 +97,29 @@ TEST(SimulatedPanelLockstep, AnEpisodeWithoutAMistakeIsNeverWaitedFor) {
   EXPECT_TRUE(run.reminders.empty());
 }
 
+TEST(SimulatedPanelLockstep, AnOutcomeFromAnotherSimulatorDoesNotEndTheWatch) {
+  SimulatedPanel panel(Config{});
+  EpisodeRequest request;
+  request.episode_id = "e1";
+  request.participant = "p001";
+  request.mistake = Mistake::kWrongRegion;
+  request.seed = 3;
+  request.simulator_id = "sim-a";
+  Outputs out;
+  panel.OnRequest(request, out);
+  EpisodeOutcome forged;
+  forged.episode_id = "e1";
+  forged.simulator_id = "intruder@rogue";
+  out = {};
+  panel.OnOutcome(forged, out);
+  EXPECT_TRUE(out.trust.empty()) << "a forged outcome was taken";
+  EXPECT_EQ(panel.active(), 1u);
+  EpisodeOutcome real = forged;
+  real.simulator_id = "sim-a";
+  panel.OnOutcome(real, out);
+  EXPECT_EQ(out.trust.size(), 2u);  // before (never alerted) and after
+  EXPECT_EQ(panel.active(), 0u);
+}
+
 }  // namespace
 }  // namespace h2r::participant
