@@ -45,7 +45,7 @@ uint64_t ParticipantIndex(const std::string& participant) {
   return h;
 }
 
-void SimulatedPanel::OnRequest(const EpisodeRequest& request, Outputs& out) {
+void SimulatedPanel::OnRequest(const EpisodeRequest& request, Outputs&) {
   if (episodes_.contains(request.episode_id)) return;
   const uint64_t index = ParticipantIndex(request.participant);
   // The participant is the same person in every episode; their moment-to-moment noise
@@ -65,9 +65,7 @@ void SimulatedPanel::OnRequest(const EpisodeRequest& request, Outputs& out) {
   std::normal_distribution<double> rt(config_.reaction_time_mean_s, config_.reaction_time_sd_s);
   w->reaction_time_s = std::max(config_.reaction_time_min_s, rt(w->rng));
   w->reaction_ns = std::llround(w->reaction_time_s * 1e9);
-  Watch& ref = *w;
   episodes_[request.episode_id] = std::move(w);
-  Promise(ref, out);
 }
 
 void SimulatedPanel::Promise(Watch& w, Outputs& out) {
@@ -94,10 +92,15 @@ void SimulatedPanel::OnWorld(const WorldState& world, Outputs& out) {
   auto it = episodes_.find(world.episode_id);
   if (it == episodes_.end()) return;
   Watch& w = *it->second;
-  if (w.alerted || w.request.mistake == Mistake::kNone) return;
   w.seen_ns = std::max(w.seen_ns, world.sim_time_ns);
-  if (w.noticed_ns < 0 && sim::MistakeVisible(w.layout, world)) w.noticed_ns = world.sim_time_ns;
-  if (w.noticed_ns >= 0 && world.sim_time_ns >= w.noticed_ns + w.reaction_ns) Alert(w, world, out);
+  if (!w.alerted && w.request.mistake != Mistake::kNone) {
+    if (w.noticed_ns < 0 && sim::MistakeVisible(w.layout, world)) w.noticed_ns = world.sim_time_ns;
+    if (w.noticed_ns >= 0 && world.sim_time_ns >= w.noticed_ns + w.reaction_ns) {
+      Alert(w, world, out);
+    }
+  }
+  // The first promise comes with the episode's first world state (the simulator publishes it
+  // before its first step), not with the request: a request no simulator takes gets none.
   Promise(w, out);
 }
 

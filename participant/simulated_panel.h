@@ -7,7 +7,8 @@
 // request's own text for `h2r study --reminders`, and (later) a person at a console.
 //
 // In lockstep (h2r study --lockstep) the simulator steps an episode only as far as the panel's
-// WatchProgress allows: before it has noticed the mistake the panel promises silence for its
+// WatchProgress allows (the first comes with the episode's first world state): before it has
+// noticed the mistake the panel promises silence for its
 // shortest reaction time past the newest state it has seen; once it has noticed, until the
 // moment it will speak; after the reminder, for good. So the reminder falls at the sim time the
 // person means, whatever the messages' delays, and every decision depends on the seeds alone.

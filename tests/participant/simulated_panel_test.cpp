@@ -38,12 +38,19 @@ Watched Play(Scenario scenario, Mistake mistake, uint64_t seed) {
   };
   panel.OnRequest(request, out);
   take();
+  EXPECT_TRUE(run.promises.empty()) << "a promise before any simulator took the episode";
   sim::EpisodeConfig cfg;
   cfg.scenario = scenario;
   cfg.mistake = mistake;
   cfg.seed = seed;
   sim::Episode episode(cfg);
-  int64_t next_world = 0;
+  // The state at sim time 0, as the simulator publishes it before its first step.
+  WorldState first = episode.State();
+  first.episode_id = "e1";
+  first.sim_time_ns = episode.sim_time_ns();
+  panel.OnWorld(first, out);
+  take();
+  int64_t next_world = 10'000'000;
   while (!episode.done() && run.reminders.empty() && episode.sim_time_s() < 15) {
     episode.Step();
     if (episode.sim_time_ns() < next_world) continue;
@@ -65,7 +72,8 @@ TEST(SimulatedPanelLockstep, NeverSpeaksBeforeItsPromiseAndSaysWhenItWill) {
       SCOPED_TRACE(std::string(Name(scenario)) + "/" + std::string(Name(mistake)));
       ASSERT_EQ(run.reminders.size(), 1u);
       ASSERT_FALSE(run.promises.empty());
-      // The first promise comes with the request: silence for the shortest reaction time.
+      // The first promise comes with the first world state: silence for the shortest reaction
+      // time.
       EXPECT_EQ(run.promises.front().quiet_until_sim_ns, 250'000'000);
       EXPECT_EQ(run.promises.front().reminders_sent, 0u);
       const int64_t spoke = run.reminders[0].sim_time_ns;
