@@ -25,6 +25,12 @@ struct CdrSample {
 // handler of a topic and copies it for the others, so a handler that keeps the bytes (the
 // recorder's queue) takes a 230 KB camera frame without copying it.
 using CdrHandler = std::function<void(CdrSample)>;
+// Which raw samples a CDR subscriber wants, judged from the bytes alone (bus/cdr_peek.h reads a
+// message's episode and stamp) where they arrive: in CycloneBus on the DDS thread that received
+// the sample, before it is copied or the spinning thread is woken, so a sample turned away costs
+// neither. It may run concurrently with the spinning thread, so what it reads must be
+// thread-safe.
+using CdrFilter = std::function<bool(std::span<const uint8_t> cdr)>;
 
 // Loss and delivery counters of one bus, for heartbeats and exit reports.
 struct BusCounters {
@@ -62,6 +68,8 @@ class Bus {
   // reached this process, not when Spin got to it.
   virtual bool PublishCdr(const TopicInfo& topic, std::span<const uint8_t> cdr) = 0;
   virtual void SubscribeCdr(const TopicInfo& topic, CdrHandler handler) = 0;
+  // The same for only the samples `accept` returns true for (see CdrFilter).
+  virtual void SubscribeCdr(const TopicInfo& topic, CdrHandler handler, CdrFilter accept) = 0;
 
   // Waits up to `timeout` for incoming messages and delivers them. Returns the number
   // delivered. Returns early when Wake() is called.

@@ -169,9 +169,17 @@ void CycloneBus::SubscribeErased(const TopicInfo& topic, std::function<void(cons
 }
 
 void CycloneBus::SubscribeCdr(const TopicInfo& topic, CdrHandler handler) {
+  SubscribeCdr(topic, std::move(handler), CdrFilter());
+}
+
+void CycloneBus::SubscribeCdr(const TopicInfo& topic, CdrHandler handler, CdrFilter accept) {
   Endpoint& ep = Ensure(topic);
-  if (ep.cdr_reader == 0) ep.cdr_reader = MakeCdrReader(topic, ep);
+  {
+    std::lock_guard lock(ep.arrived_mu);
+    ep.cdr_filters.push_back(std::move(accept));
+  }
   ep.cdr_handlers.push_back(std::move(handler));
+  if (ep.cdr_reader == 0) ep.cdr_reader = MakeCdrReader(topic, ep);
 }
 
 int CycloneBus::DrainTyped(const TopicInfo& topic, Endpoint& ep) {
@@ -209,41 +217,62 @@ void CycloneBus::OnCdrArrival(int32_t reader, void* arg) {
     const int n = dds_takecdr(reader, data, kBatch, infos, DDS_ANY_STATE);
     if (n <= 0) break;
     const int64_t now = WallNowNs();
-    std::vector<CdrSample> samples;
+    std::vector<Endpoint::Arrived> samples;
     for (int i = 0; i < n; ++i) {
       if (infos[i].valid_data) {
-        CdrSample s;
-        s.topic = ep->info;
-        // Copied from a reference to the sample's bytes, not into a zero-filled buffer: one
-        // pass over a 230 KB frame instead of two.
         const size_t size = ddsi_serdata_size(data[i]);
         ddsrt_iovec_t ref;
         ddsi_serdata* held = ddsi_serdata_to_ser_ref(data[i], 0, size, &ref);
-        if (ref.iov_len == size) {
-          const auto* bytes = static_cast<const uint8_t*>(ref.iov_base);
-          s.bytes.assign(bytes, bytes + size);
-        } else {  // not one contiguous block: let the serdata copy itself out
-          s.bytes.resize(size);
-          ddsi_serdata_to_ser(data[i], 0, size, s.bytes.data());
+        const bool contiguous = ref.iov_len == size;
+        // The filters judge the bytes where they lie (a fragmented sample is copied out first).
+        std::vector<uint8_t> bytes;
+        if (!contiguous) {
+          bytes.resize(size);
+          ddsi_serdata_to_ser(data[i], 0, size, bytes.data());
+        }
+        const std::span<const uint8_t> view =
+            contiguous ? std::span<const uint8_t>(static_cast<const uint8_t*>(ref.iov_base), size)
+                       : std::span<const uint8_t>(bytes);
+        uint64_t takers = ~0ull;
+        {
+          std::lock_guard lock(ep->arrived_mu);
+          const size_t filters = std::min<size_t>(ep->cdr_filters.size(), 64);
+          for (size_t f = 0; f < filters; ++f) {
+            if (ep->cdr_filters[f] && !ep->cdr_filters[f](view)) takers &= ~(1ull << f);
+          }
+        }
+        if (takers != 0) {
+          Endpoint::Arrived a;
+          a.handlers = takers;
+          a.sample.topic = ep->info;
+          // Copied from a reference to the sample's bytes, not into a zero-filled buffer: one
+          // pass over a 230 KB frame instead of two.
+          if (contiguous) {
+            a.sample.bytes.assign(view.begin(), view.end());
+          } else {
+            a.sample.bytes = std::move(bytes);
+          }
+          a.sample.source_wall_ns = infos[i].source_timestamp;
+          a.sample.received_wall_ns = now;
+          samples.push_back(std::move(a));
         }
         ddsi_serdata_to_ser_unref(held, &ref);
-        s.source_wall_ns = infos[i].source_timestamp;
-        s.received_wall_ns = now;
-        samples.push_back(std::move(s));
       }
       ddsi_serdata_unref(data[i]);
     }
-    {
-      std::lock_guard lock(ep->arrived_mu);
-      for (CdrSample& s : samples) ep->arrived.push_back(std::move(s));
+    if (!samples.empty()) {
+      {
+        std::lock_guard lock(ep->arrived_mu);
+        for (Endpoint::Arrived& a : samples) ep->arrived.push_back(std::move(a));
+      }
+      ep->bus->Wake();
     }
-    ep->bus->Wake();
     if (static_cast<uint32_t>(n) < kBatch) break;
   }
 }
 
 int CycloneBus::DrainCdr(Endpoint& ep) {
-  std::deque<CdrSample> samples;
+  std::deque<Endpoint::Arrived> samples;
   {
     std::lock_guard lock(ep.arrived_mu);
     samples.swap(ep.arrived);
@@ -251,9 +280,16 @@ int CycloneBus::DrainCdr(Endpoint& ep) {
   // Copied once per drain, not per sample (camera frames are the hot path); a handler that
   // subscribes another one reaches the next drain.
   const auto handlers = ep.cdr_handlers;
-  for (CdrSample& s : samples) {
-    for (size_t i = 0; i + 1 < handlers.size(); ++i) handlers[i](s);
-    if (!handlers.empty()) handlers.back()(std::move(s));
+  for (Endpoint::Arrived& a : samples) {
+    // Each handler that took the sample; the last of them gets it moved, the others a copy.
+    size_t last = handlers.size();
+    for (size_t i = 0; i < handlers.size(); ++i) {
+      if (i >= 64 || (a.handlers >> i) & 1) last = i;
+    }
+    for (size_t i = 0; i < last; ++i) {
+      if (i >= 64 || (a.handlers >> i) & 1) handlers[i](a.sample);
+    }
+    if (last < handlers.size()) handlers[last](std::move(a.sample));
   }
   return static_cast<int>(samples.size());
 }

@@ -29,6 +29,7 @@ class CycloneBus final : public Bus {
 
   bool PublishCdr(const TopicInfo& topic, std::span<const uint8_t> cdr) override;
   void SubscribeCdr(const TopicInfo& topic, CdrHandler handler) override;
+  void SubscribeCdr(const TopicInfo& topic, CdrHandler handler, CdrFilter accept) override;
   int Spin(std::chrono::milliseconds timeout) override;
   void Wake() override;
   BusCounters counters() const override;
@@ -53,11 +54,17 @@ class CycloneBus final : public Bus {
     int32_t cdr_reader = 0;
     std::vector<std::function<void(const void*)>> handlers;
     std::vector<CdrHandler> cdr_handlers;
-    // Raw samples taken by the DDS thread that received them, stamped there, waiting for Spin.
+    // A raw sample taken by the DDS thread that received it, stamped there, waiting for Spin,
+    // with the handlers whose filters took it (bit i: cdr_handlers[i]; past 64, every one).
+    struct Arrived {
+      CdrSample sample;
+      uint64_t handlers = ~0ull;
+    };
     // Its own lock, never held across a DDS call, so the listener cannot deadlock with a
-    // thread that creates an entity.
+    // thread that creates an entity. It also guards cdr_filters (read by the DDS thread).
     std::mutex arrived_mu;
-    std::deque<CdrSample> arrived;
+    std::deque<Arrived> arrived;
+    std::vector<CdrFilter> cdr_filters;  // one per cdr_handlers entry; empty: takes everything
     const TopicInfo* info = nullptr;
     CycloneBus* bus = nullptr;
   };

@@ -49,8 +49,12 @@ void MemoryBus::SubscribeErased(const TopicInfo& topic, std::function<void(const
 }
 
 void MemoryBus::SubscribeCdr(const TopicInfo& topic, CdrHandler handler) {
+  SubscribeCdr(topic, std::move(handler), CdrFilter());
+}
+
+void MemoryBus::SubscribeCdr(const TopicInfo& topic, CdrHandler handler, CdrFilter accept) {
   std::lock_guard lock(mu_);
-  cdr_handlers_[&topic].push_back(std::move(handler));
+  cdr_handlers_[&topic].push_back({std::move(handler), std::move(accept)});
 }
 
 int MemoryBus::Spin(std::chrono::milliseconds timeout) {
@@ -64,7 +68,7 @@ int MemoryBus::Spin(std::chrono::milliseconds timeout) {
   int delivered = 0;
   for (const Pending& p : batch) {
     std::vector<std::function<void(const void*)>> typed;
-    std::vector<CdrHandler> raw;
+    std::vector<RawSubscriber> raw;
     {
       std::lock_guard lock(mu_);
       if (auto it = handlers_.find(p.topic); it != handlers_.end()) typed = it->second;
@@ -73,8 +77,9 @@ int MemoryBus::Spin(std::chrono::milliseconds timeout) {
     for (const auto& h : typed) h(p.msg.get());
     if (!raw.empty()) {
       CdrSample s{p.topic, SerializeCdr(*p.topic, p.msg.get()), p.wall_ns, WallNowNs()};
-      for (size_t i = 0; i + 1 < raw.size(); ++i) raw[i](s);
-      raw.back()(std::move(s));
+      std::erase_if(raw, [&](const RawSubscriber& r) { return r.accept && !r.accept(s.bytes); });
+      for (size_t i = 0; i + 1 < raw.size(); ++i) raw[i].handler(s);
+      if (!raw.empty()) raw.back().handler(std::move(s));
     }
     ++delivered;
   }

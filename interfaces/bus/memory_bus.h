@@ -36,6 +36,8 @@ class MemoryBus final : public Bus {
 
   bool PublishCdr(const TopicInfo& topic, std::span<const uint8_t> cdr) override;
   void SubscribeCdr(const TopicInfo& topic, CdrHandler handler) override;
+  // The filter runs in Spin(), on the spinning thread (there is no other thread here).
+  void SubscribeCdr(const TopicInfo& topic, CdrHandler handler, CdrFilter accept) override;
   int Spin(std::chrono::milliseconds timeout) override;
   void Wake() override;
   BusCounters counters() const override;
@@ -59,7 +61,11 @@ class MemoryBus final : public Bus {
   std::deque<Pending> queue_;
   bool woken_ = false;
   std::unordered_map<const TopicInfo*, std::vector<std::function<void(const void*)>>> handlers_;
-  std::unordered_map<const TopicInfo*, std::vector<CdrHandler>> cdr_handlers_;
+  struct RawSubscriber {
+    CdrHandler handler;
+    CdrFilter accept;  // empty: takes everything
+  };
+  std::unordered_map<const TopicInfo*, std::vector<RawSubscriber>> cdr_handlers_;
   BusCounters counters_;
 };
 

@@ -1,6 +1,8 @@
 // h2r-renderer: the robot's eyes on the bus, plus offline --snapshot and --bench.
+#include <cstdlib>
 #include <iostream>
 
+#include "bus/cdr_peek.h"
 #include "bus/cli.h"
 #include "bus/service_host.h"
 #include "renderer_core.h"
@@ -101,6 +103,11 @@ int main(int argc, char** argv) {
     std::cerr << "h2r-renderer: encoding must be rgb8 or jpeg\n";
     return bus::kExitUsage;
   }
+  // llvmpipe rasterises on this thread alone (LP_NUM_THREADS=0) unless told otherwise: its
+  // worker threads hand every frame over and back, and on two shared cores those hand-offs cost
+  // more CPU than they save (docs/results.md, "Cost per episode"). The pixels do not depend on
+  // it. A LP_NUM_THREADS already set is left as it is.
+  setenv("LP_NUM_THREADS", "0", /*overwrite=*/0);
   auto renderer = render::Renderer::Create(config.width, config.height, sim::AssetDir(), &error);
   if (!renderer) {
     std::cerr << "h2r-renderer: " << error << "\n";
@@ -115,8 +122,13 @@ int main(int argc, char** argv) {
   bus::Bus& bus = host->bus();
   bus.Advertise<CameraImage>();
   bus.Advertise<SegmentationImage>();
-  bus.Subscribe<WorldState>([&](const WorldState& w) {
+  // World states come raw: the gate turns away, on the receive thread, those that cannot be
+  // due; the rest are decoded here and Due decides.
+  renderer::FrameGate gate;
+  uint64_t malformed = 0;
+  auto render = [&](const WorldState& w) {
     if (!core.Due(w)) return;
+    gate.Publish(w.episode_id, core.NextFrameNs(w.episode_id));
     const render::Camera cam = render::RobotCamera(w.scenario, w.seed, config.width, config.height);
     const render::Frame frame = renderer->Render(w, cam);
     bus.Publish(core.MakeImage(w, frame, "robot"));
@@ -125,8 +137,26 @@ int main(int argc, char** argv) {
       const render::Camera obs = render::ObserverCamera(w.scenario, w.seed);
       bus.Publish(core.MakeImage(w, renderer->Render(w, obs), "observer"));
     }
+  };
+  bus.SubscribeCdr(
+      bus::Topic<WorldState>(),
+      [&](bus::CdrSample s) {
+        WorldState w;
+        std::string why;
+        if (!bus::DeserializeCdr(s.bytes, &w, &why)) {
+          if (malformed++ == 0) std::cerr << "h2r-renderer: " << why << "\n";
+          return;
+        }
+        render(w);
+      },
+      [&](std::span<const uint8_t> cdr) {
+        const auto stamp = bus::PeekStamp(cdr);
+        return !stamp || gate.MayBeDue(stamp->episode_id, stamp->sim_time_ns);
+      });
+  bus.Subscribe<EpisodeOutcome>([&](const EpisodeOutcome& o) {
+    core.Forget(o.episode_id);
+    gate.Forget(o.episode_id);
   });
-  bus.Subscribe<EpisodeOutcome>([&](const EpisodeOutcome& o) { core.Forget(o.episode_id); });
   uint64_t reported_skips = 0;
   const int code = host->Run(std::chrono::milliseconds(50), [&] {
     if (core.skipped() > reported_skips) {
@@ -135,6 +165,6 @@ int main(int argc, char** argv) {
     }
   });
   std::cerr << "h2r-renderer: " << core.frames() << " frames rendered, " << core.skipped()
-            << " skipped\n";
+            << " skipped, " << malformed << " malformed world states\n";
   return code;
 }

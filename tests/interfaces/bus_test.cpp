@@ -5,6 +5,7 @@
 #include <set>
 #include <thread>
 
+#include "bus/cdr_peek.h"
 #include "bus/cyclone_bus.h"
 #include "bus/memory_bus.h"
 #include "recording_status.h"
@@ -119,6 +120,75 @@ TEST(Cdr, TruncatedOrCorruptBytesAreRefusedNotCrashed) {
   EXPECT_FALSE(DeserializeCdr(bad, &back, &error));
 }
 
+TEST(CdrPeek, ReadsTheKeyAndStampOfEveryEpisodeScopedType) {
+  // Episode ids of every length modulo 8 move sim_time_ns's alignment padding about.
+  for (const std::string id : {"", "a", "ab", "abc", "ep-1", "ep-12", "s1-p001-k", "s1-p001-ki"}) {
+    WorldState w = SampleWorld();
+    w.episode_id = id;
+    w.sim_time_ns = -1234567890123;
+    const std::vector<uint8_t> world_cdr = SerializeCdr(w);  // the stamp points into it
+    auto stamp = PeekStamp(world_cdr);
+    ASSERT_TRUE(stamp) << id;
+    EXPECT_EQ(stamp->episode_id, id);
+    EXPECT_EQ(stamp->sim_time_ns, w.sim_time_ns);
+    CameraImage img;
+    img.episode_id = id;
+    img.sim_time_ns = 66'666'666;
+    img.data.assign(300, 7);
+    const std::vector<uint8_t> image_cdr = SerializeCdr(img);
+    stamp = PeekStamp(image_cdr);
+    ASSERT_TRUE(stamp) << id;
+    EXPECT_EQ(stamp->episode_id, id);
+    EXPECT_EQ(stamp->sim_time_ns, img.sim_time_ns);
+    EpisodeOutcome o;
+    o.episode_id = id;
+    o.sim_time_ns = 5;
+    const std::vector<uint8_t> outcome_cdr = SerializeCdr(o);
+    stamp = PeekStamp(outcome_cdr);
+    ASSERT_TRUE(stamp);
+    EXPECT_EQ(stamp->sim_time_ns, 5);
+  }
+}
+
+TEST(CdrPeek, RefusesBytesThatHoldNoStamp) {
+  WorldState w = SampleWorld();
+  const std::vector<uint8_t> cdr = SerializeCdr(w);
+  EXPECT_FALSE(PeekStamp(std::span<const uint8_t>(cdr.data(), 3)));
+  // Cut inside sim_time_ns.
+  EXPECT_FALSE(PeekStamp(std::span<const uint8_t>(cdr.data(), 4 + 4 + 5 + 3 + 4)));
+  std::vector<uint8_t> bad = cdr;
+  bad[1] = 0x55;  // unknown encapsulation
+  EXPECT_FALSE(PeekStamp(bad));
+  bad = cdr;
+  for (size_t i = 4; i < 8; ++i) bad[i] = 0xff;  // string length far past the end
+  EXPECT_FALSE(PeekStamp(bad));
+  bad = cdr;
+  bad[4 + 4 + 4] = 'x';  // "ep-1" loses its terminating NUL
+  EXPECT_FALSE(PeekStamp(bad));
+  bad = cdr;
+  for (size_t i = 4; i < 8; ++i) bad[i] = 0;  // length 0: not even the NUL
+  EXPECT_FALSE(PeekStamp(bad));
+}
+
+TEST(MemoryBus, CdrFiltersChooseWhatEachHandlerSees) {
+  MemoryHub hub;
+  MemoryBus a(hub), b(hub);
+  std::vector<int64_t> even, all;
+  b.SubscribeCdr(
+      Topic<WorldState>(), [&](CdrSample s) { even.push_back(PeekStamp(s.bytes)->sim_time_ns); },
+      [](std::span<const uint8_t> cdr) { return PeekStamp(cdr)->sim_time_ns % 2 == 0; });
+  b.SubscribeCdr(Topic<WorldState>(),
+                 [&](CdrSample s) { all.push_back(PeekStamp(s.bytes)->sim_time_ns); });
+  WorldState w = SampleWorld();
+  for (int i = 0; i < 5; ++i) {
+    w.sim_time_ns = i;
+    a.Publish(w);
+  }
+  b.Spin(10ms);
+  EXPECT_EQ(even, (std::vector<int64_t>{0, 2, 4}));
+  EXPECT_EQ(all, (std::vector<int64_t>{0, 1, 2, 3, 4}));
+}
+
 TEST(MemoryBus, DeliversTypedAndCdrInOrder) {
   MemoryHub hub;
   MemoryBus a(hub), b(hub);
@@ -207,6 +277,53 @@ TEST(CycloneBus, TypedAndRawCdrAcrossParticipants) {
   ASSERT_TRUE(pub->PublishCdr(Topic<WorldState>(), raw[0].bytes));
   ASSERT_TRUE(SpinUntil(*pub, *sub, [&] { return raw.size() == 2; }));
   EXPECT_EQ(raw[1].bytes, raw[0].bytes);
+  EXPECT_EQ(sub->counters().lost, 0u);
+}
+
+TEST(CycloneBus, CdrFiltersTurnSamplesAwayWhereTheyArrive) {
+  std::string error;
+  const uint32_t domain = PrivateDomain(3);
+  auto pub = CycloneBus::Create(domain, &error);
+  ASSERT_TRUE(pub) << error;
+  auto sub = CycloneBus::Create(domain, &error);
+  ASSERT_TRUE(sub) << error;
+  // Two filtered handlers and one without a filter, on one topic.
+  std::vector<int64_t> even, big, all;
+  auto time_of = [](std::span<const uint8_t> cdr) { return PeekStamp(cdr)->sim_time_ns; };
+  sub->SubscribeCdr(
+      Topic<WorldState>(), [&](CdrSample s) { even.push_back(time_of(s.bytes)); },
+      [&](std::span<const uint8_t> cdr) { return time_of(cdr) % 2 == 0; });
+  sub->SubscribeCdr(
+      Topic<WorldState>(), [&](CdrSample s) { big.push_back(time_of(s.bytes)); },
+      [&](std::span<const uint8_t> cdr) { return time_of(cdr) >= 3; });
+  std::vector<int64_t> none;
+  sub->SubscribeCdr(
+      Topic<EpisodeOutcome>(), [&](CdrSample s) { none.push_back(time_of(s.bytes)); },
+      [](std::span<const uint8_t>) { return false; });
+  pub->Advertise<WorldState>();
+  pub->Advertise<EpisodeOutcome>();
+  ASSERT_TRUE(SpinUntil(*pub, *sub, [&] {
+    return pub->MatchedReaders(Topic<WorldState>()) >= 1 &&
+           pub->MatchedReaders(Topic<EpisodeOutcome>()) >= 1;
+  }));
+  WorldState w = SampleWorld();
+  for (int i = 0; i < 6; ++i) {
+    w.sim_time_ns = i;
+    pub->Publish(w);
+  }
+  EpisodeOutcome o;
+  o.episode_id = "ep-1";
+  pub->Publish(o);
+  ASSERT_TRUE(SpinUntil(*pub, *sub, [&] { return even.size() == 3 && big.size() == 3; }));
+  sub->SubscribeCdr(Topic<WorldState>(), [&](CdrSample s) { all.push_back(time_of(s.bytes)); });
+  w.sim_time_ns = 7;
+  pub->Publish(w);
+  ASSERT_TRUE(SpinUntil(*pub, *sub, [&] { return all.size() == 1; }));
+  for (int i = 0; i < 10; ++i) sub->Spin(5ms);
+  EXPECT_EQ(even, (std::vector<int64_t>{0, 2, 4}));
+  EXPECT_EQ(big, (std::vector<int64_t>{3, 4, 5, 7}));
+  EXPECT_EQ(all, (std::vector<int64_t>{7}));
+  EXPECT_TRUE(none.empty());
   EXPECT_EQ(sub->counters().lost, 0u);
 }
 
