@@ -143,7 +143,8 @@ Rgb BodyColor(const WorldState& world, const std::string& name, Rgb fallback) {
 
 bool IsArmLink(const BodyState& b) { return b.mesh.rfind("jaco_", 0) == 0; }
 
-// The frame's pixels as RGB (decoding a JPEG frame). False for what cannot be read.
+// The frame's pixels as RGB (decoding a JPEG frame), possibly pointing into image.data. False
+// for what cannot be read.
 bool ToRgb(const CameraImage& image, cv::Mat* rgb) {
   if (image.encoding == "rgb8") {
     const size_t step = image.step != 0 ? image.step : image.width * 3u;
@@ -153,7 +154,8 @@ bool ToRgb(const CameraImage& image, cv::Mat* rgb) {
     }
     cv::Mat view(static_cast<int>(image.height), static_cast<int>(image.width), CV_8UC3,
                  const_cast<uint8_t*>(image.data.data()), step);
-    *rgb = view.clone();
+    // Rows without padding are used where they lie (no copy; *rgb lives no longer than image).
+    *rgb = view.isContinuous() ? view : view.clone();
     return true;
   }
   if (image.encoding == "jpeg") {
@@ -314,6 +316,12 @@ std::vector<ViewMessage> Views::OnWorldState(const WorldState& world) {
   out.push_back(
       {kSceneTopic, kSceneUpdate, world.episode_id, world.sim_time_ns, EncodeSceneUpdate(world)});
   return out;
+}
+
+bool Views::SceneDue(std::string_view episode_id, int64_t sim_time_ns) const {
+  const auto clock = std::find_if(scene_clocks_.begin(), scene_clocks_.end(),
+                                  [&](const SceneClock& c) { return c.episode_id == episode_id; });
+  return clock == scene_clocks_.end() || sim_time_ns >= clock->next_ns;
 }
 
 std::vector<ViewMessage> Views::OnAttentionMap(const AttentionMap& map) {

@@ -67,6 +67,9 @@ class Views final {
   std::vector<ViewMessage> OnCameraImage(const CameraImage& image);
   /// The scene, at most scene_rate_hz per episode (the first state of an episode always).
   std::vector<ViewMessage> OnWorldState(const WorldState& world);
+  /// False when OnWorldState would make nothing of a state of this episode and stamp (and
+  /// change nothing): the caller need not decode it (the recorder reads the stamp from the CDR).
+  bool SceneDue(std::string_view episode_id, int64_t sim_time_ns) const;
   /// The two attention views, when the frame the fusion used is still kept and the map is sound.
   std::vector<ViewMessage> OnAttentionMap(const AttentionMap& map);
   /// Drops the frames kept for an episode (call on its EpisodeOutcome). Its scene schedule is

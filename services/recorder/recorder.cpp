@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <iostream>
 
+#include "bus/cdr_peek.h"
 #include "durable_file.h"
 
 namespace h2r::recorder {
@@ -423,8 +424,13 @@ void Recorder::WriteViews(Episode* ep, const bus::CdrSample& s) {
     CameraImage m;
     if (bus::DeserializeCdr(s.bytes, &m, &error)) views = views_.OnCameraImage(m);
   } else if (s.topic == &bus::Topic<WorldState>()) {
+    // A scene is made of one state in ten (10 of 100 Hz): the others are not decoded at all.
+    const auto stamp = bus::PeekStamp(s.bytes);
     WorldState m;
-    if (bus::DeserializeCdr(s.bytes, &m, &error)) views = views_.OnWorldState(m);
+    if ((!stamp || views_.SceneDue(stamp->episode_id, stamp->sim_time_ns)) &&
+        bus::DeserializeCdr(s.bytes, &m, &error)) {
+      views = views_.OnWorldState(m);
+    }
   } else if (s.topic == &bus::Topic<AttentionMap>()) {
     AttentionMap m;
     if (bus::DeserializeCdr(s.bytes, &m, &error)) views = views_.OnAttentionMap(m);

@@ -165,6 +165,25 @@ TEST(Views, TheSceneIsUpdatedAtItsRatePerEpisode) {
   EXPECT_EQ(views.OnWorldState(World("a", 200'000'000)).size(), 1u);
 }
 
+TEST(Views, SceneDueSaysExactlyWhenAStateMakesAScene) {
+  // The recorder decodes a world state only when SceneDue says so: it must agree with
+  // OnWorldState on every state, over two interleaved episodes at 100 Hz and a restart.
+  Views views;
+  int scenes = 0;
+  for (int i = 0; i < 60; ++i) {
+    for (const char* id : {"a", "b"}) {
+      const int64_t t = (std::string(id) == "b" ? 3'000'000 : 0) + i * 10'000'000LL;
+      const bool due = views.SceneDue(id, t);
+      const size_t made = views.OnWorldState(World(id, t)).size();
+      EXPECT_EQ(due, made == 1) << id << " " << t;
+      scenes += static_cast<int>(made);
+    }
+  }
+  EXPECT_EQ(scenes, 12);  // 0.6 s of each at 10 Hz
+  EXPECT_FALSE(views.SceneDue("a", 0)) << "a restarted episode follows its old schedule";
+  EXPECT_TRUE(views.SceneDue("new", 0));
+}
+
 TEST(Views, TheReferenceDecoderReadsEveryViewFromTheStoredSchema) {
   if (const std::string why = recorder::testing::ReferenceReadersMissing(); !why.empty()) {
     GTEST_SKIP() << why;
