@@ -1,6 +1,9 @@
 // h2r-instructor: the simulated participant panel on the bus.
 #include <iostream>
+#include <mutex>
+#include <set>
 
+#include "bus/cdr_peek.h"
 #include "bus/cli.h"
 #include "bus/service_host.h"
 #include "participant/simulated_panel.h"
@@ -53,8 +56,48 @@ int main(int argc, char** argv) {
     for (const auto& t : out.trust) bus.Publish(t);
     out = {};
   };
-  bus.Subscribe<EpisodeRequest>([&](const EpisodeRequest& r) { core.OnRequest(r, out); flush(); });
-  bus.Subscribe<WorldState>([&](const WorldState& w) { core.OnWorld(w, out); flush(); });
-  bus.Subscribe<EpisodeOutcome>([&](const EpisodeOutcome& o) { core.OnOutcome(o, out); flush(); });
+  // The panel looks at no world state of an episode without a mistake, nor of one it has
+  // already interrupted, until its outcome: those states (half of the 100 a second) are turned
+  // away on the bus's receive thread, undecoded, without waking this one. The set only ever
+  // holds episodes whose states the panel would ignore, so its decisions are as before.
+  std::mutex ignored_mu;
+  std::set<std::string, std::less<>> ignored;
+  auto ignore = [&](const std::string& id, bool yes) {
+    std::lock_guard lock(ignored_mu);
+    if (yes) {
+      ignored.insert(id);
+    } else {
+      ignored.erase(id);
+    }
+  };
+  auto flush_marking_alerts = [&] {
+    for (const Reminder& r : out.reminders) ignore(r.episode_id, true);
+    for (const HumanAnnotation& a : out.annotations) ignore(a.episode_id, true);
+    flush();
+  };
+  bus.Subscribe<EpisodeRequest>([&](const EpisodeRequest& r) {
+    core.OnRequest(r, out);
+    if (r.mistake == Mistake::kNone) ignore(r.episode_id, true);
+    flush_marking_alerts();
+  });
+  bus.SubscribeCdr(
+      bus::Topic<WorldState>(),
+      [&](bus::CdrSample s) {
+        WorldState w;
+        std::string why;
+        if (!bus::DeserializeCdr(s.bytes, &w, &why)) return;  // Cyclone validated it already
+        core.OnWorld(w, out);
+        flush_marking_alerts();
+      },
+      [&](std::span<const uint8_t> cdr) {
+        const auto stamp = bus::PeekStamp(cdr);
+        std::lock_guard lock(ignored_mu);
+        return !stamp || !ignored.contains(stamp->episode_id);
+      });
+  bus.Subscribe<EpisodeOutcome>([&](const EpisodeOutcome& o) {
+    core.OnOutcome(o, out);  // the panel forgets the episode: a rerun starts afresh
+    ignore(o.episode_id, false);
+    flush();
+  });
   return host->Run(std::chrono::milliseconds(100));
 }
