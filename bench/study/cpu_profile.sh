@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
-# Where the CPU goes in a study: runs `h2r study ARGS...` and samples every h2r process's CPU
-# time (utime + stime from /proc/PID/stat) twice a second; prints, per program, the CPU seconds
-# and the share of the wall time, then the CPU seconds per episode (report.json).
+# Where the CPU goes in a study: runs `h2r study ARGS...` and samples the CPU time (utime + stime
+# from /proc/PID/stat) of the study and of the services it started (its children) twice a
+# second; prints, per program, the CPU seconds and the share of the wall time, then the CPU
+# seconds per episode (report.json). Other h2r processes on the machine (another study, a test)
+# are not counted.
 #
 #   bench/study/cpu_profile.sh [--bin DIR] -- STUDY_ARGS...      (e.g. -- --participants 4)
 # The study's --out is chosen here (a temporary folder, printed) unless STUDY_ARGS name one.
@@ -12,7 +14,7 @@ while [[ $# -gt 0 ]]; do
   case "$1" in
     --bin) bin="$2"; shift 2 ;;
     --) shift; break ;;
-    -h|--help) sed -n '2,7p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,9p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "cpu_profile: unknown argument '$1' (--help)" >&2; exit 2 ;;
   esac
 done
@@ -35,6 +37,7 @@ while kill -0 "$study" 2> /dev/null; do
     rest="${line##*) }"
     read -r -a f <<< "$rest"
     pid="${stat#/proc/}"; pid="${pid%/stat}"
+    [[ "$pid" == "$study" || "${f[1]}" == "$study" ]] || continue  # f[1]: the parent's pid
     echo "$pid $comm $(( f[11] + f[12] ))" >> "$samples"   # utime + stime, clock ticks
   done
   sleep 0.5

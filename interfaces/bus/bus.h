@@ -55,6 +55,15 @@ class Bus {
       h(*static_cast<const T*>(m));
     });
   }
+  // Like Subscribe, for a handler that keeps what it is given (a history of states or frames):
+  // the message is moved into it, not copied. Such handlers run after the topic's others; if a
+  // topic has several, each but the last gets a copy.
+  template <typename T>
+  void SubscribeOwned(std::function<void(T)> handler) {
+    SubscribeOwnedErased(Topic<T>(), [h = std::move(handler)](void* m) {
+      h(std::move(*static_cast<T*>(m)));
+    });
+  }
   // Creates the writer for T now, so that discovery completes before the first Publish.
   template <typename T>
   void Advertise() {
@@ -82,6 +91,7 @@ class Bus {
  protected:
   virtual void PublishErased(const TopicInfo& topic, const void* msg) = 0;
   virtual void SubscribeErased(const TopicInfo& topic, std::function<void(const void*)> h) = 0;
+  virtual void SubscribeOwnedErased(const TopicInfo& topic, std::function<void(void*)> h) = 0;
   virtual void AdvertiseErased(const TopicInfo& topic) = 0;
 };
 

@@ -168,6 +168,12 @@ void CycloneBus::SubscribeErased(const TopicInfo& topic, std::function<void(cons
   ep.handlers.push_back(std::move(h));
 }
 
+void CycloneBus::SubscribeOwnedErased(const TopicInfo& topic, std::function<void(void*)> h) {
+  Endpoint& ep = Ensure(topic);
+  if (ep.reader == 0) ep.reader = MakeReader(topic, ep);
+  ep.owning_handlers.push_back(std::move(h));
+}
+
 void CycloneBus::SubscribeCdr(const TopicInfo& topic, CdrHandler handler) {
   SubscribeCdr(topic, std::move(handler), CdrFilter());
 }
@@ -200,7 +206,18 @@ int CycloneBus::DrainTyped(const TopicInfo& topic, Endpoint& ep) {
     for (void* cpp : messages) {
       // Copy: a handler may subscribe more handlers.
       const auto handlers = ep.handlers;
+      const auto owners = ep.owning_handlers;
       for (const auto& h : handlers) h(cpp);
+      // The last owner takes the message itself, any before it a copy.
+      for (size_t i = 0; i < owners.size(); ++i) {
+        if (i + 1 == owners.size()) {
+          owners[i](cpp);
+        } else {
+          void* copy = topic.clone_cpp(cpp);
+          owners[i](copy);
+          topic.delete_cpp(copy);
+        }
+      }
       topic.delete_cpp(cpp);
       ++delivered;
     }

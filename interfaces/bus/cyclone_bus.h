@@ -44,6 +44,7 @@ class CycloneBus final : public Bus {
  protected:
   void PublishErased(const TopicInfo& topic, const void* msg) override;
   void SubscribeErased(const TopicInfo& topic, std::function<void(const void*)> h) override;
+  void SubscribeOwnedErased(const TopicInfo& topic, std::function<void(void*)> h) override;
   void AdvertiseErased(const TopicInfo& topic) override;
 
  private:
@@ -53,6 +54,7 @@ class CycloneBus final : public Bus {
     int32_t reader = 0;
     int32_t cdr_reader = 0;
     std::vector<std::function<void(const void*)>> handlers;
+    std::vector<std::function<void(void*)>> owning_handlers;  // SubscribeOwned: run last
     std::vector<CdrHandler> cdr_handlers;
     // A raw sample taken by the DDS thread that received it, stamped there, waiting for Spin,
     // with the handlers whose filters took it (bit i: cdr_handlers[i]; past 64, every one).

@@ -45,6 +45,7 @@ class MemoryBus final : public Bus {
  protected:
   void PublishErased(const TopicInfo& topic, const void* msg) override;
   void SubscribeErased(const TopicInfo& topic, std::function<void(const void*)> h) override;
+  void SubscribeOwnedErased(const TopicInfo& topic, std::function<void(void*)> h) override;
   void AdvertiseErased(const TopicInfo&) override {}
 
  private:
@@ -61,6 +62,7 @@ class MemoryBus final : public Bus {
   std::deque<Pending> queue_;
   bool woken_ = false;
   std::unordered_map<const TopicInfo*, std::vector<std::function<void(const void*)>>> handlers_;
+  std::unordered_map<const TopicInfo*, std::vector<std::function<void(void*)>>> owning_handlers_;
   struct RawSubscriber {
     CdrHandler handler;
     CdrFilter accept;  // empty: takes everything

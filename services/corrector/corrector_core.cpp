@@ -31,25 +31,27 @@ double AttentionMass(const std::vector<float>& attention, uint32_t cols, uint32_
   return mass;
 }
 
-void CorrectorCore::OnWorld(const WorldState& world) {
+void CorrectorCore::OnWorld(WorldState world) {
   auto& states = worlds_[world.episode_id];
   // A state older than the newest starts the episode's history afresh (a restarted episode).
   if (!states.empty() && world.sim_time_ns < states.back().sim_time_ns) states.clear();
-  states.push_back(world);
-  while (states.size() > 1 && states.front().sim_time_ns < world.sim_time_ns - kHistoryNs) {
+  const int64_t now_ns = world.sim_time_ns;
+  states.push_back(std::move(world));
+  while (states.size() > 1 && states.front().sim_time_ns < now_ns - kHistoryNs) {
     states.pop_front();
   }
 }
 
-void CorrectorCore::OnImage(const CameraImage& image) {
+void CorrectorCore::OnImage(CameraImage image) {
   if (image.camera != "robot" || image.encoding != "rgb8" || image.width == 0 ||
       image.data.size() != static_cast<size_t>(image.width) * image.height * 3) {
     return;
   }
   auto& frames = frames_[image.episode_id];
   if (!frames.empty() && image.sim_time_ns < frames.back().sim_time_ns) frames.clear();
-  frames.push_back(image);
-  while (frames.size() > 1 && frames.front().sim_time_ns < image.sim_time_ns - kHistoryNs) {
+  const int64_t now_ns = image.sim_time_ns;
+  frames.push_back(std::move(image));
+  while (frames.size() > 1 && frames.front().sim_time_ns < now_ns - kHistoryNs) {
     frames.pop_front();
   }
 }

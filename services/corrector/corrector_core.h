@@ -40,10 +40,10 @@ class CorrectorCore final {
   explicit CorrectorCore(std::string served_by, Config config = {})
       : served_by_(std::move(served_by)), config_(config) {}
 
-  // Keeps the states of the last kHistoryNs of sim time per episode.
-  void OnWorld(const WorldState& world);
+  // Keeps the states of the last kHistoryNs of sim time per episode (moved in where it can).
+  void OnWorld(WorldState world);
   // Keeps the robot camera's rgb8 frames of the last kHistoryNs per episode.
-  void OnImage(const CameraImage& image);
+  void OnImage(CameraImage image);
   // Keeps the tokens of the episode's last few reminders.
   void OnEncoding(const ReminderEncoding& encoding);
   void Forget(const std::string& episode_id) {

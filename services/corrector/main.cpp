@@ -29,8 +29,9 @@ int main(int argc, char** argv) {
   corrector::CorrectorCore core("h2r-corrector@" + bus::SoftwareVersion(), config);
   bus::Bus& bus = host->bus();
   bus.Advertise<CorrectionCommand>();
-  bus.Subscribe<WorldState>([&](const WorldState& w) { core.OnWorld(w); });
-  bus.Subscribe<CameraImage>([&](const CameraImage& i) { core.OnImage(i); });
+  // The core keeps seconds of states and frames: they are moved in, not copied.
+  bus.SubscribeOwned<WorldState>([&](WorldState w) { core.OnWorld(std::move(w)); });
+  bus.SubscribeOwned<CameraImage>([&](CameraImage i) { core.OnImage(std::move(i)); });
   bus.Subscribe<ReminderEncoding>([&](const ReminderEncoding& e) { core.OnEncoding(e); });
   bus.Subscribe<AttentionMap>([&](const AttentionMap& m) { bus.Publish(core.Decide(m)); });
   bus.Subscribe<EpisodeOutcome>([&](const EpisodeOutcome& o) { core.Forget(o.episode_id); });

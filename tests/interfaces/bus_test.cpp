@@ -189,6 +189,37 @@ TEST(MemoryBus, CdrFiltersChooseWhatEachHandlerSees) {
   EXPECT_EQ(all, (std::vector<int64_t>{0, 1, 2, 3, 4}));
 }
 
+TEST(MemoryBus, OwningHandlersGetTheMessageAfterTheOthers) {
+  MemoryHub hub;
+  MemoryBus a(hub), b(hub);
+  std::vector<std::string> order;
+  std::vector<WorldState> kept1, kept2;
+  b.SubscribeOwned<WorldState>([&](WorldState w) {
+    order.push_back("owner1");
+    kept1.push_back(std::move(w));
+  });
+  b.SubscribeOwned<WorldState>([&](WorldState w) {
+    order.push_back("owner2");
+    kept2.push_back(std::move(w));
+  });
+  b.Subscribe<WorldState>([&](const WorldState& w) {
+    order.push_back("reader");
+    EXPECT_EQ(w.bodies.size(), 1u);
+  });
+  std::vector<std::vector<uint8_t>> raw;
+  b.SubscribeCdr(Topic<WorldState>(), [&](CdrSample s) { raw.push_back(std::move(s.bytes)); });
+  const WorldState w = SampleWorld();
+  a.Publish(w);
+  EXPECT_EQ(b.Spin(10ms), 1);
+  EXPECT_EQ(order, (std::vector<std::string>{"reader", "owner1", "owner2"}));
+  ASSERT_EQ(kept1.size(), 1u);
+  ASSERT_EQ(kept2.size(), 1u);
+  ExpectSame(w, kept1[0]);
+  ExpectSame(w, kept2[0]);
+  ASSERT_EQ(raw.size(), 1u);
+  EXPECT_EQ(raw[0], SerializeCdr(w)) << "raw subscribers see the message whole";
+}
+
 TEST(MemoryBus, DeliversTypedAndCdrInOrder) {
   MemoryHub hub;
   MemoryBus a(hub), b(hub);
@@ -325,6 +356,38 @@ TEST(CycloneBus, CdrFiltersTurnSamplesAwayWhereTheyArrive) {
   EXPECT_EQ(all, (std::vector<int64_t>{7}));
   EXPECT_TRUE(none.empty());
   EXPECT_EQ(sub->counters().lost, 0u);
+}
+
+TEST(CycloneBus, OwningHandlersGetTheMessageAfterTheOthers) {
+  std::string error;
+  const uint32_t domain = PrivateDomain(4);
+  auto pub = CycloneBus::Create(domain, &error);
+  ASSERT_TRUE(pub) << error;
+  auto sub = CycloneBus::Create(domain, &error);
+  ASSERT_TRUE(sub) << error;
+  std::vector<std::string> order;
+  std::vector<WorldState> kept1, kept2;
+  sub->SubscribeOwned<WorldState>([&](WorldState w) {
+    order.push_back("owner1");
+    kept1.push_back(std::move(w));
+  });
+  sub->SubscribeOwned<WorldState>([&](WorldState w) {
+    order.push_back("owner2");
+    kept2.push_back(std::move(w));
+  });
+  sub->Subscribe<WorldState>([&](const WorldState& w) {
+    order.push_back("reader");
+    EXPECT_EQ(w.bodies.size(), 1u);
+  });
+  pub->Advertise<WorldState>();
+  ASSERT_TRUE(SpinUntil(*pub, *sub, [&] { return pub->MatchedReaders(Topic<WorldState>()) >= 1; }));
+  const WorldState w = SampleWorld();
+  pub->Publish(w);
+  ASSERT_TRUE(SpinUntil(*pub, *sub, [&] { return kept2.size() == 1; }));
+  EXPECT_EQ(order, (std::vector<std::string>{"reader", "owner1", "owner2"}));
+  ASSERT_EQ(kept1.size(), 1u);
+  ExpectSame(w, kept1[0]);
+  ExpectSame(w, kept2[0]);
 }
 
 TEST(CycloneBus, TwoDomainsDoNotHearEachOther) {
