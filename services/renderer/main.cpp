@@ -1,5 +1,4 @@
 // h2r-renderer: the robot's eyes on the bus, plus offline --snapshot and --bench.
-#include <cstdlib>
 #include <iostream>
 
 #include "bus/cdr_peek.h"
@@ -103,11 +102,6 @@ int main(int argc, char** argv) {
     std::cerr << "h2r-renderer: encoding must be rgb8 or jpeg\n";
     return bus::kExitUsage;
   }
-  // llvmpipe rasterises on this thread alone (LP_NUM_THREADS=0) unless told otherwise: its
-  // worker threads hand every frame over and back, and on two shared cores those hand-offs cost
-  // more CPU than they save (docs/results.md, "Cost per episode"). The pixels do not depend on
-  // it. A LP_NUM_THREADS already set is left as it is.
-  setenv("LP_NUM_THREADS", "0", /*overwrite=*/0);
   auto renderer = render::Renderer::Create(config.width, config.height, sim::AssetDir(), &error);
   if (!renderer) {
     std::cerr << "h2r-renderer: " << error << "\n";
