@@ -1,7 +1,6 @@
 // h2r-renderer: the robot's eyes on the bus, plus offline --snapshot and --bench.
 #include <iostream>
 
-#include "bus/cdr_peek.h"
 #include "bus/cli.h"
 #include "bus/service_host.h"
 #include "renderer_core.h"
@@ -116,13 +115,8 @@ int main(int argc, char** argv) {
   bus::Bus& bus = host->bus();
   bus.Advertise<CameraImage>();
   bus.Advertise<SegmentationImage>();
-  // World states come raw: the gate turns away, on the receive thread, those that cannot be
-  // due; the rest are decoded here and Due decides.
-  renderer::FrameGate gate;
-  uint64_t malformed = 0;
-  auto render = [&](const WorldState& w) {
+  bus.Subscribe<WorldState>([&](const WorldState& w) {
     if (!core.Due(w)) return;
-    gate.Publish(w.episode_id, core.NextFrameNs(w.episode_id));
     const render::Camera cam = render::RobotCamera(w.scenario, w.seed, config.width, config.height);
     const render::Frame frame = renderer->Render(w, cam);
     bus.Publish(core.MakeImage(w, frame, "robot"));
@@ -131,26 +125,8 @@ int main(int argc, char** argv) {
       const render::Camera obs = render::ObserverCamera(w.scenario, w.seed);
       bus.Publish(core.MakeImage(w, renderer->Render(w, obs), "observer"));
     }
-  };
-  bus.SubscribeCdr(
-      bus::Topic<WorldState>(),
-      [&](bus::CdrSample s) {
-        WorldState w;
-        std::string why;
-        if (!bus::DeserializeCdr(s.bytes, &w, &why)) {
-          if (malformed++ == 0) std::cerr << "h2r-renderer: " << why << "\n";
-          return;
-        }
-        render(w);
-      },
-      [&](std::span<const uint8_t> cdr) {
-        const auto stamp = bus::PeekStamp(cdr);
-        return !stamp || gate.MayBeDue(stamp->episode_id, stamp->sim_time_ns);
-      });
-  bus.Subscribe<EpisodeOutcome>([&](const EpisodeOutcome& o) {
-    core.Forget(o.episode_id);
-    gate.Forget(o.episode_id);
   });
+  bus.Subscribe<EpisodeOutcome>([&](const EpisodeOutcome& o) { core.Forget(o.episode_id); });
   uint64_t reported_skips = 0;
   const int code = host->Run(std::chrono::milliseconds(50), [&] {
     if (core.skipped() > reported_skips) {
@@ -159,6 +135,6 @@ int main(int argc, char** argv) {
     }
   });
   std::cerr << "h2r-renderer: " << core.frames() << " frames rendered, " << core.skipped()
-            << " skipped, " << malformed << " malformed world states\n";
+            << " skipped\n";
   return code;
 }

@@ -10,9 +10,7 @@
 #pragma once
 
 #include <map>
-#include <mutex>
 #include <string>
-#include <string_view>
 
 #include "messages.h"
 #include "sim/render/renderer.h"
@@ -37,11 +35,6 @@ class RendererCore final {
   // frames skipped when states arrive with gaps (a frame time passed with no state).
   bool Due(const WorldState& world);
   void Forget(const std::string& episode_id) { next_frame_ns_.erase(episode_id); }
-  // The episode's next frame time (what Due waits for), or -1 before its first state.
-  int64_t NextFrameNs(const std::string& episode_id) const {
-    const auto it = next_frame_ns_.find(episode_id);
-    return it == next_frame_ns_.end() ? -1 : it->second;
-  }
 
   CameraImage MakeImage(const WorldState& world, const render::Frame& frame,
                         const std::string& camera) const;
@@ -56,34 +49,6 @@ class RendererCore final {
   std::map<std::string, int64_t> next_frame_ns_;
   uint64_t frames_ = 0;
   uint64_t skipped_ = 0;
-};
-
-// The frame schedule as the bus's receive thread sees it, so that world states that cannot be
-// due are turned away there (bus::CdrFilter), before they are copied, decoded or wake the
-// renderer: 85 of every 100 at the default rates. A state earlier than its episode's next frame
-// time as last published here is one Due would refuse, since that time only grows until the
-// episode is forgotten; every other state goes on to Due, which decides as before. So the frames
-// rendered are exactly those of a renderer that decodes every state. Thread-safe.
-class FrameGate final {
- public:
-  bool MayBeDue(std::string_view episode_id, int64_t sim_time_ns) const {
-    std::lock_guard lock(mu_);
-    const auto it = next_frame_ns_.find(episode_id);
-    return it == next_frame_ns_.end() || sim_time_ns >= it->second;
-  }
-  // After Due: the episode's next frame time (RendererCore::NextFrameNs).
-  void Publish(const std::string& episode_id, int64_t next_frame_ns) {
-    std::lock_guard lock(mu_);
-    next_frame_ns_[episode_id] = next_frame_ns;
-  }
-  void Forget(const std::string& episode_id) {
-    std::lock_guard lock(mu_);
-    next_frame_ns_.erase(episode_id);
-  }
-
- private:
-  mutable std::mutex mu_;
-  std::map<std::string, int64_t, std::less<>> next_frame_ns_;
 };
 
 }  // namespace h2r::renderer
