@@ -12,8 +12,8 @@
       <AllowMulticast>false</AllowMulticast>
       <MaxMessageSize>65500B</MaxMessageSize>
       <!-- A 230 KB camera frame goes out as 4 fragments instead of 172 (the default is 1344 B),
-           to each of its 4 readers: 4-8 % less CPU per study episode, most of it the renderer's
-           and the frame readers' (docs/results.md, "Cost per episode"). Loopback only: on a
+           to each of its 4 readers: a few % less CPU per study episode (4 and 8 % in two paired
+           runs; docs/results.md, "Cost per episode"). Loopback only: on a
            real network multi-host.xml keeps fragments within the MTU. -->
       <FragmentSize>62000B</FragmentSize>
     </General>
