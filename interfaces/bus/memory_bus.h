@@ -36,6 +36,8 @@ class MemoryBus final : public Bus {
 
   bool PublishCdr(const TopicInfo& topic, std::span<const uint8_t> cdr) override;
   void SubscribeCdr(const TopicInfo& topic, CdrHandler handler) override;
+  // The filter runs in Spin(), on the spinning thread (there is no other thread here).
+  void SubscribeCdr(const TopicInfo& topic, CdrHandler handler, CdrFilter accept) override;
   int Spin(std::chrono::milliseconds timeout) override;
   void Wake() override;
   BusCounters counters() const override;
@@ -43,6 +45,7 @@ class MemoryBus final : public Bus {
  protected:
   void PublishErased(const TopicInfo& topic, const void* msg) override;
   void SubscribeErased(const TopicInfo& topic, std::function<void(const void*)> h) override;
+  void SubscribeOwnedErased(const TopicInfo& topic, std::function<void(void*)> h) override;
   void AdvertiseErased(const TopicInfo&) override {}
 
  private:
@@ -59,7 +62,12 @@ class MemoryBus final : public Bus {
   std::deque<Pending> queue_;
   bool woken_ = false;
   std::unordered_map<const TopicInfo*, std::vector<std::function<void(const void*)>>> handlers_;
-  std::unordered_map<const TopicInfo*, std::vector<CdrHandler>> cdr_handlers_;
+  std::unordered_map<const TopicInfo*, std::vector<std::function<void(void*)>>> owning_handlers_;
+  struct RawSubscriber {
+    CdrHandler handler;
+    CdrFilter accept;  // empty: takes everything
+  };
+  std::unordered_map<const TopicInfo*, std::vector<RawSubscriber>> cdr_handlers_;
   BusCounters counters_;
 };
 

@@ -36,8 +36,9 @@ int main(int argc, char** argv) {
   corrector::CorrectorCore core("h2r-corrector@" + bus::SoftwareVersion(), config);
   bus::Bus& bus = host->bus();
   bus.Advertise<CorrectionCommand>();
-  bus.Subscribe<WorldState>([&](const WorldState& w) { core.OnWorld(w); });
-  bus.Subscribe<CameraImage>([&](const CameraImage& i) { core.OnImage(i); });
+  // The core keeps seconds of states and frames: they are moved in, not copied.
+  bus.SubscribeOwned<WorldState>([&](WorldState w) { core.OnWorld(std::move(w)); });
+  bus.SubscribeOwned<CameraImage>([&](CameraImage i) { core.OnImage(std::move(i)); });
   bus.Subscribe<ReminderEncoding>([&](const ReminderEncoding& e) { core.OnEncoding(e); });
   // A map whose frame, world state or words have not come yet waits for them, briefly in real
   // time (they are nearly always here first), for as long as a lockstep path may take.
