@@ -57,7 +57,7 @@ table=(
   "corrector|CorrectionCommand ServiceHeartbeat|AttentionMap WorldState EpisodeOutcome CameraImage ReminderEncoding"
   "trust-tracker|TrustEstimate ServiceHeartbeat|TrustReport EpisodeOutcome"
   "recorder|ServiceHeartbeat RecordingStatus|*"
-  "study|EpisodeRequest ServiceHeartbeat|ServiceHeartbeat RecordingStatus EpisodeRequest EpisodeOutcome Reminder HumanAnnotation ReminderEncoding AttentionMap CorrectionCommand TrustReport"
+  "study|EpisodeRequest ServiceHeartbeat|ServiceHeartbeat RecordingStatus EpisodeRequest EpisodeStatus EpisodeOutcome Reminder HumanAnnotation ReminderEncoding AttentionMap CorrectionCommand TrustReport"
   "replay|*|"
 )
 

@@ -62,10 +62,12 @@ int main(int argc, char** argv) {
     }
     out = {};
   };
-  // The panel looks at no world state of an episode without a mistake, nor of one it has
-  // already interrupted, until its outcome: those states (half of the 100 a second) are turned
-  // away on the bus's receive thread, undecoded, without waking this one. The set only ever
-  // holds episodes whose states the panel would ignore, so its decisions are as before.
+  // The panel looks at no world state of an episode once it has nothing more to say (no
+  // mistake, or it has already interrupted; its WatchProgress then promises silence for good,
+  // which it sends on the episode's first state at the latest), until its outcome: those states
+  // (half of the 100 a second) are turned away on the bus's receive thread, undecoded, without
+  // waking this one. The set only ever holds episodes whose states the panel would ignore, so
+  // its decisions are as before.
   std::mutex ignored_mu;
   std::set<std::string, std::less<>> ignored;
   auto ignore = [&](const std::string& id, bool yes) {
@@ -77,13 +79,13 @@ int main(int argc, char** argv) {
     }
   };
   auto flush_marking_alerts = [&] {
-    for (const Reminder& r : out.reminders) ignore(r.episode_id, true);
-    for (const HumanAnnotation& a : out.annotations) ignore(a.episode_id, true);
+    for (const WatchProgress& p : out.progress) {
+      if (p.quiet_until_sim_ns < 0) ignore(p.episode_id, true);
+    }
     flush();
   };
   bus.Subscribe<EpisodeRequest>([&](const EpisodeRequest& r) {
     core.OnRequest(r, out);
-    if (r.mistake == Mistake::kNone) ignore(r.episode_id, true);
     flush_marking_alerts();
   });
   bus.SubscribeCdr(
