@@ -45,7 +45,7 @@ uint64_t ParticipantIndex(const std::string& participant) {
   return h;
 }
 
-void SimulatedPanel::OnRequest(const EpisodeRequest& request, Outputs&) {
+void SimulatedPanel::OnRequest(const EpisodeRequest& request, Outputs& out) {
   if (episodes_.contains(request.episode_id)) return;
   const uint64_t index = ParticipantIndex(request.participant);
   // The participant is the same person in every episode; their moment-to-moment noise
@@ -66,6 +66,12 @@ void SimulatedPanel::OnRequest(const EpisodeRequest& request, Outputs&) {
   w->reaction_time_s = std::max(config_.reaction_time_min_s, rt(w->rng));
   w->reaction_ns = std::llround(w->reaction_time_s * 1e9);
   episodes_[request.episode_id] = std::move(w);
+  if (auto early = early_.find(request.episode_id); early != early_.end()) {
+    const WorldState first = std::move(early->second);
+    early_.erase(early);
+    std::erase(early_order_, request.episode_id);
+    OnWorld(first, out);
+  }
 }
 
 void SimulatedPanel::Promise(Watch& w, Outputs& out) {
@@ -90,7 +96,15 @@ void SimulatedPanel::Promise(Watch& w, Outputs& out) {
 
 void SimulatedPanel::OnWorld(const WorldState& world, Outputs& out) {
   auto it = episodes_.find(world.episode_id);
-  if (it == episodes_.end()) return;
+  if (it == episodes_.end()) {
+    auto [kept, fresh] = early_.insert_or_assign(world.episode_id, world);
+    if (fresh) early_order_.push_back(world.episode_id);
+    while (early_order_.size() > kEarlyKept) {
+      early_.erase(early_order_.front());
+      early_order_.erase(early_order_.begin());
+    }
+    return;
+  }
   Watch& w = *it->second;
   w.seen_ns = std::max(w.seen_ns, world.sim_time_ns);
   if (!w.alerted && w.request.mistake != Mistake::kNone) {

@@ -80,6 +80,12 @@ class SimulatedPanel final {
   Config config_;
   WordSource words_;
   std::map<std::string, std::unique_ptr<Watch>> episodes_;
+  // The newest world state of episodes whose request has not come yet (it travels from the
+  // study, the state from the simulator, and across hosts the state may come first): taken in
+  // when the request comes, so that the first promise is not lost. The last kEarlyKept only.
+  std::map<std::string, WorldState> early_;
+  std::vector<std::string> early_order_;
+  static constexpr size_t kEarlyKept = 32;
   std::map<std::string, ParticipantTrust> participants_;  // by participant name
 };
 

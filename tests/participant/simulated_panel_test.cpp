@@ -105,6 +105,28 @@ TEST(SimulatedPanelLockstep, AnEpisodeWithoutAMistakeIsNeverWaitedFor) {
   EXPECT_TRUE(run.reminders.empty());
 }
 
+TEST(SimulatedPanelLockstep, AFirstStateBeforeItsRequestStillGetsItsPromise) {
+  SimulatedPanel panel(Config{});
+  EpisodeRequest request;
+  request.episode_id = "e1";
+  request.participant = "p001";
+  request.mistake = Mistake::kWrongPose;
+  request.seed = 3;
+  sim::EpisodeConfig cfg;
+  cfg.mistake = Mistake::kWrongPose;
+  cfg.seed = 3;
+  sim::Episode episode(cfg);
+  WorldState first = episode.State();
+  first.episode_id = "e1";
+  first.sim_time_ns = 0;
+  Outputs out;
+  panel.OnWorld(first, out);  // across hosts the simulator's state can overtake the request
+  EXPECT_TRUE(out.progress.empty());
+  panel.OnRequest(request, out);
+  ASSERT_EQ(out.progress.size(), 1u);
+  EXPECT_EQ(out.progress[0].quiet_until_sim_ns, 250'000'000);
+}
+
 TEST(SimulatedPanelLockstep, AnOutcomeFromAnotherSimulatorDoesNotEndTheWatch) {
   SimulatedPanel panel(Config{});
   EpisodeRequest request;
