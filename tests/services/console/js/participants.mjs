@@ -124,9 +124,17 @@ async function runPerson(browser, index, person) {
     let typedFirst = false;
     const words = wordsFor(v, person, false);
     if (!ended) {
-      if (k % 3 === 0) await page.click("#stop");
-      else if (k % 3 === 1) { typedFirst = true; await page.keyboard.type(words[0]); }  // typing stops it
-      else await page.keyboard.press("Space");
+      // On a loaded machine the episode may run to its end between the mistake showing and the
+      // stop (the Stop button is then gone): that is an episode the person did not stop.
+      try {
+        if (k % 3 === 0) await page.click("#stop");
+        else if (k % 3 === 1) { typedFirst = true; await page.keyboard.type(words[0]); }  // typing stops it
+        else await page.keyboard.press("Space");
+      } catch (err) {
+        const s = await currentView(page);
+        if (!(s && s.episodes[s.current] && s.episodes[s.current].phase === "outcome")) throw err;
+        typedFirst = false;
+      }
       const stopped = await waitFor(page, "stopped", async () => {
         const s = await currentView(page);
         const e = s.episodes[s.current];
