@@ -58,7 +58,7 @@ struct StudyOptions {
 };
 
 // Episodes in flight at once in a lockstep study unless --concurrency says otherwise.
-inline constexpr int kLockstepConcurrency = 4;
+inline constexpr int kLockstepConcurrency = 8;
 
 // A service silent this long (no heartbeat; they come once a second) is called stalled.
 inline constexpr double kHeartbeatLossSeconds = 4.0;
