@@ -247,7 +247,8 @@ std::string ReportMarkdown(const nlohmann::json& report, const std::string& trus
        << ", grid " << st["grid"].get<std::string>();
   }
   md << ", seed " << st["seed"] << ", concurrency " << st["concurrency"]
-     << (st.value("clock", "") == "lockstep" ? ", lockstep" : ", real time") << "), wall time " << Duration(st["wall_time_s"].get<double>())
+     << (st.value("clock", "") == "lockstep" ? ", lockstep" : ", real time") << "), wall time "
+     << Duration(st["wall_time_s"].get<double>())
      << ", " << MetricCell(st["episodes_per_minute"], false) << " episodes per minute.\n\n";
   const auto& models = report["model_versions"];
   if (models.empty() || (models.size() == 1 && models[0] == "none")) {

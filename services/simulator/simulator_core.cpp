@@ -197,7 +197,7 @@ void SimulatorCore::OnWatch(const WatchProgress& progress) {
   kept = progress;
 }
 
-std::string SimulatorCore::LockstepHold(Running& r, int64_t* bound_ns) const {
+std::string SimulatorCore::LockstepHold(const Running& r, int64_t* bound_ns) const {
   *bound_ns = std::numeric_limits<int64_t>::max();
   auto w = watch_.find(r.request.episode_id);
   if (w == watch_.end() || w->second.empty()) return "the participant's first WatchProgress";

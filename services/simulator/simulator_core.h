@@ -116,7 +116,7 @@ class SimulatorCore final {
   void Finish(Running& r, int64_t wall_ns, Outputs& out);
   // Lockstep: why the episode may not step now ("" : it may), and the sim time up to which it may
   // publish world states (its watchers' promise).
-  std::string LockstepHold(Running& r, int64_t* bound_ns) const;
+  std::string LockstepHold(const Running& r, int64_t* bound_ns) const;
   // Lockstep: holds the episode; true when it has waited past lockstep_wait_s (then it fails).
   bool HoldTooLong(Running& r, const std::string& why, int64_t wall_ns);
   void Publish(Running& r, Outputs& out);
