@@ -323,6 +323,12 @@ const std::vector<Family>& Frames() {
        {"{P}{do} ~ [don't|do not] [push|shove] the {n} [around|along|across the table]",
         "{P}{do} instead of pushing {it}"}},
       {"x_action_plain", kTr, true, true, M::kWrongAction, {"{P}{do}", "{P}just {do}"}},
+      {"x_action_compound", kTr, true, true, M::kWrongAction,
+       {"{dont} ~ {P}{do} ~ [and|then] [put|drop|set] it {dest}",
+        "{P}{do} and [put|take|bring] it {dest} ~ {dont}", "{bad} ~ {P}{do}, it goes {dest}",
+        "no ~ {P}{do} ~ {dont} ~ it [goes|belongs] {dest}"}},
+      {"x_action_figure", kTr, true, true, M::kWrongAction,
+       {"{figure} ~ {P}{do}", "{P}{do} ~ {figure}"}},
       {"x_action_question", kTe, true, true, M::kWrongAction,
        {"why are you [pushing|shoving] {it}? ~ {P}{do}",
         "what are you doing? ~ {P}{do}, don't push"}},
@@ -337,6 +343,11 @@ const std::vector<Family>& Frames() {
         "{P}{do} ~ no sliding"}},
       {"x_action_how", kTe, true, true, M::kWrongAction,
        {"that's not how you do it ~ {P}{do}", "[use the gripper|use your hand] ~ {P}{do}"}},
+      {"x_action_and_then", kTe, true, true, M::kWrongAction,
+       {"{dont}, {do} and [carry|move] it {dest}",
+        "[the idea is to|you need to|you're supposed to] {do} and [place|leave] it {dest}"}},
+      {"x_action_metaphor", kTe, true, true, M::kWrongAction,
+       {"[come on|seriously|hey] ~ {figure} ~ {do}", "{figure}, {do} (please)"}},
       // ---- wrong region
       {"x_region_contrast", kTr, true, true, M::kWrongRegion,
        {"[no no|no|nope] ~ [not that one|wrong {n}|not that {n}] ~ {ref}",
@@ -351,6 +362,20 @@ const std::vector<Family>& Frames() {
        {"{H}that {n} is fine ~ the [bad|defective|faulty] one is {ref}",
         "not that one, it's [fine|good] ~ {P}{do}"}},
       {"x_region_plain", kTr, true, true, M::kWrongRegion, {"{ref}", "{P}{do}"}},
+      {"x_region_compound", kTr, true, true, M::kWrongRegion,
+       {"[not that one|wrong {n}] ~ {P}{do} ~ [and|then] [put|drop|set] it {dest}",
+        "{P}{do} and [put|bring] it {dest}", "not {wrongref} ~ {ref} ~ [it goes|put it] {dest}"}},
+      {"x_region_negref", kTr, true, true, M::kWrongRegion,
+       {"[not|no, not] {wrongref} ~ {ref}",
+        "{wrongref} is [wrong|not it|not the one] ~ I [want|meant] {ref}",
+        "[don't take|leave] {wrongref} ~ {P}{do}", "{ref}, not {wrongref}"}},
+      {"k_region_reason", kTr, true, false, M::kWrongRegion,
+       {"[I drink from|I always use|I've been drinking from] {ref}", "{ref} is mine ~ {P}{do}",
+        "that's not mine ~ I [drink from|use] {ref}"}},
+      {"f_region_reason", kTr, false, true, M::kWrongRegion,
+       {"{ref} is the [defective|faulty|bad] one",
+        "[look at|check] {ref} ~ it's [defective|faulty|no good]",
+        "{wrongref} is [fine|ok|good] ~ {ref} is [the faulty one|the bad one]"}},
       {"x_region_other", kTe, true, true, M::kWrongRegion,
        {"the other {n}! ~ {ref}", "{P}[go for|use|switch to] {ref} instead"}},
       {"x_region_question", kTe, true, true, M::kWrongRegion,
@@ -364,6 +389,14 @@ const std::vector<Family>& Frames() {
         "[leave that one|that one's ok] ~ {P}{do}, it's the defective one"}},
       {"x_region_instead", kTe, true, true, M::kWrongRegion,
        {"[I didn't mean that one|not the one I wanted] ~ {ref}", "{ref}, not that one"}},
+      {"x_region_negate", kTe, true, true, M::kWrongRegion,
+       {"[you want|you need] {ref}, [not|and not] {wrongref}",
+        "[forget|skip] {wrongref} ~ [go for|use] {ref} [and put it|then set it] {dest}"}},
+      {"k_region_drink", kTe, true, false, M::kWrongRegion,
+       {"[my drink|my water] is in {ref}", "[the one I use|my usual one] is {ref}"}},
+      {"f_region_broken", kTe, false, true, M::kWrongRegion,
+       {"[the faulty part|the defective one|the bad part] is {ref}",
+        "{wrongref} looks fine ~ [the problem is|it's] {ref}"}},
       // ---- wrong pose
       {"x_pose_contrast", kTr, true, true, M::kWrongPose,
        {"[careful|watch out] ~ you're [holding|grabbing] {it} {badgrip} ~ {P}{hold}",
@@ -376,6 +409,10 @@ const std::vector<Family>& Frames() {
        {"don't [hold|grab] the {n} {badgrip} ~ {P}{hold}",
         "[that grip|holding it {badgrip}] will make it slip ~ {P}{hold}"}},
       {"x_pose_plain", kTr, true, true, M::kWrongPose, {"{P}{hold}", "{hold}(, please)"}},
+      {"x_pose_compound", kTr, true, true, M::kWrongPose,
+       {"not {badgrip} ~ {P}{hold} ~ [and|then] [put|set] it {dest}",
+        "[careful|watch it] ~ {P}{hold} and [bring|take] it {dest}",
+        "{conseq} ~ {hold}, then [put|drop] it {dest}"}},
       {"x_pose_grip", kTe, true, true, M::kWrongPose,
        {"[wrong grip|bad grip|that grip is wrong] ~ {P}[hold|grab|grip] {it} {fix} instead",
         "{H}you need a different grip ~ {P}{hold}"}},
@@ -387,6 +424,9 @@ const std::vector<Family>& Frames() {
       {"f_pose_slip", kTe, false, true, M::kWrongPose,
        {"[that won't hold|it won't hold like that] ~ {P}[pick it up|take it] {fix}",
         "{H}the {n} is going to [slip|fall] ~ {P}{hold}"}},
+      {"x_pose_then", kTe, true, true, M::kWrongPose,
+       {"{hold} [before|and then] you [move|carry] it {dest}",
+        "[wrong grip|bad grip], {hold} ~ it [goes|belongs] {dest}"}},
       {"x_pose_change", kTe, true, true, M::kWrongPose,
        {"[change|adjust|fix] your grip ~ {P}{hold}", "{H}you should hold {it} {fix}"}},
       // ---- wrong spatial relation
@@ -398,6 +438,12 @@ const std::vector<Family>& Frames() {
        {"{wrongplace} ~ {ref}", "{wrongplace} ~ {P}{put}"}},
       {"f_bin_goes", kTr, false, true, M::kWrongSpatialRelation,
        {"{H}[it|the {n}|that one] goes in {ref}", "{P}{put}"}},
+      {"k_place_neg", kTr, true, false, M::kWrongSpatialRelation,
+       {"[don't put|do not put|not] {it} {wrongdest} ~ {P}{put}", "{P}{put}, not {wrongdest}"}},
+      {"f_bin_neg", kTr, false, true, M::kWrongSpatialRelation,
+       {"[don't|do not] [put|drop|throw] {it} {wrongdest} ~ {P}{put}",
+        "not {wrongdest} ~ it [goes|belongs] {rel}",
+        "{H}[it's defective|that one's faulty|it's a bad part] ~ {P}{put}"}},
       {"k_place_move", kTe, true, false, M::kWrongSpatialRelation,
        {"{wrongplace}! ~ {P}[move|shift] {it} {rel}", "not there ~ it should go {rel}"}},
       {"k_place_want", kTe, true, false, M::kWrongSpatialRelation,
@@ -408,6 +454,12 @@ const std::vector<Family>& Frames() {
       {"f_bin_reject", kTe, false, true, M::kWrongSpatialRelation,
        {"defective [parts|ones] go [in|into] {ref}",
         "{P}[move|take] {it} (over) to {ref} instead"}},
+      {"k_place_instead", kTe, true, false, M::kWrongSpatialRelation,
+       {"{rel}, [not|instead of] {wrongdest}",
+        "[you're putting|you put] {it} {wrongdest} ~ [it should be|I want it] {rel}"}},
+      {"f_bin_instead", kTe, false, true, M::kWrongSpatialRelation,
+       {"[you're dropping|you're putting] {it} {wrongdest} ~ it should go {rel}",
+        "{rel}, not {wrongdest}"}},
   };
   return k;
 }
@@ -777,6 +829,11 @@ class Writer {
   std::string PositionPhrase(Direction d);
   std::string LandmarkName(const Entity& e);
   std::string Side(bool robot_left);  // "your left" / "my right" for a world side
+  std::string RelationWords(Relation relation, const std::string& landmark);
+  std::string WhereWords(const std::string& place_id, Relation relation,
+                         const std::string& ref_slot);
+  std::string DescribeAside(const Entity& target, const std::vector<const Entity*>& pool,
+                            std::string_view noun_word);
   bool Fill(std::string* error);
   // The template's clauses expanded, filled, punctuated: one line of text.
   std::string Compose(std::string_view tmpl, bool urgent);
@@ -801,6 +858,7 @@ class Writer {
   std::vector<AttributeKind> attributes_;
   std::string colour_said_;  // the colour word the description used, for a hard misspelling
   std::string noun_said_;    // the word for the object being handled
+  std::string reference_;    // the first expansion of {ref} or {rel}
 };
 
 std::string Writer::Expand(std::string_view t, int depth) {
@@ -868,7 +926,10 @@ std::string Writer::SlotValue(std::string_view name, int depth) {
                              "pretty sure "}, rng_));
   }
   for (const Slot& s : slots_) {
-    if (s.name == name) return Expand(s.value, depth + 1);
+    if (s.name != name) continue;
+    std::string value = Expand(s.value, depth + 1);
+    if ((name == "ref" || name == "rel") && reference_.empty()) reference_ = value;
+    return value;
   }
   return std::string(name);  // a template bug shows in the text, and tests catch it
 }
@@ -876,6 +937,68 @@ std::string Writer::SlotValue(std::string_view name, int depth) {
 std::string Writer::Side(bool robot_left) {
   const bool left = view_ == Viewpoint::kRobot ? robot_left : !robot_left;
   return std::string(view_ == Viewpoint::kRobot ? "your " : "my ") + (left ? "left" : "right");
+}
+
+// A relation to a landmark as the person says it, the landmark being the template `landmark`
+// ("{lmn}"): "to the right of {lmn}, your right", "in front of {lmn}, closer to me".
+std::string Writer::RelationWords(Relation relation, const std::string& landmark) {
+  const bool train = split_ == Split::kTrain;
+  const std::string& lm = landmark;
+  switch (relation) {
+    case Relation::kRightOf:
+    case Relation::kLeftOf: {
+      // Relations are the person's: right of the plate is +y, the robot's left.
+      const bool robot_left = relation == Relation::kRightOf;
+      const std::string vs = Side(robot_left);            // "your left"
+      const std::string s = vs.substr(vs.find(' ') + 1);  // "left"
+      return train ? "[on " + vs + " side of " + lm + "|to the " + s + " of " + lm + ", " + vs +
+                         "|on the " + s + " side of " + lm + " - " + vs + "]"
+                   : "[just to " + vs + " of " + lm + "|beside " + lm + " on " + vs + "|on " +
+                         lm + "'s " + s + ", " + vs + "]";
+    }
+    case Relation::kInFrontOf:
+      return train ? "[in front of " + lm + ", closer to me|on my side of " + lm + "]"
+                   : "[between " + lm + " and me|nearer to me than " + lm + "]";
+    case Relation::kBehind:
+      return train ? "[behind " + lm + ", closer to you|on your side of " + lm + "]"
+                   : "[between you and " + lm + "|nearer to you than " + lm + "]";
+    case Relation::kFarFrom: return "[away from " + lm + "|further from " + lm + "]";
+    case Relation::kInside: break;
+  }
+  return "[in|into] " + lm;
+}
+
+// Describes another object or place than the one the reminder is about (where the object goes,
+// the one the robot wrongly took) without changing what the reminder records of its own
+// description (attributes, reference family, the colour word a hard typo may hit). "" when the
+// target cannot be told apart from its kind.
+std::string Writer::DescribeAside(const Entity& target, const std::vector<const Entity*>& pool,
+                                  std::string_view noun_word) {
+  const std::vector<AttributeKind> attributes = attributes_;
+  const std::string ref_family = ref_family_, colour = colour_said_;
+  std::string ignored;
+  std::string out = Describe(target, pool, noun_word, &ignored);
+  attributes_ = attributes;
+  ref_family_ = ref_family;
+  colour_said_ = colour;
+  return out;
+}
+
+// Where something goes, as a template: the place, described among its kind into the slot
+// `ref_slot`, with the relation ("[in|into] {dref}", "to the left of {dref}, your left").
+// "" when the place is not in the layout or cannot be described.
+std::string Writer::WhereWords(const std::string& place_id, Relation relation,
+                               const std::string& ref_slot) {
+  const Entity* place = Find(all_, place_id);
+  if (place == nullptr || place->noun.empty()) return "";
+  std::vector<const Entity*> pool;
+  for (const Entity& e : all_) {
+    if (e.noun == place->noun) pool.push_back(&e);
+  }
+  const std::string ref = DescribeAside(*place, pool, NounWord(place->noun, false, rng_));
+  if (ref.empty()) return "";
+  Set(ref_slot, ref);
+  return RelationWords(relation, "{" + ref_slot + "}");
 }
 
 std::string Writer::PositionPhrase(Direction d) {
@@ -1111,6 +1234,10 @@ bool Writer::Fill(std::string* error) {
   Set("it", "[it|it|the " + n + "]");
   focus_ = object->id;
   const bool cup = object->noun == "cup";
+  // Where the object goes: people add it to what is wrong and how to fix it ("don't push it,
+  // pick it up and put it in the red bin"), and it is no placement change.
+  const std::string dest = WhereWords(truth.target_place, truth.relation, "dref");
+  Set("dest", dest.empty() ? "[where it goes|where it belongs]" : dest);
 
   switch (ctx_.mistake) {
     case Mistake::kWrongAction: {
@@ -1118,10 +1245,13 @@ bool Writer::Fill(std::string* error) {
         Set("do", "[pick {it} up|pick up the {n}|grab {it}|lift {it}|take {it}|grasp {it}]");
         Set("dont", "[don't push {it}|stop pushing {it}|don't shove {it}|no pushing]");
         Set("bad", "you're [pushing|shoving|sweeping] {it}");
+        Set("figure", "[you're not a broom|you're not a bulldozer|this isn't hockey|don't "
+                      "bulldoze {it}|no sweeping|don't nudge {it} along]");
       } else {
         Set("do", "[push {it}|slide {it}|nudge {it}]");
         Set("dont", "[don't pick {it} up|no need to lift {it}]");
         Set("bad", "you're [picking|lifting] {it} up");
+        Set("figure", "[no need to lift {it}|keep {it} on the table|it can stay on the table]");
       }
       Set("conseq", kitchen ? "[you'll knock {it} over|it's going to spill|the water will "
                               "spill|it'll tip over]"
@@ -1137,6 +1267,12 @@ bool Writer::Fill(std::string* error) {
       if (ref.empty()) return false;
       Set("ref", ref);
       Set("do", "[grab|take|get|go for|pick up|use] {ref}");
+      // The one the robot went for, named to say it is not that one.
+      const Entity* wrong = Find(all_, ctx_.plan.target_object);
+      const std::string wrong_ref =
+          wrong != nullptr && wrong != object ? DescribeAside(*wrong, pool, n) : "";
+      Set("wrongref", wrong_ref.empty() ? "[that one|that {n}|the one you're going for]"
+                                        : wrong_ref);
       return true;
     }
     case Mistake::kWrongPose: {
@@ -1184,6 +1320,10 @@ bool Writer::Fill(std::string* error) {
         return false;
       }
       focus_ = place->id;
+      // Where the robot is taking it now, named to say it is not there.
+      const std::string wrong_dest =
+          WhereWords(ctx_.plan.target_place, ctx_.plan.relation, "wdref");
+      Set("wrongdest", wrong_dest.empty() ? "[there|over there]" : wrong_dest);
       std::vector<const Entity*> pool;
       for (const Entity& e : all_) {
         if (e.noun == place->noun) pool.push_back(&e);
@@ -1204,33 +1344,7 @@ bool Writer::Fill(std::string* error) {
                                        "that one]");
         return true;
       }
-      const bool train = split_ == Split::kTrain;
-      std::string rel;
-      switch (truth.relation) {
-        case Relation::kRightOf:
-        case Relation::kLeftOf: {
-          // Relations are the person's: right of the plate is +y, the robot's left.
-          const bool robot_left = truth.relation == Relation::kRightOf;
-          const std::string vs = Side(robot_left);        // "your right"
-          const std::string s = vs.substr(vs.find(' ') + 1);  // "right"
-          rel = train ? "[on " + vs + " side of {lmn}|to the " + s + " of {lmn}, " + vs +
-                            "|on the " + s + " side of {lmn} - " + vs + "]"
-                      : "[just to " + vs + " of {lmn}|beside {lmn} on " + vs + "|on {lmn}'s " +
-                            s + ", " + vs + "]";
-          break;
-        }
-        case Relation::kInFrontOf:
-          rel = train ? "[in front of {lmn}, closer to me|on my side of {lmn}]"
-                      : "[between {lmn} and me|nearer to me than {lmn}]";
-          break;
-        case Relation::kBehind:
-          rel = train ? "[behind {lmn}, closer to you|on your side of {lmn}]"
-                      : "[between you and {lmn}|nearer to you than {lmn}]";
-          break;
-        case Relation::kFarFrom: rel = "[away from {lmn}|further from {lmn}]"; break;
-        case Relation::kInside: break;
-      }
-      Set("rel", rel);
+      Set("rel", RelationWords(truth.relation, "{lmn}"));
       Set("put", "[put|set|place] {it} (down) {rel}");
       const bool opposite =
           same_place && ((ctx_.plan.relation == Relation::kLeftOf &&
@@ -1435,6 +1549,7 @@ GeneratedReminder Writer::Write() {
   out.ref_family = ref_family_;
   out.attributes = attributes_;
   out.focus = focus_;
+  out.reference = reference_;
   return out;
 }
 

@@ -90,6 +90,11 @@ struct GeneratedReminder {
   std::string ref_family;  // the referring-expression family, "" when nothing is described
   std::vector<AttributeKind> attributes;  // attribute kinds the description uses
   std::string clean_text;  // the same reminder before typos and deliberate misspellings
+  // The words that single out the object or place the reminder is about, or the relation to
+  // the place (the first said, before casing and terse article dropping); "" when none was said.
+  // Other objects or places the reminder names (the one the robot took, where the object goes
+  // or is going) are not in it.
+  std::string reference;
   // Id of the object or place the reminder is about: the object handled (wrong action, pose),
   // the meant object (wrong region), the place it should go (wrong spatial relation; note that
   // sim::FocusOf names the wrong bin there, where the mistake shows).

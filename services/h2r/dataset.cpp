@@ -9,12 +9,13 @@
 #include <iostream>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <random>
 #include <thread>
 
 #include "bus/cli.h"
-#include "participant/simulated_panel.h"
 #include "model/dataset.h"
+#include "participant/simulated_panel.h"
 #include "sim/assets.h"
 #include "sim/episode.h"
 #include "sim/render/renderer.h"
@@ -22,8 +23,8 @@
 namespace h2r::front {
 namespace {
 
-constexpr Mistake kMistakes[] = {Mistake::kWrongAction, Mistake::kWrongRegion,
-                                 Mistake::kWrongPose, Mistake::kWrongSpatialRelation};
+constexpr Mistake kMistakes[] = {Mistake::kWrongAction, Mistake::kWrongRegion, Mistake::kWrongPose,
+                                 Mistake::kWrongSpatialRelation};
 
 // One simulated episode's alert moments: the world at each, ready to render.
 struct EpisodeAlerts {
@@ -109,6 +110,7 @@ int RunDataset(const DatasetOptions& o) {
   const participant::Split split =
       o.split == "test" ? participant::Split::kTest : participant::Split::kTrain;
   const int per = std::max(1, o.samples_per_episode);
+  const int texts = std::max(1, o.reminders_per_frame);
   const std::vector<Scenario> scenarios =
       o.scenarios.empty() ? std::vector<Scenario>{Scenario::kKitchen, Scenario::kFactory}
                           : o.scenarios;
@@ -116,7 +118,7 @@ int RunDataset(const DatasetOptions& o) {
       o.mistakes.empty() ? std::vector<Mistake>(std::begin(kMistakes), std::end(kMistakes))
                          : o.mistakes;
   // A margin of episodes for the rare one whose mistake never shows.
-  const int episodes = (o.samples + per - 1) / per * 11 / 10 + 8;
+  const int episodes = (o.samples + per * texts - 1) / (per * texts) * 11 / 10 + 8;
 
   // Simulation on worker threads; rendering and writing here, in index order, so the
   // dataset does not depend on the thread count.
@@ -158,49 +160,55 @@ int RunDataset(const DatasetOptions& o) {
     const render::Camera cam = render::RobotCamera(a.scenario, a.seed, o.width, o.height);
     for (size_t j = 0; j < a.worlds.size() && written < o.samples; ++j) {
       const WorldState& w = a.worlds[j];
-      std::mt19937_64 rng(a.styles[j]);
-      const participant::WritingStyle style = participant::WritingStyle::FromSeed(rng());
-      const participant::GeneratedReminder text =
-          participant::GenerateReminder({a.layout, a.mistake, w.plan}, style, split, rng);
-      if (text.text.empty()) {
-        ++skipped;
-        continue;
-      }
-      model::Sample s;
-      s.id = o.split + "-" + std::to_string(o.seed) + "-" + std::to_string(i) + "-" +
-             std::to_string(j);
-      s.text = text.text;
-      s.scenario = a.scenario;
-      s.mistake = a.mistake;
-      s.family = text.family;
-      s.split = o.split;
-      s.correction = sim::RightCorrection(a.layout, a.mistake);
-      // Where the person looks, and where the correction acts: cells of an object or place.
-      auto cells_of = [&](const std::string& id) {
-        for (const ObjectInfo& obj : w.objects) {
-          if (obj.id == id) {
-            return participant::FocusCells(a.scenario, a.seed, obj.pose, obj.extents, 8, 8);
+      std::optional<render::Frame> frame;  // drawn once, for the first sample that needs it
+      for (int k = 0; k < texts && written < o.samples; ++k) {
+        // The first writer of a frame is the one a dataset of one reminder per frame has.
+        std::mt19937_64 rng(a.styles[j] + static_cast<uint64_t>(k) * 0x9E3779B97F4A7C15ULL);
+        const participant::WritingStyle style = participant::WritingStyle::FromSeed(rng());
+        const participant::GeneratedReminder text =
+            participant::GenerateReminder({a.layout, a.mistake, w.plan}, style, split, rng);
+        if (text.text.empty()) {
+          ++skipped;
+          continue;
+        }
+        model::Sample s;
+        s.id = o.split + "-" + std::to_string(o.seed) + "-" + std::to_string(i) + "-" +
+               std::to_string(j) + (k > 0 ? "-" + std::to_string(k) : "");
+        s.text = text.text;
+        s.scenario = a.scenario;
+        s.mistake = a.mistake;
+        s.family = text.family;
+        s.split = o.split;
+        s.correction = sim::RightCorrection(a.layout, a.mistake);
+        // Where the person looks, and where the correction acts: cells of an object or place.
+        auto cells_of = [&](const std::string& id) {
+          for (const ObjectInfo& obj : w.objects) {
+            if (obj.id == id) {
+              return participant::FocusCells(a.scenario, a.seed, obj.pose, obj.extents, 8, 8);
+            }
           }
+          for (const PlaceInfo& p : w.places) {
+            if (p.id == id)
+              return participant::FocusCells(a.scenario, a.seed, p.pose, p.extents, 8, 8);
+          }
+          return std::vector<uint32_t>{};
+        };
+        s.focus_cells = cells_of(sim::FocusOf(a.layout, a.mistake, w.plan));
+        s.target_cells = cells_of(sim::TargetOf(a.layout, a.mistake, w.plan));
+        if (!frame) frame = renderer->Render(w, cam);
+        s.width = frame->width;
+        s.height = frame->height;
+        s.rgb = frame->rgb;
+        if (!writer->Add(s, &error)) {
+          std::cerr << "\nh2r dataset: " << error << "\n";
+          return bus::kExitFailure;
         }
-        for (const PlaceInfo& p : w.places) {
-          if (p.id == id) return participant::FocusCells(a.scenario, a.seed, p.pose, p.extents, 8, 8);
-        }
-        return std::vector<uint32_t>{};
-      };
-      s.focus_cells = cells_of(sim::FocusOf(a.layout, a.mistake, w.plan));
-      s.target_cells = cells_of(sim::TargetOf(a.layout, a.mistake, w.plan));
-      const render::Frame frame = renderer->Render(w, cam);
-      s.width = frame.width;
-      s.height = frame.height;
-      s.rgb = frame.rgb;
-      if (!writer->Add(s, &error)) {
-        std::cerr << "\nh2r dataset: " << error << "\n";
-        return bus::kExitFailure;
+        ++written;
       }
-      ++written;
     }
     if (o.progress && (i % 10 == 0 || written == o.samples)) {
-      const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      const double el =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       const double frac = static_cast<double>(written) / o.samples;
       const int bar = static_cast<int>(frac * 30);
       std::fprintf(stderr, "\r[%-30s] %6d/%d samples, %4.0f s, ~%4.0f s left ",
@@ -220,8 +228,8 @@ int RunDataset(const DatasetOptions& o) {
     return bus::kExitFailure;
   }
   const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::fprintf(stderr, "\nh2r dataset: %d samples (%d skipped) in %.1f s -> %s\n", written,
-               skipped, el, o.out_dir.c_str());
+  std::fprintf(stderr, "\nh2r dataset: %d samples (%d skipped) in %.1f s -> %s\n", written, skipped,
+               el, o.out_dir.c_str());
   return written > 0 ? bus::kExitOk : bus::kExitFailure;
 }
 

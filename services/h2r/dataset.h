@@ -19,6 +19,7 @@ struct DatasetOptions {
   std::string split = "train";   // "train" or "test": which reminder families are used
   std::string out_dir;
   int samples_per_episode = 4;   // alerts at different reaction times in one episode
+  int reminders_per_frame = 1;   // samples per alert frame, each with its own writer and words
   std::vector<Mistake> mistakes; // the mistakes episodes draw from; empty: all four
   std::vector<Scenario> scenarios; // the scenarios episodes draw from; empty: both
   bool any_wrong_object = false; // a wrong region takes any other object of the kind, not

@@ -201,6 +201,10 @@ int main(int argc, char** argv) {
   dataset_cmd->add_option("--samples-per-episode", dataset.samples_per_episode,
                           "alert moments taken from each episode (different reaction times)")
       ->check(CLI::Range(1, 64));
+  dataset_cmd->add_option("--reminders-per-frame", dataset.reminders_per_frame,
+                          "samples made from each alert moment's frame, each with its own "
+                          "writer and words (the simulation and the rendering are shared)")
+      ->check(CLI::Range(1, 16));
   dataset_cmd->add_flag("--any-wrong-object", dataset.any_wrong_object,
                         "a wrong region takes any other object of the kind, not the nearest "
                         "(the study's episodes always take the nearest)");

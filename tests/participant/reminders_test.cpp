@@ -358,6 +358,12 @@ int SizeRank(const std::string& s) {
   return s == "small" ? 1 : s == "medium" ? 2 : s == "large" ? 3 : -1;
 }
 
+// The words of a reminder that describe what it is about: the reference when one was said
+// (a reminder may also name the object the robot took, or where the object goes).
+std::string ReferenceOf(const GeneratedReminder& r) {
+  return r.reference.empty() ? r.clean_text : r.reference;
+}
+
 // The objects of `category` that the reminder's words single out.
 std::vector<std::string> Resolve(const std::string& text, const sim::Layout& layout,
                                  const std::string& category) {
@@ -686,7 +692,7 @@ TEST(Reminders, RegionReferenceSinglesOutTheTarget) {
                                                    rng);
       ASSERT_TRUE(r.error.empty()) << r.error;
       EXPECT_EQ(r.focus, l.truth.target_object);
-      const std::vector<std::string> got = Resolve(r.clean_text, l, category);
+      const std::vector<std::string> got = Resolve(ReferenceOf(r), l, category);
       EXPECT_EQ(got, std::vector<std::string>{l.truth.target_object})
           << "seed " << seed << ": \"" << r.clean_text << "\" (" << r.ref_family << ")";
       ++checked;
@@ -712,7 +718,7 @@ TEST(Reminders, SharedColourNeedsAnotherAttribute) {
     if (r.attributes.size() == 1) {
       EXPECT_NE(r.attributes[0], AttributeKind::kColour) << r.text;
     }
-    EXPECT_EQ(Resolve(r.clean_text, k, "cup"), std::vector<std::string>{"cup_2"}) << r.text;
+    EXPECT_EQ(Resolve(ReferenceOf(r), k, "cup"), std::vector<std::string>{"cup_2"}) << r.text;
   }
 }
 
@@ -740,7 +746,7 @@ TEST(Reminders, GridCornersNeedColumnAndRow) {
       // Colour or size may be added (true but no help): position is what names it.
       ASSERT_FALSE(r.attributes.empty());
       EXPECT_EQ(r.attributes.front(), AttributeKind::kPosition);
-      EXPECT_EQ(Resolve(r.clean_text, f, "gear"), std::vector<std::string>{f.truth.target_object})
+      EXPECT_EQ(Resolve(ReferenceOf(r), f, "gear"), std::vector<std::string>{f.truth.target_object})
           << r.clean_text;
       const std::vector<std::string> t = Tokens(r.clean_text);
       corners += (Has(t, "left") || Has(t, "right")) && (Has(t, "me") || Has(t, "you"));
@@ -768,7 +774,7 @@ TEST(Reminders, SpatialWordsAreTrue) {
                                                    WritingStyle::FromSeed(seed), split, rng);
       ASSERT_TRUE(r.error.empty()) << r.error;
       EXPECT_EQ(r.focus, k.truth.target_place);
-      const std::vector<std::string> t = Tokens(r.clean_text);
+      const std::vector<std::string> t = Tokens(ReferenceOf(r));
       int said = 0;
       for (size_t i = 0; i + 1 < t.size(); ++i) {
         if ((t[i] == "your" || t[i] == "my") && (t[i + 1] == "left" || t[i + 1] == "right")) {
@@ -786,7 +792,7 @@ TEST(Reminders, SpatialWordsAreTrue) {
                                                    WritingStyle::FromSeed(seed), split, rng);
       ASSERT_TRUE(r.error.empty()) << r.error;
       EXPECT_EQ(r.focus, "reject_bin");
-      EXPECT_EQ(Resolve(r.clean_text, f, "bin"), std::vector<std::string>{"reject_bin"})
+      EXPECT_EQ(Resolve(ReferenceOf(r), f, "bin"), std::vector<std::string>{"reject_bin"})
           << r.clean_text;
     }
   }
@@ -806,7 +812,7 @@ TEST(Reminders, DepthRelationsNameTheRightSide) {
       const GeneratedReminder r = GenerateReminder(ctx, WritingStyle::FromSeed(i),
                                                    i % 2 ? Split::kTest : Split::kTrain, rng);
       ASSERT_TRUE(r.error.empty());
-      const std::vector<std::string> t = Tokens(r.clean_text);
+      const std::vector<std::string> t = Tokens(ReferenceOf(r));
       const bool robot_side = Has(t, "your side") || Has(t, "closer to you") ||
                               Has(t, "between you and") || Has(t, "nearer to you");
       const bool person_side = Has(t, "my side") || Has(t, "closer to me") ||
@@ -920,7 +926,7 @@ TEST(Reminders, HardCasesAreFair) {
         GenerateReminder(Ctx(f, Mistake::kWrongRegion), s, Split::kTrain, rng);
     ASSERT_TRUE(r.error.empty());
     // The clean text still singles out the defective gear.
-    EXPECT_EQ(Resolve(r.clean_text, f, "gear"), std::vector<std::string>{"gear_2"}) << r.text;
+    EXPECT_EQ(Resolve(ReferenceOf(r), f, "gear"), std::vector<std::string>{"gear_2"}) << r.text;
     const std::vector<std::string> clean = Words(r.clean_text), typed = Words(r.text);
     ASSERT_EQ(clean.size(), typed.size());
     int diffs = 0;
