@@ -22,6 +22,8 @@ struct SimulatedPanel::Watch {
   int64_t seen_ns = -1;      // the newest state taken in
   int64_t promised_ns = std::numeric_limits<int64_t>::min();  // the last quiet_until sent
   uint32_t reminders_sent = 0;
+  uint32_t promised_reminders = 0;  // reminders_sent of the last promise
+  WorldState last_world = {};       // the newest state taken in (its plan, for an answer)
 };
 
 WordSource GeneratedWords(Split split) {
@@ -31,7 +33,8 @@ WordSource GeneratedWords(Split split) {
 
 SimulatedPanel::SimulatedPanel(Config config, WordSource words)
     : config_(std::move(config)),
-      words_(words ? std::move(words) : GeneratedWords(config_.reminder_split)) {}
+      words_(words ? std::move(words) : GeneratedWords(config_.reminder_split)),
+      answers_(GeneratedWords(config_.reminder_split)) {}
 
 SimulatedPanel::~SimulatedPanel() = default;
 
@@ -83,9 +86,11 @@ void SimulatedPanel::Promise(Watch& w, Outputs& out) {
                       std::llround(config_.reaction_time_min_s * 1e9);
   }
   const bool changed = (quiet < 0) != (w.promised_ns < 0) || w.noticed_ns >= 0;
-  if (quiet == w.promised_ns) return;
-  if (!changed && quiet - w.promised_ns < kProgressStepNs) return;
+  const bool spoke = w.reminders_sent != w.promised_reminders;
+  if (quiet == w.promised_ns && !spoke) return;
+  if (!changed && !spoke && quiet - w.promised_ns < kProgressStepNs) return;
   w.promised_ns = quiet;
+  w.promised_reminders = w.reminders_sent;
   WatchProgress p;
   p.episode_id = w.request.episode_id;
   p.sim_time_ns = w.seen_ns;
@@ -106,6 +111,7 @@ void SimulatedPanel::OnWorld(const WorldState& world, Outputs& out) {
     return;
   }
   Watch& w = *it->second;
+  if (world.sim_time_ns >= w.seen_ns) w.last_world = world;
   w.seen_ns = std::max(w.seen_ns, world.sim_time_ns);
   if (!w.alerted && w.request.mistake != Mistake::kNone) {
     if (w.noticed_ns < 0 && sim::MistakeVisible(w.layout, world)) w.noticed_ns = world.sim_time_ns;
@@ -200,6 +206,33 @@ void SimulatedPanel::Alert(Watch& w, const WorldState& world, Outputs& out) {
   ++w.reminders_sent;
   out.annotations.push_back(std::move(a));
   out.trust.push_back(std::move(before));
+}
+
+void SimulatedPanel::OnCorrection(const CorrectionCommand& command, Outputs& out) {
+  auto it = episodes_.find(command.episode_id);
+  if (it == episodes_.end()) return;
+  Watch& w = *it->second;
+  // The robot asks only the first time it is unsure; the panel answers only that.
+  if (w.reminders_sent != 1 || command.status != Status::kLowConfidence ||
+      command.choice.kind != CorrectionKind::kHold) {
+    return;
+  }
+  // The same person answers, in their own style; the answer's words have their own random
+  // stream, so the episode's other draws (trust) stay what they would have been without it.
+  std::mt19937_64 rng(w.request.seed * 0x9E3779B97F4A7C15ull ^
+                      (ParticipantIndex(w.request.participant) + 0xA5A5A5A5ull));
+  const ReminderContext context{w.layout, w.request.mistake, w.last_world.plan};
+  Reminder r;
+  r.episode_id = w.request.episode_id;
+  r.sim_time_ns = command.sim_time_ns;  // the arm has stood still since the reminder
+  r.participant = w.request.participant;
+  r.text = answers_(context, w.style, rng);
+  r.language = "en";
+  r.published_wall_ns = WallNowNs();
+  if (r.text.empty()) return;
+  out.reminders.push_back(std::move(r));
+  ++w.reminders_sent;
+  Promise(w, out);
 }
 
 void SimulatedPanel::OnOutcome(const EpisodeOutcome& outcome, Outputs& out) {

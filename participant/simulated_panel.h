@@ -13,7 +13,12 @@
 // moment it will speak; after the reminder, for good. So the reminder falls at the sim time the
 // person means, whatever the messages' delays, and every decision depends on the seeds alone.
 //
-// Reads:  EpisodeRequest, WorldState, EpisodeOutcome.
+// When the robot is unsure of the words (a CorrectionCommand that holds for low confidence, the
+// first of the episode), it asks which one the person meant and the panel answers once, with
+// new words of its own (the generator's, also in a `--reminders` study): a second Reminder at
+// the same sim time, the arm being paused.
+//
+// Reads:  EpisodeRequest, WorldState, CorrectionCommand, EpisodeOutcome.
 // Writes: Reminder, HumanAnnotation (scoring and labels only), TrustReport (before, after),
 //         WatchProgress (lockstep; `watcher` is left for the edge to fill).
 #pragma once
@@ -68,6 +73,8 @@ class SimulatedPanel final {
 
   void OnRequest(const EpisodeRequest& request, Outputs& out);
   void OnWorld(const WorldState& world, Outputs& out);
+  // Answers the robot's question (see above); anything else is ignored.
+  void OnCorrection(const CorrectionCommand& command, Outputs& out);
   void OnOutcome(const EpisodeOutcome& outcome, Outputs& out);
 
   size_t active() const { return episodes_.size(); }
@@ -79,6 +86,7 @@ class SimulatedPanel final {
 
   Config config_;
   WordSource words_;
+  WordSource answers_;  // the generator's words, for answers to the robot's questions
   std::map<std::string, std::unique_ptr<Watch>> episodes_;
   // The newest world state of episodes whose request has not come yet (it travels from the
   // study, the state from the simulator, and across hosts the state may come first): taken in

@@ -50,7 +50,7 @@ fi
 table=(
   "simulator|WorldState EpisodeStatus EpisodeOutcome ServiceHeartbeat|EpisodeRequest Interruption Reminder CorrectionCommand CameraImage ServiceHeartbeat WatchProgress"
   "renderer|CameraImage SegmentationImage ServiceHeartbeat|WorldState EpisodeOutcome"
-  "instructor|Reminder HumanAnnotation TrustReport ServiceHeartbeat WatchProgress|EpisodeRequest WorldState EpisodeOutcome"
+  "instructor|Reminder HumanAnnotation TrustReport ServiceHeartbeat WatchProgress|EpisodeRequest WorldState CorrectionCommand EpisodeOutcome"
   "console|EpisodeRequest Interruption Reminder HumanAnnotation TrustReport ServiceHeartbeat|EpisodeStatus WorldState CameraImage CorrectionCommand EpisodeOutcome ServiceHeartbeat"
   "language-encoder|ReminderEncoding ServiceHeartbeat|Reminder"
   "attention-fusion|AttentionMap ServiceHeartbeat|ReminderEncoding CameraImage EpisodeOutcome"

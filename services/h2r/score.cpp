@@ -85,15 +85,19 @@ nlohmann::json CorrectionJson(const Correction& c) {
 
 nlohmann::json Figures(const std::vector<const EpisodeRecord*>& rs) {
   size_t n = 0, successes = 0, mistakes = 0, avoided = 0, annotated = 0, transferred = 0;
-  size_t expected = 0, as_expected = 0;
+  size_t expected = 0, as_expected = 0, clarified = 0, clarified_successes = 0;
+  size_t avoided_first_time = 0;
   std::vector<double> latency, top;
   for (const EpisodeRecord* r : rs) {
     ++n;
     const bool success = r->outcome && r->outcome->success && r->failure.empty();
     successes += success;
+    clarified += r->answer.has_value();
+    clarified_successes += success && r->answer;
     if (r->request && r->request->mistake != Mistake::kNone) {
       ++mistakes;
       avoided += success;
+      avoided_first_time += success && !r->answer;
     }
     if (auto t = AttentionTransferred(*r)) {
       ++annotated;
@@ -115,6 +119,11 @@ nlohmann::json Figures(const std::vector<const EpisodeRecord*>& rs) {
       {"success_rate", ratio(successes, n)},
       {"mistake_episodes", mistakes},
       {"failure_avoidance_accuracy", ratio(avoided, mistakes)},
+      // Successes without the robot asking back, and the episodes where it asked.
+      {"failure_avoidance_first_time", ratio(avoided_first_time, mistakes)},
+      {"clarifications", clarified},
+      {"clarification_share", ratio(clarified, n)},
+      {"clarified_successes", clarified_successes},
       {"attention_episodes", annotated},
       {"attention_transfer_accuracy", ratio(transferred, annotated)},
       {"correction_episodes", expected},
@@ -149,6 +158,7 @@ nlohmann::json EpisodeJson(const EpisodeRecord& r) {
   j["latency_ms"] = r.outcome && r.outcome->latency_ms >= 0 ? nlohmann::json(r.outcome->latency_ms)
                                                             : nlohmann::json();
   j["reminder"] = r.reminder ? nlohmann::json(r.reminder->text) : nlohmann::json();
+  j["clarification"] = r.answer ? nlohmann::json(r.answer->text) : nlohmann::json();
   j["alert_sim_time_s"] = r.reminder ? nlohmann::json(r.reminder->sim_time_ns * 1e-9) : nlohmann::json();
   if (r.encoding) j["encoding_status"] = Name(r.encoding->status);
   if (r.attention) {

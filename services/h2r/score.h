@@ -18,6 +18,7 @@ struct EpisodeRecord {
   std::optional<EpisodeRequest> request;
   std::optional<EpisodeOutcome> outcome;
   std::optional<Reminder> reminder;
+  std::optional<Reminder> answer;  // the person's answer when the robot asked (a second Reminder)
   std::optional<HumanAnnotation> annotation;
   std::optional<ReminderEncoding> encoding;
   std::optional<AttentionMap> attention;
@@ -41,7 +42,15 @@ class EpisodeCollector final {
     SetOnce(r.outcome, m);
     return true;
   }
-  void Add(const Reminder& m) { SetOnce(Get(m.episode_id).reminder, m); }
+  // The first reminder is the person's; a different one after it answers the robot's question.
+  void Add(const Reminder& m) {
+    EpisodeRecord& r = Get(m.episode_id);
+    if (!r.reminder) {
+      r.reminder = m;
+    } else if (m.text != r.reminder->text || m.published_wall_ns != r.reminder->published_wall_ns) {
+      SetOnce(r.answer, m);
+    }
+  }
   void Add(const HumanAnnotation& m) { SetOnce(Get(m.episode_id).annotation, m); }
   void Add(const ReminderEncoding& m) { SetOnce(Get(m.episode_id).encoding, m); }
   void Add(const AttentionMap& m) { SetOnce(Get(m.episode_id).attention, m); }

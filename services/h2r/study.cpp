@@ -265,6 +265,11 @@ std::string ReportMarkdown(const nlohmann::json& report, const std::string& trus
      << " | 90.75 % |\n";
   md << "| failure avoidance accuracy | " << MetricCell(m["failure_avoidance_accuracy"])
      << " | 66.86 % |\n";
+  md << "| failure avoidance, first time (the robot did not ask back) | "
+     << MetricCell(m["failure_avoidance_first_time"]) << " | – |\n";
+  md << "| episodes where the robot asked back (successes after the answer) | "
+     << m["clarifications"] << " of " << m["episodes"] << " (" << m["clarified_successes"]
+     << ") | – |\n";
   md << "| success rate (all episodes) | " << MetricCell(m["success_rate"]) << " | – |\n";
   const auto& lat = m["latency_ms"];
   md << "| latency p50 / p99 / max (ms) | " << MetricCell(lat["p50"], false) << " / "

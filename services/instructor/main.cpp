@@ -12,7 +12,7 @@ int main(int argc, char** argv) {
   using namespace h2r;
   CLI::App app{"h2r-instructor: the human side: notices the robot's mistake, writes a reminder,\n"
                "reports where the mistake is and how much it trusts the robot.\n"
-               "Reads EpisodeRequest, WorldState, EpisodeOutcome; writes Reminder,\n"
+               "Reads EpisodeRequest, WorldState, CorrectionCommand, EpisodeOutcome; writes Reminder,\n"
                "HumanAnnotation, TrustReport, and WatchProgress (how far it has watched, for a\n"
                "simulator in lockstep)."};
   bus::CommonFlags flags;
@@ -102,6 +102,10 @@ int main(int argc, char** argv) {
         std::lock_guard lock(ignored_mu);
         return !stamp || !ignored.contains(stamp->episode_id);
       });
+  bus.Subscribe<CorrectionCommand>([&](const CorrectionCommand& c) {
+    core.OnCorrection(c, out);
+    flush();
+  });
   bus.Subscribe<EpisodeOutcome>([&](const EpisodeOutcome& o) {
     core.OnOutcome(o, out);  // the panel forgets the episode: a rerun starts afresh
     ignore(o.episode_id, false);

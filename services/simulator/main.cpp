@@ -100,6 +100,8 @@ int main(int argc, char** argv) {
       !file->Get("camera_frames_ahead", &config.camera_frames_ahead, &error) ||
       !file->Get("frame_wait_s", &config.frame_wait_s, &error) ||
       !file->Get("interruption_wait_s", &config.interruption_wait_s, &error) ||
+      !file->Get("ask_when_unsure", &config.ask_when_unsure, &error) ||
+      !file->Get("answer_wait_s", &config.answer_wait_s, &error) ||
       !file->Get("lockstep_wait_s", &config.lockstep_wait_s, &error) ||
       !file->Finish(&error)) {
     std::cerr << "h2r-simulator: " << error << "\n";

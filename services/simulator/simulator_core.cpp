@@ -141,13 +141,17 @@ void SimulatorCore::OnCorrection(const CorrectionCommand& command, int64_t wall_
     r.note = "robot held still: " +
              (command.reason.empty() ? std::string(Name(command.status)) : command.reason);
     PublishStatus(r, r.note, out);
-    if (r.interrupted && !r.asked) {
-      // A person is there: the robot asks back (the console shows its question) and waits
-      // for their answer, a second Reminder.
+    // The robot asks back once, and waits for the answer, a second Reminder: when a person
+    // stopped it (the console shows its question), and when it is unsure of the words (the
+    // simulated participant answers too).
+    const bool unsure = command.status == Status::kLowConfidence;
+    if (!r.asked && (r.interrupted || (config_.ask_when_unsure && unsure))) {
       r.asked = true;
       r.awaiting_words = true;
-      r.words_deadline_wall_ns =
-          wall_ns + static_cast<int64_t>(config_.interruption_wait_s * 1e9);
+      const double wait = r.interrupted ? config_.interruption_wait_s
+                          : config_.lockstep ? config_.lockstep_wait_s
+                                             : config_.answer_wait_s;
+      r.words_deadline_wall_ns = wall_ns + static_cast<int64_t>(wait * 1e9);
       return;
     }
     Finish(r, wall_ns, out);

@@ -47,6 +47,11 @@ struct Config {
   // many wall seconds for their Reminder (and again for their answer when the robot holds and
   // asks), then carries on with its plan.
   double interruption_wait_s = 120.0;
+  // When the corrector holds because it is unsure (low confidence), the robot asks which one
+  // was meant, once, and waits this many wall seconds for the answer (lockstep_wait_s in
+  // lockstep); without one it stays held.
+  bool ask_when_unsure = true;
+  double answer_wait_s = 10.0;
   // Lockstep (h2r study --lockstep): sim time is the only clock. An episode steps only as far as
   // every input it needs has come: the renderer's frames (no going on without them), the
   // watcher's promise (WatchProgress: it advances until it has published a WorldState at or past

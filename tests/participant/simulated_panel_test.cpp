@@ -151,5 +151,66 @@ TEST(SimulatedPanelLockstep, AnOutcomeFromAnotherSimulatorDoesNotEndTheWatch) {
   EXPECT_EQ(panel.active(), 0u);
 }
 
+// The robot unsure of the words asks back once: the panel answers that question, with new
+// words, at the sim time the arm stopped, and says it has sent two reminders; a second hold, a
+// hold for another cause and a correction it is sure of get no answer.
+TEST(SimulatedPanel, AnswersTheRobotsFirstQuestionOnly) {
+  for (Scenario scenario : {Scenario::kKitchen, Scenario::kFactory}) {
+    SimulatedPanel panel(Config{});
+    EpisodeRequest request;
+    request.episode_id = "e1";
+    request.participant = "p003";
+    request.scenario = scenario;
+    request.mistake = Mistake::kWrongRegion;
+    request.seed = 5;
+    Outputs out;
+    panel.OnRequest(request, out);
+    sim::EpisodeConfig cfg;
+    cfg.scenario = scenario;
+    cfg.mistake = request.mistake;
+    cfg.seed = request.seed;
+    sim::Episode episode(cfg);
+    std::vector<Reminder> said;
+    while (said.empty() && !episode.done()) {
+      for (int i = 0; i < 10; ++i) episode.Step();
+      WorldState w = episode.State();
+      w.episode_id = "e1";
+      w.sim_time_ns = episode.sim_time_ns();
+      panel.OnWorld(w, out);
+      said = out.reminders;
+    }
+    ASSERT_EQ(said.size(), 1u);
+    out = {};
+    CorrectionCommand sure;
+    sure.episode_id = "e1";
+    sure.sim_time_ns = said[0].sim_time_ns;
+    sure.status = Status::kOk;
+    sure.choice.kind = CorrectionKind::kRetarget;
+    panel.OnCorrection(sure, out);
+    CorrectionCommand bad = sure;
+    bad.status = Status::kNoise;
+    bad.choice.kind = CorrectionKind::kHold;
+    panel.OnCorrection(bad, out);
+    EXPECT_TRUE(out.reminders.empty());
+    CorrectionCommand unsure = bad;
+    unsure.status = Status::kLowConfidence;
+    CorrectionCommand other = unsure;
+    other.episode_id = "e2";
+    panel.OnCorrection(other, out);
+    EXPECT_TRUE(out.reminders.empty());
+    panel.OnCorrection(unsure, out);
+    ASSERT_EQ(out.reminders.size(), 1u);
+    EXPECT_EQ(out.reminders[0].sim_time_ns, said[0].sim_time_ns);
+    EXPECT_FALSE(out.reminders[0].text.empty());
+    EXPECT_NE(out.reminders[0].text, said[0].text);
+    ASSERT_FALSE(out.progress.empty());
+    EXPECT_EQ(out.progress.back().reminders_sent, 2u);
+    EXPECT_EQ(out.progress.back().quiet_until_sim_ns, -1);
+    out = {};
+    panel.OnCorrection(unsure, out);
+    EXPECT_TRUE(out.reminders.empty()) << "answered the robot twice";
+  }
+}
+
 }  // namespace
 }  // namespace h2r::participant

@@ -51,6 +51,46 @@ TEST(Score, MetricsCountWhatHappened) {
   EXPECT_EQ(j["episodes"][1]["attention_transferred"], false);
 }
 
+// An episode where the robot asked back and the answer led to success counts in failure
+// avoidance, not in failure avoidance the first time; the collector tells the answer from the
+// first reminder and from a copy of it.
+TEST(Score, ClarifiedSuccessesAreCountedApart) {
+  std::vector<EpisodeRecord> rs = {
+      Episode("a", Mistake::kWrongRegion, true, 1.0, 5, {5}),
+      Episode("b", Mistake::kWrongRegion, true, 1.0, 5, {5}),
+      Episode("c", Mistake::kWrongRegion, false, 1.0, 5, {5}),
+      Episode("d", Mistake::kWrongRegion, false, 1.0, 5, {5}),
+  };
+  EpisodeCollector collector;
+  Reminder first;
+  first.episode_id = "b";
+  first.text = "the other cup";
+  first.published_wall_ns = 10;
+  collector.Add(first);
+  collector.Add(first);  // the same reminder again is no answer
+  Reminder answer = first;
+  answer.text = "the blue one on my left";
+  answer.published_wall_ns = 20;
+  collector.Add(answer);
+  const std::vector<EpisodeRecord> collected = collector.Records();
+  ASSERT_EQ(collected.size(), 1u);
+  ASSERT_TRUE(collected[0].reminder && collected[0].answer);
+  EXPECT_EQ(collected[0].reminder->text, "the other cup");
+  EXPECT_EQ(collected[0].answer->text, "the blue one on my left");
+  rs[1].reminder = collected[0].reminder;
+  rs[1].answer = collected[0].answer;
+  rs[2].answer = answer;  // asked back, and failed all the same
+  const auto j = Score(rs);
+  const auto& m = j["metrics"];
+  EXPECT_DOUBLE_EQ(m["failure_avoidance_accuracy"].get<double>(), 0.5);
+  EXPECT_DOUBLE_EQ(m["failure_avoidance_first_time"].get<double>(), 0.25);
+  EXPECT_EQ(m["clarifications"], 2);
+  EXPECT_DOUBLE_EQ(m["clarification_share"].get<double>(), 0.5);
+  EXPECT_EQ(m["clarified_successes"], 1);
+  EXPECT_EQ(j["episodes"][1]["clarification"], "the blue one on my left");
+  EXPECT_TRUE(j["episodes"][0]["clarification"].is_null());
+}
+
 TEST(Score, EpisodesThatDidNotRunAreListedApartNotCountedAsFailures) {
   EpisodeRecord r;
   r.request = EpisodeRequest{};

@@ -419,6 +419,63 @@ TEST(SimulatorInterruption, AHoldAfterAStopWaitsForTheAnswer) {
   EXPECT_TRUE(out.outcomes[0].reminder_received);
 }
 
+// Unsure of the words (a low-confidence hold), the robot asks back once even without a stop;
+// the answer (a second reminder) gets a second correction. Unanswered within answer_wait_s it
+// stays held; with ask_when_unsure off it holds at once.
+TEST(SimulatorInterruption, UnsureTheRobotAsksTheSimulatedPanelOnce) {
+  Config c = PersonConfig();
+  c.answer_wait_s = 2.0;
+  for (int variant = 0; variant < 3; ++variant) {
+    SCOPED_TRACE(variant);
+    c.ask_when_unsure = variant != 2;
+    SimulatorCore core(c);
+    Outputs out;
+    EpisodeRequest r = Request("e1");
+    r.mistake = Mistake::kWrongRegion;
+    r.correction_deadline_s = 5;
+    core.OnRequest(r, 0, out);
+    core.Advance(0.3, 1 * kMs, out);
+    Reminder words;
+    words.episode_id = "e1";
+    words.text = "the blue one";
+    core.OnReminder(words, 20 * kMs, out);
+    CorrectionCommand hold;
+    hold.episode_id = "e1";
+    hold.status = Status::kLowConfidence;
+    hold.choice.kind = CorrectionKind::kHold;
+    out = {};
+    core.OnCorrection(hold, 30 * kMs, out);
+    if (variant == 2) {
+      ASSERT_EQ(out.outcomes.size(), 1u);
+      EXPECT_EQ(out.outcomes[0].reason, "held");
+      continue;
+    }
+    EXPECT_TRUE(out.outcomes.empty()) << "the robot asked; the episode is not over";
+    out = {};
+    core.Advance(0.3, 1000 * kMs, out);
+    EXPECT_TRUE(out.world.empty()) << "moved while waiting for the answer";
+    if (variant == 1) {  // nobody answers
+      core.Advance(0.3, 2100 * kMs, out);
+      ASSERT_EQ(out.outcomes.size(), 1u);
+      EXPECT_EQ(out.outcomes[0].reason, "held");
+      continue;
+    }
+    words.text = "the blue mug on my left";
+    out = {};
+    core.OnReminder(words, 1100 * kMs, out);
+    EXPECT_TRUE(LastPaused(out));
+    CorrectionCommand sure;
+    sure.episode_id = "e1";
+    sure.status = Status::kOk;
+    sure.choice.kind = CorrectionKind::kNone;
+    out = {};
+    core.OnCorrection(sure, 1110 * kMs, out);
+    EXPECT_TRUE(out.outcomes.empty());
+    ASSERT_FALSE(out.status.empty());
+    EXPECT_FALSE(out.status.back().paused) << "the answer's correction did not resume the arm";
+  }
+}
+
 TEST(SimulatorInterruption, TheSimulatedPanelsHoldStillEndsTheEpisode) {
   SimulatorCore core(PersonConfig());
   Outputs out;
