@@ -43,7 +43,7 @@ struct SimulatorCore::Running {
   // Lockstep.
   int64_t last_world_ns = -1;       // sim time of the newest WorldState published
   uint32_t reminders_received = 0;  // every Reminder of the episode, used or not
-  std::string hold;                 // what it waits for ("" : nothing), since hold_since_wall_ns
+  Hold hold;                        // what it waits for (kNone: nothing), since hold_since_wall_ns
   int64_t hold_since_wall_ns = 0;
   std::string lockstep_failure;     // a wait ran past lockstep_wait_s: the episode fails
 };
@@ -201,22 +201,32 @@ void SimulatorCore::OnWatch(const WatchProgress& progress) {
   kept = progress;
 }
 
-std::string SimulatorCore::LockstepHold(const Running& r, int64_t* bound_ns) const {
-  *bound_ns = std::numeric_limits<int64_t>::max();
-  auto w = watch_.find(r.request.episode_id);
-  if (w == watch_.end() || w->second.empty()) return "the participant's first WatchProgress";
-  for (const auto& [watcher, p] : w->second) {
-    if (p.reminders_sent > r.reminders_received) return "the Reminder that " + watcher + " sent";
-    if (p.quiet_until_sim_ns >= 0) *bound_ns = std::min(*bound_ns, p.quiet_until_sim_ns);
+std::string SimulatorCore::Hold::Describe() const {
+  switch (kind) {
+    case Kind::kNone: return "nothing";
+    case Kind::kFirstPromise: return "the participant's first WatchProgress";
+    case Kind::kReminder: return "the Reminder that " + watcher + " sent";
+    case Kind::kPromise: return "WatchProgress past sim time " + std::to_string(sim_ns) + " ns";
+    case Kind::kRenderer: return "a live renderer";
+    case Kind::kFrame: return "the renderer's frame of sim time " + std::to_string(sim_ns) + " ns";
   }
-  if (r.last_world_ns >= *bound_ns) {
-    return "WatchProgress past sim time " + std::to_string(*bound_ns) + " ns";
-  }
-  return "";
+  return "nothing";
 }
 
-bool SimulatorCore::HoldTooLong(Running& r, const std::string& why, int64_t wall_ns) {
-  if (r.hold != why) {  // something new to wait for: the last wait was answered
+SimulatorCore::Hold SimulatorCore::LockstepHold(const Running& r, int64_t* bound_ns) const {
+  *bound_ns = std::numeric_limits<int64_t>::max();
+  auto w = watch_.find(r.request.episode_id);
+  if (w == watch_.end() || w->second.empty()) return {Hold::Kind::kFirstPromise, "", 0};
+  for (const auto& [watcher, p] : w->second) {
+    if (p.reminders_sent > r.reminders_received) return {Hold::Kind::kReminder, watcher, 0};
+    if (p.quiet_until_sim_ns >= 0) *bound_ns = std::min(*bound_ns, p.quiet_until_sim_ns);
+  }
+  if (r.last_world_ns >= *bound_ns) return {Hold::Kind::kPromise, "", *bound_ns};
+  return {};
+}
+
+bool SimulatorCore::HoldTooLong(Running& r, const Hold& why, int64_t wall_ns) {
+  if (!(r.hold == why)) {  // something new to wait for: the last wait was answered
     r.hold = why;
     r.hold_since_wall_ns = wall_ns;
   }
@@ -224,8 +234,8 @@ bool SimulatorCore::HoldTooLong(Running& r, const std::string& why, int64_t wall
     return false;
   }
   std::ostringstream detail;
-  detail << "lockstep: waited " << config_.lockstep_wait_s << " s of wall time for " << why
-         << " at sim time " << r.episode->sim_time_s() << " s";
+  detail << "lockstep: waited " << config_.lockstep_wait_s << " s of wall time for "
+         << why.Describe() << " at sim time " << r.episode->sim_time_s() << " s";
   r.lockstep_failure = detail.str();
   return true;
 }
@@ -289,10 +299,12 @@ void SimulatorCore::Advance(double sim_budget_s, int64_t wall_ns, Outputs& out) 
     int64_t end_ns = ep.sim_time_ns() + static_cast<int64_t>(sim_budget_s * 1e9);
     int64_t bound_ns = std::numeric_limits<int64_t>::max();  // lockstep: the watchers' promise
     if (config_.lockstep) {
-      std::string why = LockstepHold(r, &bound_ns);
+      Hold why = LockstepHold(r, &bound_ns);
       // The frames are an input like the others: without a renderer heard from, nothing steps.
-      if (why.empty() && config_.sync_with_renderer && !renderer_alive_) why = "a live renderer";
-      if (!why.empty()) {
+      if (why.kind == Hold::Kind::kNone && config_.sync_with_renderer && !renderer_alive_) {
+        why.kind = Hold::Kind::kRenderer;
+      }
+      if (why.kind != Hold::Kind::kNone) {
         if (HoldTooLong(r, why, wall_ns)) done.push_back(id);
         continue;
       }
@@ -311,10 +323,7 @@ void SimulatorCore::Advance(double sim_budget_s, int64_t wall_ns, Outputs& out) 
           r.waiting_since_wall_ns = wall_ns;
         }
         if (config_.lockstep) {
-          if (HoldTooLong(r, "the renderer's frame of sim time " + std::to_string(base) + " ns",
-                          wall_ns)) {
-            done.push_back(id);
-          }
+          if (HoldTooLong(r, {Hold::Kind::kFrame, "", base}, wall_ns)) done.push_back(id);
           continue;
         }
         if (wall_ns - r.waiting_since_wall_ns < static_cast<int64_t>(config_.frame_wait_s * 1e9)) {
@@ -332,7 +341,7 @@ void SimulatorCore::Advance(double sim_budget_s, int64_t wall_ns, Outputs& out) 
       r.waiting_for_frame = false;
       if (!renderer_alive_) ++frames_waited_out_;  // the renderer went away meanwhile
     }
-    r.hold.clear();
+    r.hold = {};
     while (!ep.done() && ep.sim_time_ns() < end_ns && !r.waiting_for_correction &&
            r.last_world_ns < bound_ns) {
       ep.Step();

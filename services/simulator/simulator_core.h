@@ -119,11 +119,21 @@ class SimulatorCore final {
   struct Running;
   void Start(const EpisodeRequest& request, int64_t wall_ns, Outputs& out);
   void Finish(Running& r, int64_t wall_ns, Outputs& out);
-  // Lockstep: why the episode may not step now ("" : it may), and the sim time up to which it may
-  // publish world states (its watchers' promise).
-  std::string LockstepHold(const Running& r, int64_t* bound_ns) const;
+  // Lockstep: what an episode waits for. Compared every tick, put into words only when the
+  // wait fails.
+  struct Hold {
+    enum class Kind { kNone, kFirstPromise, kReminder, kPromise, kRenderer, kFrame };
+    Kind kind = Kind::kNone;
+    std::string watcher;  // kReminder: who sent it
+    int64_t sim_ns = 0;   // kPromise: the promise's sim time; kFrame: the frame's
+    bool operator==(const Hold&) const = default;
+    std::string Describe() const;
+  };
+  // Lockstep: why the episode may not step now (kNone: it may), and the sim time up to which it
+  // may publish world states (its watchers' promise).
+  Hold LockstepHold(const Running& r, int64_t* bound_ns) const;
   // Lockstep: holds the episode; true when it has waited past lockstep_wait_s (then it fails).
-  bool HoldTooLong(Running& r, const std::string& why, int64_t wall_ns);
+  bool HoldTooLong(Running& r, const Hold& why, int64_t wall_ns);
   void Publish(Running& r, Outputs& out);
   void PublishStatus(Running& r, const std::string& detail, Outputs& out);
 
