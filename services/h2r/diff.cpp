@@ -16,6 +16,7 @@
 #include "interruption.h"
 #include "mcap/reader.h"
 #include "messages.h"
+#include "recordings.h"
 #include "watch_progress.h"
 
 namespace h2r::front {
@@ -188,14 +189,10 @@ bool ReadRecording(const fs::path& file, std::map<std::string, std::vector<uint6
 
 std::vector<std::string> McapNames(const fs::path& dir) {
   std::vector<std::string> names;
-  std::error_code ec;
-  for (const auto& e : fs::directory_iterator(dir, ec)) {
-    if (e.is_regular_file() && e.path().extension() == ".mcap") {
-      names.push_back(e.path().filename().string());
-    }
+  for (const std::string& f : McapFilesIn(dir.string())) {
+    names.push_back(fs::path(f).filename().string());
   }
-  std::sort(names.begin(), names.end());
-  return names;
+  return names;  // sorted, as the paths are
 }
 
 }  // namespace

@@ -88,6 +88,18 @@ int RunRecover(const std::string& in, const std::string& out) {
   return bus::kExitOk;
 }
 
+std::vector<std::string> McapFilesIn(const std::string& dir) {
+  std::vector<std::string> files;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    if (e.is_regular_file(ec) && e.path().extension() == ".mcap") {
+      files.push_back(e.path().string());
+    }
+  }
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
 namespace {
 
 std::vector<std::string> ExpandPaths(const std::vector<std::string>& paths, std::string* error) {
@@ -95,11 +107,7 @@ std::vector<std::string> ExpandPaths(const std::vector<std::string>& paths, std:
   for (const std::string& p : paths) {
     std::error_code ec;
     if (fs::is_directory(p, ec)) {
-      std::vector<std::string> here;
-      for (const auto& e : fs::directory_iterator(p, ec)) {
-        if (e.path().extension() == ".mcap") here.push_back(e.path().string());
-      }
-      std::sort(here.begin(), here.end());
+      const std::vector<std::string> here = McapFilesIn(p);
       files.insert(files.end(), here.begin(), here.end());
     } else if (fs::exists(p, ec)) {
       files.push_back(p);

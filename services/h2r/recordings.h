@@ -13,6 +13,9 @@ namespace h2r::front {
 int RunInfo(const std::string& path, bool json);
 int RunRecover(const std::string& in, const std::string& out);
 
+// The .mcap files directly in `dir`, sorted by name (none when it is not a folder).
+std::vector<std::string> McapFilesIn(const std::string& dir);
+
 // Every episode record held in `paths` (files, or directories of .mcap files). False with
 // *error naming the file and what is wrong when a recording cannot be read.
 bool LoadRecords(const std::vector<std::string>& paths, std::vector<EpisodeRecord>* records,
