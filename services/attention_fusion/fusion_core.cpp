@@ -4,7 +4,7 @@
 
 namespace h2r::fusion {
 
-void FusionCore::OnImage(const CameraImage& image) {
+void FusionCore::OnImage(CameraImage image) {
   if (image.camera != "robot") return;
   Frame f;
   f.sim_time_ns = image.sim_time_ns;
@@ -19,6 +19,11 @@ void FusionCore::OnImage(const CameraImage& image) {
     f.features.detail = "frame is not rgb8 of " + std::to_string(image.width) + "x" +
                         std::to_string(image.height) + " (" + image.encoding + ", " +
                         std::to_string(image.data.size()) + " bytes)";
+  } else if (config_.features_on_demand) {
+    f.pixels_kept = true;
+    f.rgb = std::move(image.data);
+    f.width = static_cast<int>(image.width);
+    f.height = static_cast<int>(image.height);
   } else {
     f.features = model_->Features(image.data.data(), static_cast<int>(image.width),
                                   static_cast<int>(image.height));
@@ -113,7 +118,12 @@ AttentionMap FusionCore::Fuse(const ReminderEncoding& encoding, const Frame* fra
   enc.status = encoding.status;
   enc.tokens = encoding.tokens;
   enc.question = encoding.question;
-  const model::Fusion f = model_->Fuse(enc, frame->features);
+  // A frame kept as pixels gets its features now: the same call on the same pixels as on arrival.
+  model::RegionFeatures on_demand;
+  if (frame->pixels_kept) {
+    on_demand = model_->Features(frame->rgb.data(), frame->width, frame->height);
+  }
+  const model::Fusion f = model_->Fuse(enc, frame->pixels_kept ? on_demand : frame->features);
   m.status = f.status;
   m.status_detail = f.detail;
   m.grid_cols = static_cast<uint32_t>(f.grid_cols);

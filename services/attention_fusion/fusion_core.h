@@ -2,7 +2,8 @@
 // alert moment with the two stacked attention layers.
 //
 // Reads:  CameraImage (robot camera; region features computed on arrival, ahead of any
-//         alert), ReminderEncoding, EpisodeOutcome (forget the episode).
+//         alert, or with features_on_demand only for the frame an alert picks),
+//         ReminderEncoding, EpisodeOutcome (forget the episode).
 // Writes: AttentionMap (both attention layers, peak cell, mistake-type and correction
 //         distributions, fused vector, the camera of the frame used).
 #pragma once
@@ -28,6 +29,10 @@ struct Config {
   // does not depend on delivery timing. Only when it has not does the fusion wait, up to
   // frame_wait_s, for it.
   double frames_behind = 2;
+  // Keep each frame's pixels and compute its region features only when an alert picks it
+  // (lockstep, where the path's wall-clock latency decides nothing; the map is the same bit for
+  // bit), instead of on arrival for every frame (real time: the alert need not wait for them).
+  bool features_on_demand = false;
 };
 
 class FusionCore final {
@@ -35,7 +40,8 @@ class FusionCore final {
   FusionCore(const model::Model* model, std::string served_by, Config config = {})
       : model_(model), served_by_(std::move(served_by)), config_(config) {}
 
-  void OnImage(const CameraImage& image);
+  // Moved in where it can: with features_on_demand the frame's pixels are kept.
+  void OnImage(CameraImage image);
   // Returns the attention map now, or nullopt when the alert's frame is still due (then
   // Poll() returns it once the frame arrives or the wait ends).
   std::optional<AttentionMap> OnEncoding(const ReminderEncoding& encoding, int64_t wall_ns);
@@ -48,7 +54,10 @@ class FusionCore final {
     uint64_t world_seq = 0;
     CameraIntrinsics intrinsics;
     Pose camera_pose;
-    model::RegionFeatures features;
+    model::RegionFeatures features;  // unless pixels_kept
+    bool pixels_kept = false;        // features_on_demand: computed from `rgb` when picked
+    std::vector<uint8_t> rgb;        // rgb8, width x height
+    int width = 0, height = 0;
   };
   struct Pending {
     ReminderEncoding encoding;

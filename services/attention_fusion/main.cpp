@@ -19,7 +19,8 @@ int main(int argc, char** argv) {
   app.add_flag("--lockstep", lockstep,
                "wait for the alert's frame as long as it takes (up to 30 s of wall time, instead "
                "of frame_wait_s): in lockstep the frame always comes, and the choice of frame "
-               "must not depend on delivery timing");
+               "must not depend on delivery timing); compute the region features of the frame an "
+               "alert picks alone, not of every frame on arrival");
   if (auto code = bus::ParseCommandLine(app, argc, argv)) return *code;
   fusion::Config config;
   std::string error;
@@ -37,7 +38,10 @@ int main(int argc, char** argv) {
                  "frames_behind >= 0 are required\n";
     return bus::kExitUsage;
   }
-  if (lockstep) config.frame_wait_s = std::max(config.frame_wait_s, 30.0);
+  if (lockstep) {
+    config.frame_wait_s = std::max(config.frame_wait_s, 30.0);
+    config.features_on_demand = true;
+  }
   std::unique_ptr<model::Model> model;
   if (!LoadModelFlag(model_path, &model, &error)) {
     std::cerr << "h2r-attention-fusion: " << error << "\n";
@@ -51,7 +55,7 @@ int main(int argc, char** argv) {
   fusion::FusionCore core(model.get(), "h2r-attention-fusion@" + bus::SoftwareVersion(), config);
   bus::Bus& bus = host->bus();
   bus.Advertise<AttentionMap>();
-  bus.Subscribe<CameraImage>([&](const CameraImage& img) { core.OnImage(img); });
+  bus.SubscribeOwned<CameraImage>([&](CameraImage img) { core.OnImage(std::move(img)); });
   bus.Subscribe<ReminderEncoding>([&](const ReminderEncoding& e) {
     if (auto m = core.OnEncoding(e, WallNowNs())) bus.Publish(*m);
   });

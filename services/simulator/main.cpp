@@ -2,8 +2,12 @@
 #include <chrono>
 #include <iostream>
 #include <map>
+#include <mutex>
 #include <nlohmann/json.hpp>
+#include <span>
+#include <vector>
 
+#include "bus/cdr_peek.h"
 #include "bus/cli.h"
 #include "bus/service_host.h"
 #include "sim/offline.h"
@@ -113,6 +117,10 @@ int main(int argc, char** argv) {
                  "(camera_frames_ahead * world_rate_hz / camera_rate_hz)\n";
     return bus::kExitUsage;
   }
+  // The robot camera's frames' (episode, sim time), from the bus's receive thread (see the
+  // flow control below); declared before the bus, so that they outlive its threads.
+  std::mutex frames_mu;
+  std::vector<std::pair<std::string, int64_t>> frames;
   auto host = bus::ServiceHost::Create("h2r-simulator", flags.domain, &error);
   if (!host) {
     std::cerr << "h2r-simulator: " << error << "\n";
@@ -167,10 +175,31 @@ int main(int argc, char** argv) {
         renderers[hb.instance] = Clock::now();
       }
     });
-    bus.Subscribe<CameraImage>([&](const CameraImage& m) {
-      if (m.camera == "robot") core.OnFrame(m.episode_id, m.sim_time_ns);
-    });
+    // A frame's header is all flow control needs: it is read from the CDR where the frame
+    // arrives, on the bus's receive thread, and the 230 KB frame itself is turned away there,
+    // undecoded and uncopied. The stamps wait here for the spinning thread, which Wake() rouses.
+    bus.SubscribeCdr(
+        bus::Topic<CameraImage>(), [](bus::CdrSample) {},
+        [&](std::span<const uint8_t> cdr) {
+          const auto s = bus::PeekCameraStamp(cdr);
+          if (s && s->camera == "robot") {
+            {
+              std::lock_guard lock(frames_mu);
+              frames.emplace_back(std::string(s->stamp.episode_id), s->stamp.sim_time_ns);
+            }
+            bus.Wake();
+          }
+          return false;
+        });
   }
+  auto take_frames = [&] {
+    std::vector<std::pair<std::string, int64_t>> arrived;
+    {
+      std::lock_guard lock(frames_mu);
+      arrived.swap(frames);
+    }
+    for (const auto& [episode_id, sim_time_ns] : arrived) core.OnFrame(episode_id, sim_time_ns);
+  };
   uint64_t reported_waits = 0;
 
   // Pacing: sim time may run at most max_real_time_factor times faster than the wall.
@@ -180,6 +209,7 @@ int main(int argc, char** argv) {
     const auto now = Clock::now();
     const double wall_dt = std::chrono::duration<double>(now - last).count();
     last = now;
+    take_frames();
     std::erase_if(renderers, [&](const auto& r) { return now - r.second > kRendererSilence; });
     core.SetRendererAlive(!renderers.empty());
     if (core.frames_waited_out() > reported_waits) {

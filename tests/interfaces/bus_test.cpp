@@ -170,6 +170,51 @@ TEST(CdrPeek, RefusesBytesThatHoldNoStamp) {
   EXPECT_FALSE(PeekStamp(bad));
 }
 
+TEST(CdrPeek, ReadsTheCameraOfAFrame) {
+  // Ids of every length modulo 8 move world_seq's padding and the camera name's start about.
+  for (const std::string id : {"", "a", "ab", "abc", "ep-1", "ep-12", "s1-p001-k", "s1-p001-ki"}) {
+    for (const std::string camera : {"robot", "observer", ""}) {
+      CameraImage img;
+      img.episode_id = id;
+      img.sim_time_ns = 9'933'333'333;
+      img.world_seq = 0x0102030405060708ull;
+      img.camera = camera;
+      img.encoding = "rgb8";
+      img.data.assign(300, 7);
+      const std::vector<uint8_t> cdr = SerializeCdr(img);
+      const auto s = PeekCameraStamp(cdr);
+      ASSERT_TRUE(s) << id << " " << camera;
+      EXPECT_EQ(s->stamp.episode_id, id);
+      EXPECT_EQ(s->stamp.sim_time_ns, img.sim_time_ns);
+      EXPECT_EQ(s->world_seq, img.world_seq);
+      EXPECT_EQ(s->camera, camera);
+      SegmentationImage seg;
+      seg.episode_id = id;
+      seg.sim_time_ns = 5;
+      seg.world_seq = 6;
+      seg.camera = camera;
+      const auto t = PeekCameraStamp(SerializeCdr(seg));
+      ASSERT_TRUE(t);
+      EXPECT_EQ(t->world_seq, 6u);
+      EXPECT_EQ(t->camera, camera);
+    }
+  }
+  // Cut anywhere before the camera name's NUL, or a name without its NUL: refused.
+  CameraImage img;
+  img.episode_id = "ep-1";
+  img.camera = "robot";
+  const std::vector<uint8_t> cdr = SerializeCdr(img);
+  // Header, id's length and "ep-1\0", padding to 8 (XCDR1: @final), stamp, seq, "robot\0".
+  const size_t name_end = 4 + 4 + 5 + 7 + 8 + 8 + 4 + 6;
+  ASSERT_TRUE(PeekCameraStamp(std::span<const uint8_t>(cdr.data(), name_end)));
+  for (size_t n = 0; n < name_end; ++n) {
+    EXPECT_FALSE(PeekCameraStamp(std::span<const uint8_t>(cdr.data(), n))) << n;
+  }
+  std::vector<uint8_t> bad = cdr;
+  bad[name_end - 1] = 'x';
+  EXPECT_FALSE(PeekCameraStamp(bad));
+}
+
 TEST(MemoryBus, CdrFiltersChooseWhatEachHandlerSees) {
   MemoryHub hub;
   MemoryBus a(hub), b(hub);

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <memory>
+#include <random>
 #include <string>
 
 #include "encoder_core.h"
@@ -109,6 +110,90 @@ TEST_F(FrameChoice, NoFrameAtAllSaysSo) {
   ASSERT_TRUE(m.has_value()) << "a frame after the alert came: no earlier one will";
   EXPECT_EQ(m->status, Status::kNoImage);
   EXPECT_FALSE(m->status_detail.empty());
+}
+
+// Lockstep keeps the frames' pixels and computes the features of the frame an alert picks
+// alone: the same frame and the same map, bit for bit, as features computed on arrival.
+TEST_F(FrameChoice, FeaturesOnDemandGiveTheSameMap) {
+  fusion::Config lazy_config;
+  lazy_config.features_on_demand = true;
+  fusion::FusionCore lazy(model_, "h2r-attention-fusion@test", lazy_config);
+  std::mt19937 rng(21);
+  std::uniform_int_distribution<int> byte(0, 255);
+  auto noisy = [&](int64_t t) {
+    CameraImage img = Frame(t);
+    for (uint8_t& b : img.data) b = static_cast<uint8_t>(byte(rng));
+    return img;
+  };
+  auto expect_same = [](const AttentionMap& a, const AttentionMap& b) {
+    EXPECT_EQ(a.status, b.status) << b.status_detail;
+    EXPECT_EQ(a.status_detail, b.status_detail);
+    EXPECT_EQ(a.image_sim_time_ns, b.image_sim_time_ns);
+    EXPECT_EQ(a.image_world_seq, b.image_world_seq);
+    EXPECT_EQ(a.grid_cols, b.grid_cols);
+    EXPECT_EQ(a.grid_rows, b.grid_rows);
+    EXPECT_EQ(a.peak_cell, b.peak_cell);
+    EXPECT_EQ(a.attention1, b.attention1);
+    EXPECT_EQ(a.attention2, b.attention2);
+    EXPECT_EQ(a.target_attention, b.target_attention);
+    EXPECT_EQ(a.mistake_probs, b.mistake_probs);
+    EXPECT_EQ(a.correction_probs, b.correction_probs);
+    EXPECT_EQ(a.argument_probs, b.argument_probs);
+    EXPECT_EQ(a.fused, b.fused);
+  };
+  // Answered at once: the frame of two periods before among different ones.
+  for (int k = 5; k >= 0; --k) {
+    const CameraImage img = noisy(kAlertNs - k * kPeriodNs);
+    fusion_.OnImage(img);
+    lazy.OnImage(img);
+  }
+  const auto eager_map = fusion_.OnEncoding(*encoding_, 0);
+  const auto lazy_map = lazy.OnEncoding(*encoding_, 0);
+  ASSERT_TRUE(eager_map && lazy_map);
+  ASSERT_EQ(eager_map->status, Status::kOk) << eager_map->status_detail;
+  EXPECT_EQ(lazy_map->image_sim_time_ns, kAlertNs - 2 * kPeriodNs);
+  expect_same(*eager_map, *lazy_map);
+  ASSERT_FALSE(lazy_map->attention2.empty());
+  // Another frame's features give another map: the comparison above can tell frames apart.
+  fusion::FusionCore other(model_, "h2r-attention-fusion@test", lazy_config);
+  other.OnImage(noisy(kAlertNs - 2 * kPeriodNs));
+  const auto other_map = other.OnEncoding(*encoding_, 0);
+  ASSERT_TRUE(other_map);
+  EXPECT_NE(other_map->attention1, lazy_map->attention1);
+
+  // Waited for, then answered from Poll; and a frame that is not rgb8 says so in both.
+  ReminderEncoding later = *encoding_;
+  later.episode_id = "e2";
+  for (int k = 4; k >= 3; --k) {
+    CameraImage img = noisy(kAlertNs - k * kPeriodNs);
+    img.episode_id = "e2";
+    fusion_.OnImage(img);
+    lazy.OnImage(img);
+  }
+  ASSERT_FALSE(fusion_.OnEncoding(later, 0).has_value());
+  ASSERT_FALSE(lazy.OnEncoding(later, 0).has_value());
+  CameraImage img = noisy(kAlertNs - 2 * kPeriodNs);
+  img.episode_id = "e2";
+  fusion_.OnImage(img);
+  lazy.OnImage(std::move(img));
+  const auto eager_ready = fusion_.Poll(1);
+  const auto lazy_ready = lazy.Poll(1);
+  ASSERT_EQ(eager_ready.size(), 1u);
+  ASSERT_EQ(lazy_ready.size(), 1u);
+  EXPECT_EQ(lazy_ready[0].image_sim_time_ns, kAlertNs - 2 * kPeriodNs);
+  expect_same(eager_ready[0], lazy_ready[0]);
+
+  later.episode_id = "e3";
+  CameraImage jpeg = Frame(kAlertNs - 2 * kPeriodNs);
+  jpeg.episode_id = "e3";
+  jpeg.encoding = "jpeg";
+  fusion_.OnImage(jpeg);
+  lazy.OnImage(jpeg);
+  const auto eager_bad = fusion_.OnEncoding(later, 0);
+  const auto lazy_bad = lazy.OnEncoding(later, 0);
+  ASSERT_TRUE(eager_bad && lazy_bad);
+  EXPECT_EQ(lazy_bad->status, Status::kNoImage);
+  expect_same(*eager_bad, *lazy_bad);
 }
 
 }  // namespace
