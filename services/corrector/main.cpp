@@ -1,15 +1,11 @@
 // h2r-corrector: picks the most likely correction (the paper's eq. 1) on the bus.
 #include <chrono>
 #include <iostream>
-#include <span>
-#include <string>
 #include <vector>
 
-#include "bus/cdr_peek.h"
 #include "bus/cli.h"
 #include "bus/service_host.h"
 #include "corrector_core.h"
-#include "raw_frames.h"
 
 int main(int argc, char** argv) {
   using namespace h2r;
@@ -40,32 +36,9 @@ int main(int argc, char** argv) {
   corrector::CorrectorCore core("h2r-corrector@" + bus::SoftwareVersion(), config);
   bus::Bus& bus = host->bus();
   bus.Advertise<CorrectionCommand>();
-  // The core keeps seconds of states: they are moved in, not copied.
+  // The core keeps seconds of states and frames: they are moved in, not copied.
   bus.SubscribeOwned<WorldState>([&](WorldState w) { core.OnWorld(std::move(w)); });
-  // Of the robot camera's frames (the observer's are turned away on the receive thread) only
-  // the one an attention map names is decoded, when the map comes: the others wait as the CDR
-  // bytes they came in, kept by the rule the core keeps frames by.
-  corrector::RawFrames raw_frames;
-  bus.SubscribeCdr(
-      bus::Topic<CameraImage>(),
-      [&](bus::CdrSample s) {
-        const auto stamp = bus::PeekCameraStamp(s.bytes);
-        if (!stamp) return;  // the filter let only sound headers through
-        const std::string episode_id(stamp->stamp.episode_id);
-        raw_frames.Add(episode_id, stamp->stamp.sim_time_ns, stamp->world_seq,
-                       std::move(s.bytes));
-      },
-      [](std::span<const uint8_t> cdr) {
-        const auto stamp = bus::PeekCameraStamp(cdr);
-        return stamp && stamp->camera == "robot";
-      });
-  auto decode_frame_of = [&](const AttentionMap& m) {
-    if (auto cdr = raw_frames.Take(m.episode_id, m.image_sim_time_ns, m.image_world_seq)) {
-      CameraImage image;
-      std::string why;
-      if (bus::DeserializeCdr(*cdr, &image, &why)) core.OnImage(std::move(image));
-    }
-  };
+  bus.SubscribeOwned<CameraImage>([&](CameraImage i) { core.OnImage(std::move(i)); });
   bus.Subscribe<ReminderEncoding>([&](const ReminderEncoding& e) { core.OnEncoding(e); });
   // A map whose frame, world state or words have not come yet waits for them, briefly in real
   // time (they are nearly always here first), for as long as a lockstep path may take.
@@ -75,7 +48,6 @@ int main(int argc, char** argv) {
   auto decide_ready = [&] {
     const auto now = Clock::now();
     std::erase_if(pending, [&](const auto& p) {
-      decode_frame_of(p.first);
       if (!core.HasInputs(p.first) && now < p.second) return false;
       bus.Publish(core.Decide(p.first));
       return true;
@@ -88,7 +60,6 @@ int main(int argc, char** argv) {
   bus.Subscribe<EpisodeOutcome>([&](const EpisodeOutcome& o) {
     std::erase_if(pending, [&](const auto& p) { return p.first.episode_id == o.episode_id; });
     core.Forget(o.episode_id);
-    raw_frames.Forget(o.episode_id);
   });
   return host->Run(std::chrono::milliseconds(5), decide_ready);
 }

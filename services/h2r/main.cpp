@@ -163,8 +163,7 @@ int main(int argc, char** argv) {
                        "with --manifest: print the group's Cyclone DDS configuration and exit");
   launch_cmd->add_flag("--dry-run", launch.dry_run, "print the command lines and exit");
   launch_cmd->add_flag("--lockstep", launch.lockstep,
-                       "run the simulator, the attention fusion, the corrector and the renderer "
-                       "with --lockstep, "
+                       "run the simulator, the attention fusion and the corrector with --lockstep, "
                        "for `h2r study --no-launch` in lockstep (the default study clock)");
   front::AddSecurityOptions(launch_cmd, &launch.security);
 

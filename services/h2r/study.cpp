@@ -91,7 +91,7 @@ const std::vector<std::string>& AllServices() {
 
 bool LockstepService(const std::string& service) {
   return service == "h2r-simulator" || service == "h2r-attention-fusion" ||
-         service == "h2r-corrector" || service == "h2r-renderer";
+         service == "h2r-corrector";
 }
 
 int CaseNumber(Scenario scenario, Mistake mistake) {

@@ -22,7 +22,7 @@ struct StudyOptions {
   int concurrency = 1;             // episodes in flight at once
   // Lockstep (the default for a simulated panel): sim time is the only clock, so every decision
   // depends on the seeds and inputs alone (services/simulator/simulator_core.h). The simulator,
-  // the attention fusion, the corrector and the renderer run with --lockstep. Off (--real-time): paced by the
+  // the attention fusion and the corrector run with --lockstep. Off (--real-time): paced by the
   // wall clock, as for people at the console and for latency studies.
   bool lockstep = true;
   double correction_deadline_s = 2.0;
@@ -95,8 +95,7 @@ int RunStudy(const StudyOptions& options);
 
 // The services of the system, as launched.
 const std::vector<std::string>& AllServices();
-// The services that take --lockstep (the simulator, the attention fusion, the corrector, the
-// renderer).
+// The services that take --lockstep (the simulator, the attention fusion, the corrector).
 bool LockstepService(const std::string& service);
 
 }  // namespace h2r::front

@@ -1,10 +1,6 @@
 // h2r-renderer: the robot's eyes on the bus, plus offline --snapshot and --bench.
 #include <iostream>
-#include <mutex>
-#include <span>
-#include <string>
 
-#include "bus/cdr_peek.h"
 #include "bus/cli.h"
 #include "bus/service_host.h"
 #include "renderer_core.h"
@@ -66,10 +62,6 @@ int main(int argc, char** argv) {
                "Reads WorldState; writes CameraImage and SegmentationImage."};
   bus::CommonFlags flags;
   bus::AddCommonFlags(app, flags);
-  bool lockstep = false;
-  app.add_flag("--lockstep", lockstep,
-               "the simulator waits for this renderer's frames (h2r-simulator --lockstep): decide "
-               "which world states are due as they arrive, and decode only those");
   bool snapshot = false, bench = false;
   std::string scenario = "kitchen", mistake = "none", camera = "robot", out;
   uint64_t seed = 1;
@@ -114,20 +106,17 @@ int main(int argc, char** argv) {
     std::cerr << "h2r-renderer: " << error << "\n";
     return bus::kExitFailure;
   }
-  // The frame clocks are the receive thread's and the spinning thread's both: core_mu (declared
-  // before the bus, so that it outlives the bus's threads) guards them. MakeImage and MakeLabels
-  // read the configuration alone.
-  renderer::RendererCore core(config);
-  std::mutex core_mu;
   auto host = bus::ServiceHost::Create("h2r-renderer", flags.domain, &error);
   if (!host) {
     std::cerr << "h2r-renderer: " << error << "\n";
     return bus::kExitFailure;
   }
+  renderer::RendererCore core(config);
   bus::Bus& bus = host->bus();
   bus.Advertise<CameraImage>();
   bus.Advertise<SegmentationImage>();
-  auto draw = [&](const WorldState& w) {
+  bus.Subscribe<WorldState>([&](const WorldState& w) {
+    if (!core.Due(w)) return;
     const render::Camera cam = render::RobotCamera(w.scenario, w.seed, config.width, config.height);
     const render::Frame frame = renderer->Render(w, cam);
     bus.Publish(core.MakeImage(w, frame, "robot"));
@@ -136,52 +125,15 @@ int main(int argc, char** argv) {
       const render::Camera obs = render::ObserverCamera(w.scenario, w.seed);
       bus.Publish(core.MakeImage(w, renderer->Render(w, obs), "observer"));
     }
-  };
-  if (lockstep) {
-    // Which states are drawn is decided from their stamps where they arrive, on the bus's
-    // receive thread, in arrival order (as the spinning thread would have seen them): the 85 of
-    // 100 a second that are not due are turned away there, undecoded and without waking this
-    // thread. Only in lockstep: that reader keeps every sample, where the typed one keeps each
-    // episode's newest 64 (kState). In lockstep the simulator is never more than
-    // camera_frames_ahead frames (at most 32 states) ahead of this renderer, so the typed
-    // reader would have lost none either and the same states are drawn; in real time a
-    // renderer that falls behind must skip to the newest states, not draw every stale one.
-    bus.SubscribeCdr(
-        bus::Topic<WorldState>(),
-        [&](bus::CdrSample s) {
-          WorldState w;
-          std::string why;
-          if (!bus::DeserializeCdr(s.bytes, &w, &why)) return;  // Cyclone validated it already
-          draw(w);
-        },
-        [&](std::span<const uint8_t> cdr) {
-          const auto stamp = bus::PeekStamp(cdr);
-          std::lock_guard lock(core_mu);
-          return stamp && core.Due(stamp->episode_id, stamp->sim_time_ns);
-        });
-  } else {
-    bus.Subscribe<WorldState>([&](const WorldState& w) {
-      bool due;
-      {
-        std::lock_guard lock(core_mu);
-        due = core.Due(w);
-      }
-      if (due) draw(w);
-    });
-  }
-  bus.Subscribe<EpisodeOutcome>([&](const EpisodeOutcome& o) {
-    std::lock_guard lock(core_mu);
-    core.Forget(o.episode_id);
   });
+  bus.Subscribe<EpisodeOutcome>([&](const EpisodeOutcome& o) { core.Forget(o.episode_id); });
   uint64_t reported_skips = 0;
   const int code = host->Run(std::chrono::milliseconds(50), [&] {
-    std::lock_guard lock(core_mu);
     if (core.skipped() > reported_skips) {
       host->CountLate(core.skipped() - reported_skips);
       reported_skips = core.skipped();
     }
   });
-  std::lock_guard lock(core_mu);
   std::cerr << "h2r-renderer: " << core.frames() << " frames rendered, " << core.skipped()
             << " skipped\n";
   return code;

@@ -5,14 +5,12 @@
 
 namespace h2r::renderer {
 
-bool RendererCore::Due(std::string_view episode_id, int64_t sim_time_ns) {
+bool RendererCore::Due(const WorldState& world) {
   const int64_t period = static_cast<int64_t>(std::llround(1e9 / config_.rate_hz));
-  auto it = next_frame_ns_.find(episode_id);
-  const bool fresh = it == next_frame_ns_.end();
-  if (fresh) it = next_frame_ns_.emplace(std::string(episode_id), 0).first;
-  if (sim_time_ns < it->second) return false;
+  auto [it, fresh] = next_frame_ns_.try_emplace(world.episode_id, 0);
+  if (world.sim_time_ns < it->second) return false;
   // Frame times that passed with no world state at all are frames skipped.
-  const int64_t missed = (sim_time_ns - it->second) / period;
+  const int64_t missed = (world.sim_time_ns - it->second) / period;
   if (!fresh && missed > 0) skipped_ += static_cast<uint64_t>(missed);
   it->second += (missed + 1) * period;
   ++frames_;

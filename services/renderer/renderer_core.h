@@ -12,7 +12,6 @@
 #include <deque>
 #include <map>
 #include <string>
-#include <string_view>
 
 #include "messages.h"
 #include "sim/render/renderer.h"
@@ -35,10 +34,7 @@ class RendererCore final {
 
   // True when `world` is the first state at or past the episode's next frame time. Counts
   // frames skipped when states arrive with gaps (a frame time passed with no state).
-  bool Due(const WorldState& world) { return Due(world.episode_id, world.sim_time_ns); }
-  // The same from a state's stamp alone (bus/cdr_peek.h reads it from the CDR, so that a state
-  // not due is never decoded).
-  bool Due(std::string_view episode_id, int64_t sim_time_ns);
+  bool Due(const WorldState& world);
   // The episode has ended (its outcome came). Its frame clock is kept a while longer: its last
   // world states may still be on their way (they travel on another topic than the outcome), and
   // they must be drawn as they would have been had they come first. The clocks of the
@@ -56,7 +52,7 @@ class RendererCore final {
 
  private:
   Config config_;
-  std::map<std::string, int64_t, std::less<>> next_frame_ns_;
+  std::map<std::string, int64_t> next_frame_ns_;
   std::deque<std::string> ended_;  // episodes whose outcome came, oldest first
   uint64_t frames_ = 0;
   uint64_t skipped_ = 0;
