@@ -205,7 +205,12 @@ int main(int argc, char** argv) {
   // Pacing: sim time may run at most max_real_time_factor times faster than the wall.
   auto last = Clock::now();
   const double slice_s = 0.02;  // sim seconds per advance when unpaced
-  const int code = host->Run(std::chrono::milliseconds(1), [&] {
+  // Paced, the tick is the clock the budget comes from. In lockstep every input wakes the spin
+  // (a message, a frame's stamp, the Wake after a round that stepped), so the tick only looks at
+  // wall-time limits (lockstep_wait_s, the words' wait, the renderer's silence): 1,000 wake-ups a
+  // second while waiting for frames bought nothing but context switches.
+  const auto tick = std::chrono::milliseconds(lockstep ? 10 : 1);
+  const int code = host->Run(tick, [&] {
     const auto now = Clock::now();
     const double wall_dt = std::chrono::duration<double>(now - last).count();
     last = now;
