@@ -19,8 +19,8 @@ int main(int argc, char** argv) {
   app.add_flag("--lockstep", lockstep,
                "wait for the alert's frame as long as it takes (up to 30 s of wall time, instead "
                "of frame_wait_s): in lockstep the frame always comes, and the choice of frame "
-               "must not depend on delivery timing); compute the region features of the frame an "
-               "alert picks alone, not of every frame on arrival");
+               "must not depend on delivery timing; and compute the region features of the frame "
+               "an alert picks alone, not of every frame on arrival");
   if (auto code = bus::ParseCommandLine(app, argc, argv)) return *code;
   fusion::Config config;
   std::string error;
