@@ -117,7 +117,7 @@ int main(int argc, char** argv) {
   study_cmd->add_option("--correction-deadline", study.correction_deadline_s,
                         "wall seconds the paused arm waits for a correction");
   study_cmd->add_option("--episode-timeout", study.episode_timeout_s,
-                        "wall seconds before an episode with no outcome fails");
+                        "wall seconds without news of an episode (a phase change) before it fails");
   study_cmd->add_option("--swap-grace", study.swap_grace_s,
                         "wall seconds a cleanly stopped service may take to be replaced "
                         "(live swap) before the study stops")

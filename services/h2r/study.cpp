@@ -575,8 +575,14 @@ int RunStudy(const StudyOptions& given) {
   // The clock each episode ran under, from its simulator's "started" status: with --no-launch
   // the services are someone else's, and the report says what they did.
   std::map<std::string, uint64_t> clocks_seen;  // "lockstep" / "real_time" -> episodes
+  // When each episode's simulator last said something (a phase change): an episode times out
+  // only after episode_timeout_s without news. In lockstep a loaded machine slows every episode
+  // in flight, and one counted from its dispatch would fail while it still runs.
+  std::map<std::string, Clock::time_point> last_news;
   bus->Subscribe<EpisodeStatus>([&](const EpisodeStatus& s) {
-    if (s.detail.rfind("started", 0) != 0 || !collector.Find(s.episode_id)) return;
+    if (!collector.Find(s.episode_id)) return;
+    last_news[s.episode_id] = Clock::now();
+    if (s.detail.rfind("started", 0) != 0) return;
     ++clocks_seen[s.detail.find("lockstep") != std::string::npos ? "lockstep" : "real_time"];
   });
   bus->Subscribe<TrustReport>([&](const TrustReport& m) {
@@ -1028,9 +1034,14 @@ int RunStudy(const StudyOptions& given) {
       if (f.outcome_at &&
           (after || std::chrono::duration<double>(now - *f.outcome_at).count() > trust_grace_s)) {
         ended.emplace_back(id, "");
-      } else if (std::chrono::duration<double>(now - f.started).count() > o.episode_timeout_s) {
-        ended.emplace_back(id, "timeout: no outcome within " +
-                                   std::to_string(static_cast<int>(o.episode_timeout_s)) + " s");
+      } else {
+        const auto news = last_news.find(id);
+        const auto since = news == last_news.end() ? f.started : std::max(f.started, news->second);
+        if (std::chrono::duration<double>(now - since).count() > o.episode_timeout_s) {
+          ended.emplace_back(id, "timeout: no news of the episode for " +
+                                     std::to_string(static_cast<int>(o.episode_timeout_s)) +
+                                     " s and no outcome");
+        }
       }
     }
     for (const auto& [id, failure] : ended) finish(id, failure, failure.empty() ? "" : "timeout");

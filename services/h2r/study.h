@@ -26,7 +26,7 @@ struct StudyOptions {
   // wall clock, as for people at the console and for latency studies.
   bool lockstep = true;
   double correction_deadline_s = 2.0;
-  double episode_timeout_s = 90.0; // wall; an episode with no outcome by then fails
+  double episode_timeout_s = 90.0; // wall; an episode with no news (status) for this long fails
   double discovery_timeout_s = 30.0;
   // A service that stops cleanly (its last heartbeat says so) may be replaced by another
   // instance within this many wall seconds: no episode starts meanwhile, and an episode whose
