@@ -1232,6 +1232,19 @@ bool Writer::Fill(std::string* error) {
   noun_said_ = n;
   Set("n", n);
   Set("it", "[it|it|the " + n + "]");
+  // People also name the object the robot handles by its looks or place ("don't push the dark
+  // grey gear in the back row"), not only the one it should take: a description is no retarget.
+  if (ctx_.mistake != Mistake::kWrongRegion) {
+    std::vector<const Entity*> kind;
+    for (const Entity& e : all_) {
+      if (e.noun == object->noun) kind.push_back(&e);
+    }
+    const std::string self = kind.size() > 1 ? DescribeAside(*object, kind, n) : "";
+    if (!self.empty()) {
+      Set("self", self);
+      Set("it", "[it|it|the " + n + "|{self}|{self}]");
+    }
+  }
   focus_ = object->id;
   const bool cup = object->noun == "cup";
   // Where the object goes: people add it to what is wrong and how to fix it ("don't push it,
