@@ -208,6 +208,9 @@ struct ServiceSeen {
   int32_t pid = 0;
 };
 
+// Longest wait, at the end of a study, for the recorder to close one more file.
+constexpr double kRecorderCatchUp_s = 30.0;
+
 struct InFlight {
   EpisodeRequest request;
   Clock::time_point started;
@@ -1049,6 +1052,37 @@ int RunStudy(const StudyOptions& given) {
   const double episodes_wall_s = std::chrono::duration<double>(Clock::now() - episodes_start).count();
   // Trailing messages (the last trust estimate) before the recorder is stopped.
   for (int i = 0; i < 10; ++i) bus->Spin(std::chrono::milliseconds(10));
+  // The recorder closes a file a few seconds after its episode's outcome, and on a loaded
+  // machine it may trail the episodes further: stopping it then would lose files it is still
+  // writing. Wait until it has closed, or given up on, the file of every episode that ran this
+  // run, as long as it keeps closing files (kRecorderCatchUp_s without one is enough).
+  if (recording && !shutdown.requested() && !dead.contains("h2r-recorder")) {
+    auto unclosed = [&] {
+      size_t n = 0;
+      for (const auto& [planned, rec] : final_records) {
+        const std::string id = AttemptId(planned, final_attempt[planned]);
+        n += tries.contains(planned) && Ran(rec) && rec.outcome && !kept_recordings.contains(id) &&
+             !lost_recordings.contains(id);
+      }
+      return n;
+    };
+    size_t left = unclosed();
+    auto last_change = Clock::now();
+    bool said = false;
+    while (left > 0 && !shutdown.requested() &&
+           std::chrono::duration<double>(Clock::now() - last_change).count() < kRecorderCatchUp_s) {
+      if (!said) {
+        std::cerr << "h2r study: waiting for the recorder to close " << left << " file"
+                  << (left == 1 ? "" : "s") << "\n";
+        said = true;
+      }
+      bus->Spin(std::chrono::milliseconds(20));
+      beat();
+      const size_t now_left = unclosed();
+      if (now_left != left) last_change = Clock::now();
+      left = now_left;
+    }
+  }
 
   // Versions of everything that served, then stop what we started.
   nlohmann::json service_list = nlohmann::json::array();
