@@ -11,6 +11,7 @@
 #include <fstream>
 #include <map>
 #include <random>
+#include <set>
 
 #include "model/model.h"
 #include "participant/reminders.h"
@@ -268,6 +269,19 @@ TEST(WordVectorsFile, MapsWordsPeopleUseOntoTheDefaultVocabulary) {
 // vocabulary holds keeps its id, and every reminder whose tokens are all in the vocabulary
 // encodes to the same bits with and without vectors; and no unknown word of theirs maps
 // differently either.
+// The families the default model (h2r-at-v4) was not trained on: some of their words are new
+// to its vocabulary ("hockey", "drinking"), and mapping such words is what the vectors are for.
+// Empty this set when the default model is retrained on them (docs/words.md).
+const std::set<std::string>& FamiliesNewerThanTheDefaultModel() {
+  static const std::set<std::string> k{
+      "x_action_compound", "x_action_figure",   "x_action_and_then", "x_action_metaphor",
+      "x_region_compound", "x_region_negref",   "k_region_reason",   "f_region_reason",
+      "x_region_negate",   "k_region_drink",    "f_region_broken",   "x_pose_compound",
+      "x_pose_then",       "k_place_neg",       "f_bin_neg",         "k_place_instead",
+      "f_bin_instead"};
+  return k;
+}
+
 TEST(WordVectorsFile, GeneratorRemindersEncodeUnchanged) {
   REQUIRE_REAL_DATA();
   const auto with = DefaultModel(true), without = DefaultModel(false);
@@ -276,7 +290,7 @@ TEST(WordVectorsFile, GeneratorRemindersEncodeUnchanged) {
   ASSERT_NE(with->neighbours(), nullptr);
   ASSERT_EQ(without->neighbours(), nullptr);
   std::mt19937_64 rng(20);
-  int reminders = 0, all_known = 0, with_unknown = 0, changed = 0, tokens = 0;
+  int reminders = 0, all_known = 0, with_unknown = 0, changed = 0, tokens = 0, newer = 0;
   std::string first_change;
   std::map<std::string, int> changes;  // "word: before -> after" -> count
   for (uint64_t seed = 5000; seed < 5060; ++seed) {
@@ -289,6 +303,10 @@ TEST(WordVectorsFile, GeneratorRemindersEncodeUnchanged) {
           const auto r = participant::GenerateReminder(
               ctx, participant::WritingStyle::FromSeed(seed), split, rng);
           ASSERT_TRUE(r.error.empty()) << r.error;
+          if (FamiliesNewerThanTheDefaultModel().contains(r.family)) {
+            ++newer;
+            continue;
+          }
           const Encoding a = without->Encode(r.text), b = with->Encode(r.text);
           ++reminders;
           ASSERT_EQ(a.status, b.status) << r.text;
@@ -327,7 +345,8 @@ TEST(WordVectorsFile, GeneratorRemindersEncodeUnchanged) {
       reminders, tokens, all_known, with_unknown, changed, first_change.empty() ? "" : ", e.g. ",
       first_change.c_str());
   for (const auto& [what, n] : changes) std::printf("  %dx %s\n", n, what.c_str());
-  EXPECT_EQ(reminders, 960);
+  EXPECT_EQ(reminders + newer, 960);
+  EXPECT_GT(reminders, 480);
   EXPECT_GT(all_known, reminders / 2);
   // Vectors come last in the chain, so even the generator's unknown words (held-out families'
   // "number", "counting", typos) map as before: the default model's figures do not move. A
