@@ -274,6 +274,9 @@ struct ServiceHeartbeat {
   std::string busy_episode;
   uint64_t dropped = 0;
   uint64_t late = 0;
+  std::string participant;  // DDS participant GUID, hex
+  uint32_t matched_readers = 0;
+  uint32_t matched_writers = 0;
 };
 
 // Wall clock (CLOCK_REALTIME) in nanoseconds since the Unix epoch, for latency stamps only.

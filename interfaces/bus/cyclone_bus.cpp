@@ -40,6 +40,36 @@ std::string Err(const char* what, dds_return_t rc) {
   return std::string(what) + ": " + dds_strretcode(rc);
 }
 
+std::string GuidHex(const dds_guid_t& g) {
+  static const char* digits = "0123456789abcdef";
+  std::string s;
+  for (uint8_t b : g.v) {
+    s += digits[b >> 4];
+    s += digits[b & 15];
+  }
+  return s;
+}
+
+// Every alive endpoint that `reader` (of DCPSPublication or DCPSSubscription) knows of, as
+// (participant GUID, topic name).
+std::vector<std::pair<std::string, std::string>> AliveEndpoints(dds_entity_t reader) {
+  std::vector<std::pair<std::string, std::string>> out;
+  constexpr uint32_t kMax = 4096;
+  std::vector<void*> samples(kMax, nullptr);
+  std::vector<dds_sample_info_t> infos(kMax);
+  const dds_return_t n =
+      dds_read_mask(reader, samples.data(), infos.data(), kMax, kMax,
+                    DDS_ANY_SAMPLE_STATE | DDS_ANY_VIEW_STATE | DDS_ALIVE_INSTANCE_STATE);
+  if (n <= 0) return out;
+  for (dds_return_t i = 0; i < n; ++i) {
+    if (!infos[i].valid_data) continue;
+    const auto* e = static_cast<const dds_builtintopic_endpoint_t*>(samples[i]);
+    out.emplace_back(GuidHex(e->participant_key), e->topic_name ? e->topic_name : "");
+  }
+  dds_return_loan(reader, samples.data(), n);
+  return out;
+}
+
 }  // namespace
 
 std::unique_ptr<CycloneBus> CycloneBus::Create(uint32_t domain, std::string* error,
@@ -343,6 +373,49 @@ uint32_t CycloneBus::MatchedReaders(const TopicInfo& topic) {
   dds_publication_matched_status_t status;
   if (dds_get_publication_matched_status(EnsureWriter(topic), &status) < 0) return 0;
   return status.current_count;
+}
+
+CycloneBus::Matches CycloneBus::Matched() const {
+  Matches m;
+  std::lock_guard lock(mu_);
+  for (const auto& [topic, ep] : endpoints_) {
+    dds_publication_matched_status_t pub;
+    if (ep.writer != 0 && dds_get_publication_matched_status(ep.writer, &pub) == 0) {
+      m.readers += pub.current_count;
+    }
+    for (dds_entity_t reader : {ep.reader, ep.cdr_reader}) {
+      dds_subscription_matched_status_t sub;
+      if (reader != 0 && dds_get_subscription_matched_status(reader, &sub) == 0) {
+        m.writers += sub.current_count;
+      }
+    }
+  }
+  return m;
+}
+
+std::string CycloneBus::ParticipantId() const {
+  dds_guid_t guid;
+  if (dds_get_guid(participant_, &guid) != DDS_RETCODE_OK) return "";
+  return GuidHex(guid);
+}
+
+std::map<std::string, CycloneBus::Matches> CycloneBus::ExpectedMatches() {
+  if (builtin_writers_ <= 0) {
+    builtin_writers_ = dds_create_reader(participant_, DDS_BUILTIN_TOPIC_DCPSPUBLICATION, nullptr,
+                                         nullptr);
+    builtin_readers_ = dds_create_reader(participant_, DDS_BUILTIN_TOPIC_DCPSSUBSCRIPTION, nullptr,
+                                         nullptr);
+  }
+  std::map<std::string, Matches> expected;
+  if (builtin_writers_ < 0 || builtin_readers_ < 0) return expected;
+  const auto writers = AliveEndpoints(builtin_writers_);
+  const auto readers = AliveEndpoints(builtin_readers_);
+  std::map<std::string, uint32_t> writers_of, readers_of;  // by topic
+  for (const auto& [pp, topic] : writers) ++writers_of[topic];
+  for (const auto& [pp, topic] : readers) ++readers_of[topic];
+  for (const auto& [pp, topic] : writers) expected[pp].readers += readers_of[topic];
+  for (const auto& [pp, topic] : readers) expected[pp].writers += writers_of[topic];
+  return expected;
 }
 
 bool CycloneBus::WaitForAcks(std::chrono::milliseconds timeout) {

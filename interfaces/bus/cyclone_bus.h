@@ -4,6 +4,7 @@
 #pragma once
 
 #include <deque>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -37,6 +38,20 @@ class CycloneBus final : public Bus {
   uint32_t domain() const { return domain_; }
   // Number of remote readers matched by this process's writer of `topic` (0 if none yet).
   uint32_t MatchedReaders(const TopicInfo& topic);
+  // Discovery. Matched(): how many readers this process's writers have matched, and how many
+  // writers its readers have matched (this process's own included). ParticipantId(): this
+  // process's DDS participant GUID (32 hex digits). ExpectedMatches(): by participant GUID,
+  // what each participant's writers and readers should have matched, counted from the DDS
+  // built-in topics as far as this process has discovered them (every writer matches every
+  // reader of its topic: the topics' QoS are the same on both sides). Not thread-safe with
+  // itself: one thread asks.
+  struct Matches {
+    uint32_t readers = 0;
+    uint32_t writers = 0;
+  };
+  Matches Matched() const;
+  std::string ParticipantId() const;
+  std::map<std::string, Matches> ExpectedMatches();
   // Waits until every matched reader has acknowledged everything written so far, at most
   // `timeout` in all. Returns false if some writer still had unacknowledged samples.
   bool WaitForAcks(std::chrono::milliseconds timeout);
@@ -90,6 +105,8 @@ class CycloneBus final : public Bus {
   int32_t waitset_;
   int32_t guard_;
   Writers writers_;
+  int32_t builtin_writers_ = 0;  // readers of the built-in topics, made by ExpectedMatches
+  int32_t builtin_readers_ = 0;
   mutable std::mutex mu_;  // guards endpoints_ (the map, not the handlers) and counters_
   std::unordered_map<const TopicInfo*, Endpoint> endpoints_;
   BusCounters counters_;

@@ -86,6 +86,10 @@ void ServiceHost::Heartbeat(bool stopping) {
   const BusCounters c = bus_->counters();
   hb.dropped = dropped_ + c.lost;
   hb.late = late_;
+  hb.participant = bus_->ParticipantId();
+  const CycloneBus::Matches m = bus_->Matched();
+  hb.matched_readers = m.readers;
+  hb.matched_writers = m.writers;
   bus_->Publish(hb);
 }
 
@@ -93,13 +97,23 @@ int ServiceHost::Run(std::chrono::milliseconds tick, const std::function<void()>
   std::mutex m;
   std::condition_variable cv;
   bool done = false;
+  // A beat a second, and one as soon as discovery has matched another endpoint, so that a
+  // study waiting for the services to find one another learns it at once.
   std::thread beat([&] {
     std::unique_lock lock(m);
+    auto last = std::chrono::steady_clock::now() - std::chrono::seconds(1);
+    CycloneBus::Matches reported{~0u, ~0u};
     while (!done) {
       lock.unlock();
-      Heartbeat(false);
+      const CycloneBus::Matches now = bus_->Matched();
+      if (std::chrono::steady_clock::now() - last >= std::chrono::seconds(1) ||
+          now.readers != reported.readers || now.writers != reported.writers) {
+        Heartbeat(false);
+        reported = now;
+        last = std::chrono::steady_clock::now();
+      }
       lock.lock();
-      cv.wait_for(lock, std::chrono::seconds(1), [&] { return done; });
+      cv.wait_for(lock, std::chrono::milliseconds(100), [&] { return done; });
     }
   });
   while (!shutdown_.requested()) {

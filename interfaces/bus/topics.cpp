@@ -162,7 +162,7 @@ void FromC(const Seq& in, std::vector<T>& out) {
   F(probability) F(alternatives) F(served_by)
 #define SERVICE_HEARTBEAT(F)                                                                 \
   F(instance) F(service) F(version) F(host) F(pid) F(wall_ns) F(stopping) F(busy_episode)   \
-  F(dropped) F(late)
+  F(dropped) F(late) F(participant) F(matched_readers) F(matched_writers)
 #define RECORDING_STATUS(F)                                                                  \
   F(episode_id) F(sim_time_ns) F(ok) F(closed) F(path) F(error) F(messages) F(recorder)
 #define WATCH_PROGRESS(F)                                                                    \

@@ -206,7 +206,38 @@ struct ServiceSeen {
   bool stopping = false;
   std::string busy;
   int32_t pid = 0;
+  std::string participant;           // DDS participant GUID
+  bus::CycloneBus::Matches matched;  // what its endpoints have matched, as it last said
 };
+
+// Who has not yet matched every endpoint it should, as "service: readers r of R, writers w of
+// W" (the study itself included); empty once discovery is complete. A service's counts come
+// from its last heartbeat, at most a second old; the expectation from the built-in topics.
+std::vector<std::string> Undiscovered(bus::CycloneBus& bus,
+                                      const std::map<std::string, ServiceSeen>& seen) {
+  const auto expected = bus.ExpectedMatches();
+  std::vector<std::string> behind;
+  auto check = [&](const std::string& who, const std::string& participant,
+                   const bus::CycloneBus::Matches& m) {
+    const auto it = expected.find(participant);
+    if (it == expected.end()) {
+      behind.push_back(who + ": not yet discovered by the study");
+    } else if (m.readers != it->second.readers || m.writers != it->second.writers) {
+      behind.push_back(who + ": readers matched " + std::to_string(m.readers) + " of " +
+                       std::to_string(it->second.readers) + ", writers " +
+                       std::to_string(m.writers) + " of " + std::to_string(it->second.writers));
+    }
+  };
+  check(kStudyService, bus.ParticipantId(), bus.Matched());
+  for (const auto& [instance, s] : seen) {
+    // A service gone quiet is check_health's business, not discovery's.
+    if (s.stopping || s.participant.empty() || Clock::now() - s.last > std::chrono::seconds(3)) {
+      continue;
+    }
+    check(instance, s.participant, s.matched);
+  }
+  return behind;
+}
 
 // Longest wait, at the end of a study, for the recorder to close one more file.
 constexpr double kRecorderCatchUp_s = 30.0;
@@ -453,7 +484,9 @@ int RunStudy(const StudyOptions& given) {
   std::map<std::string, ServiceSeen> seen;  // by instance
   bus->Subscribe<ServiceHeartbeat>([&](const ServiceHeartbeat& hb) {
     ServiceSeen& s = seen[hb.instance];
-    s = {hb.service, hb.version, hb.host, Clock::now(), hb.stopping, hb.busy_episode, hb.pid};
+    s = {hb.service,     hb.version, hb.host,        Clock::now(),
+         hb.stopping,    hb.busy_episode, hb.pid, hb.participant,
+         {hb.matched_readers, hb.matched_writers}};
   });
   // The study announces itself as the services do, so that a second study on this domain sees
   // it: one study per domain (two would record and score each other's episodes).
@@ -910,8 +943,24 @@ int RunStudy(const StudyOptions& given) {
         return bus::kExitFailure;
       }
     }
-    // A moment for the services to discover each other, not only us.
-    for (int i = 0; i < 25; ++i) bus->Spin(std::chrono::milliseconds(20));
+    // The services must also have found one another, not only us: a recorder that has not
+    // yet matched the renderer's writers misses the first frames of the first episode, and
+    // nothing tells it so. Each service says in its heartbeat how many endpoints it has
+    // matched; the built-in topics say how many it should. Past the discovery timeout the
+    // study goes on, saying who is behind.
+    std::vector<std::string> behind;
+    while (!(behind = Undiscovered(*bus, seen)).empty()) {
+      if (shutdown.requested() || Clock::now() > discovery_end) {
+        std::cerr << "h2r study: warning: discovery is not complete after "
+                  << o.discovery_timeout_s << " s; the first messages may be missed:";
+        for (const std::string& b : behind) std::cerr << "\n  " << b;
+        std::cerr << "\n";
+        break;
+      }
+      bus->Spin(std::chrono::milliseconds(20));
+      beat();
+      check_health();
+    }
     if (o.console && !AnnounceConsole(console, 10.0, std::cerr)) {
       std::cerr << "h2r study: h2r-console did not say where it listens; see " << o.out_dir
                 << "/logs/h2r-console.log\n";

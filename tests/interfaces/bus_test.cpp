@@ -456,5 +456,41 @@ TEST(CycloneBus, TwoDomainsDoNotHearEachOther) {
   EXPECT_EQ(a1->MatchedReaders(Topic<Reminder>()), 1u);
 }
 
+TEST(CycloneBus, ExpectedMatchesAgreeWithWhatEachParticipantMatched) {
+  std::string error;
+  const uint32_t domain = PrivateDomain(5);
+  auto a = CycloneBus::Create(domain, &error);
+  ASSERT_TRUE(a) << error;
+  auto b = CycloneBus::Create(domain, &error);
+  ASSERT_TRUE(b) << error;
+  EXPECT_EQ(a->ParticipantId().size(), 32u);
+  EXPECT_NE(a->ParticipantId(), b->ParticipantId());
+  // a: writes Reminder and WorldState, reads Reminder. b: reads both, WorldState also raw.
+  a->Advertise<Reminder>();
+  a->Advertise<WorldState>();
+  a->Subscribe<Reminder>([](const Reminder&) {});
+  b->Subscribe<Reminder>([](const Reminder&) {});
+  b->Subscribe<WorldState>([](const WorldState&) {});
+  b->SubscribeCdr(Topic<WorldState>(), [](const CdrSample&) {});
+  // Reminder: 1 writer, 2 readers; WorldState: 1 writer, 2 readers.
+  auto agree = [&] {
+    auto expected = a->ExpectedMatches();
+    const auto ma = a->Matched(), mb = b->Matched();
+    const auto ea = expected[a->ParticipantId()], eb = expected[b->ParticipantId()];
+    return ma.readers == ea.readers && ma.writers == ea.writers && mb.readers == eb.readers &&
+           mb.writers == eb.writers && ea.readers == 4 && eb.writers == 3;
+  };
+  ASSERT_TRUE(SpinUntil(*a, *b, agree));
+  const auto expected = a->ExpectedMatches();
+  EXPECT_EQ(expected.at(a->ParticipantId()).writers, 1u);  // its own Reminder reader
+  EXPECT_EQ(expected.at(b->ParticipantId()).readers, 0u);
+  // A third participant that nobody has matched yet is expected to be matched.
+  auto c = CycloneBus::Create(domain, &error);
+  ASSERT_TRUE(c) << error;
+  c->Subscribe<Reminder>([](const Reminder&) {});
+  ASSERT_TRUE(SpinUntil(*a, *c, [&] { return a->ExpectedMatches()[a->ParticipantId()].readers == 5; }));
+  ASSERT_TRUE(SpinUntil(*a, *c, [&] { return a->Matched().readers == 5; }));
+}
+
 }  // namespace
 }  // namespace h2r::bus
