@@ -246,6 +246,10 @@ struct InFlight {
   EpisodeRequest request;
   Clock::time_point started;
   std::optional<Clock::time_point> outcome_at;
+  // When its simulator last said something (a phase change): an episode times out only after
+  // episode_timeout_s without news. In lockstep a loaded machine slows every episode in flight,
+  // and one counted from its dispatch would fail while it still runs.
+  Clock::time_point last_news = started;
 };
 
 std::string MetricCell(const nlohmann::json& v, bool percent = true) {
@@ -568,7 +572,16 @@ int RunStudy(const StudyOptions& given) {
     ++ignored[std::string(topic) + " of an episode this study did not start"];
     return false;
   };
+  // Episodes, at most `concurrency` in flight, each on the least loaded simulator. An episode
+  // that a restart or a stall disturbed runs again (retry) under its next attempt id.
+  std::map<std::string, InFlight> in_flight;  // by bus id
+  std::map<std::string, int> tries;           // planned id -> attempts in this run
   std::set<std::string> kept_recordings;  // bus episode ids whose file the recorder kept
+  // An episode of this run that ran and whose file the recorder has not (yet) kept.
+  auto file_not_kept = [&](const std::string& planned, const EpisodeRecord& rec) {
+    return tries.contains(planned) && Ran(rec) &&
+           !kept_recordings.contains(AttemptId(planned, final_attempt[planned]));
+  };
   bus->Subscribe<RecordingStatus>([&](const RecordingStatus& s) {
     if (!own(s.episode_id, "RecordingStatus")) return;
     if (!s.ok) lost_recordings.emplace(s.episode_id, s.error);
@@ -611,13 +624,9 @@ int RunStudy(const StudyOptions& given) {
   // The clock each episode ran under, from its simulator's "started" status: with --no-launch
   // the services are someone else's, and the report says what they did.
   std::map<std::string, uint64_t> clocks_seen;  // "lockstep" / "real_time" -> episodes
-  // When each episode's simulator last said something (a phase change): an episode times out
-  // only after episode_timeout_s without news. In lockstep a loaded machine slows every episode
-  // in flight, and one counted from its dispatch would fail while it still runs.
-  std::map<std::string, Clock::time_point> last_news;
   bus->Subscribe<EpisodeStatus>([&](const EpisodeStatus& s) {
     if (!collector.Find(s.episode_id)) return;
-    last_news[s.episode_id] = Clock::now();
+    if (auto f = in_flight.find(s.episode_id); f != in_flight.end()) f->second.last_news = Clock::now();
     if (s.detail.rfind("started", 0) != 0) return;
     ++clocks_seen[s.detail.find("lockstep") != std::string::npos ? "lockstep" : "real_time"];
   });
@@ -673,11 +682,7 @@ int RunStudy(const StudyOptions& given) {
     return std::chrono::duration<double>(t - t0).count();
   };
 
-  // Episodes, at most `concurrency` in flight, each on the least loaded simulator. An episode
-  // that a restart or a stall disturbed runs again (retry) under its next attempt id.
-  std::map<std::string, InFlight> in_flight;  // by bus id
   std::map<std::string, std::string> planned_of;  // bus id -> planned id
-  std::map<std::string, int> tries;  // planned id -> attempts in this run
   std::deque<std::string> retry;
   std::map<std::string, int> sim_load;  // simulator instance -> episodes we gave it
   size_t next = 0, done = done_before, successes = 0;
@@ -785,10 +790,7 @@ int RunStudy(const StudyOptions& given) {
         // them a few seconds after the outcome) are not kept: they run again too.
         std::vector<std::string> unkept;
         for (const auto& [planned, rec] : final_records) {
-          const std::string id = AttemptId(planned, final_attempt[planned]);
-          if (tries.contains(planned) && Ran(rec) && !kept_recordings.contains(id)) {
-            unkept.push_back(planned);
-          }
+          if (file_not_kept(planned, rec)) unkept.push_back(planned);
         }
         for (const std::string& planned : unkept) {
           const EpisodeRecord& rec = final_records[planned];
@@ -1050,7 +1052,7 @@ int RunStudy(const StudyOptions& given) {
       planned_of[r.episode_id] = r.episode_id;
       collector.Add(r);
       console_ran.push_back(r);
-      in_flight[r.episode_id] = {r, Clock::now(), std::nullopt};
+      in_flight[r.episode_id] = {r, Clock::now(), std::nullopt, Clock::now()};
     }
     console_started.clear();
     while (!o.console && !blocked && static_cast<int>(in_flight.size()) < o.concurrency) {
@@ -1071,7 +1073,7 @@ int RunStudy(const StudyOptions& given) {
       ++sim_load[best];
       collector.Add(r);
       bus->Publish(r);
-      in_flight[r.episode_id] = {r, Clock::now(), std::nullopt};
+      in_flight[r.episode_id] = {r, Clock::now(), std::nullopt, Clock::now()};
     }
     bus->Spin(std::chrono::milliseconds(5));
     const auto now = Clock::now();
@@ -1087,9 +1089,7 @@ int RunStudy(const StudyOptions& given) {
           (after || std::chrono::duration<double>(now - *f.outcome_at).count() > trust_grace_s)) {
         ended.emplace_back(id, "");
       } else {
-        const auto news = last_news.find(id);
-        const auto since = news == last_news.end() ? f.started : std::max(f.started, news->second);
-        if (std::chrono::duration<double>(now - since).count() > o.episode_timeout_s) {
+        if (std::chrono::duration<double>(now - f.last_news).count() > o.episode_timeout_s) {
           ended.emplace_back(id, "timeout: no news of the episode for " +
                                      std::to_string(static_cast<int>(o.episode_timeout_s)) +
                                      " s and no outcome");
@@ -1109,9 +1109,8 @@ int RunStudy(const StudyOptions& given) {
     auto unclosed = [&] {
       size_t n = 0;
       for (const auto& [planned, rec] : final_records) {
-        const std::string id = AttemptId(planned, final_attempt[planned]);
-        n += tries.contains(planned) && Ran(rec) && rec.outcome && !kept_recordings.contains(id) &&
-             !lost_recordings.contains(id);
+        n += file_not_kept(planned, rec) && rec.outcome &&
+             !lost_recordings.contains(AttemptId(planned, final_attempt[planned]));
       }
       return n;
     };
