@@ -31,10 +31,7 @@ TEST(DefaultModel, ReadsHeldOutRemindersOnUnseenScenes) {
   EXPECT_EQ(j["samples"], 120);
   EXPECT_GE(j["attention_accuracy"].get<double>(), 0.70) << out;
   EXPECT_GE(j["correction_accuracy"].get<double>(), 0.70) << out;
-  // 0.85 until the generator's compositional families (2026-12-18), which the default model
-  // (h2r-at-v4) was not trained on: 0.817 on this set with them. Back to 0.85 when the default
-  // model is retrained on them (docs/words.md).
-  EXPECT_GE(j["mistake_type_accuracy"].get<double>(), 0.80) << out;
+  EXPECT_GE(j["mistake_type_accuracy"].get<double>(), 0.85) << out;
   EXPECT_LE(j["rejected_fraction"].get<double>(), 0.05) << out;
   EXPECT_EQ(j["by_case"].size(), 8u) << "every scenario x mistake cell is scored: " << out;
 }

@@ -11,7 +11,6 @@
 #include <fstream>
 #include <map>
 #include <random>
-#include <set>
 
 #include "model/model.h"
 #include "participant/reminders.h"
@@ -227,7 +226,7 @@ TEST(WordVectorsFile, MapsWordsPeopleUseOntoTheDefaultVocabulary) {
   ASSERT_NE(m, nullptr);
   ASSERT_NE(m->neighbours(), nullptr) << m->lexicon()->Describe();
   const Vocabulary& vocab = m->vocabulary();
-  EXPECT_EQ(m->neighbours()->KnownEnd(), vocab.Find("thhe"));  // the typo tail's first word
+  EXPECT_EQ(m->neighbours()->KnownEnd(), vocab.Find("ot"));  // the typo tail's first word
   const auto map = [&](const std::string& word) {
     const MappedText t = MapToVocabulary(word, vocab, m->lexicon(), m->neighbours());
     return t.unknown.empty() ? word : t.unknown[0].mapped_to + " (" + t.how[0].via + ")";
@@ -239,9 +238,9 @@ TEST(WordVectorsFile, MapsWordsPeopleUseOntoTheDefaultVocabulary) {
   EXPECT_EQ(map("magenta"), "purple (vector)");
   // WordNet first, as before: its choice stands, even a typo-tail word.
   EXPECT_EQ(map("crimson"), "red (synonym)");
-  EXPECT_EQ(map("nudge"), "push (hypernym)");
-  EXPECT_EQ(map("snatch"), "bit (synonym)");
-  EXPECT_EQ(map("halt"), "stay (synonym)");
+  EXPECT_EQ(map("chalice"), "cup (hypernym)");
+  EXPECT_EQ(map("seize"), "grab (synonym)");
+  EXPECT_EQ(map("imbibing"), "drinking (synonym)");  // "drinking" is in the typo tail
   // restrict_wordnet keeps WordNet's choice off the typo tail.
   VocabularyNeighbours::Options o = m->neighbours()->options();
   o.restrict_wordnet = true;
@@ -250,16 +249,17 @@ TEST(WordVectorsFile, MapsWordsPeopleUseOntoTheDefaultVocabulary) {
     const MappedText t = MapToVocabulary(word, vocab, m->lexicon(), &restricted);
     return t.unknown[0].mapped_to + " (" + t.how[0].via + ")";
   };
-  EXPECT_EQ(map_restricted("snatch"), "grab (synonym)");
-  EXPECT_EQ(map_restricted("halt"), "stop (synonym)");
+  EXPECT_EQ(map_restricted("imbibing"), "drink (synonym)");
+  EXPECT_EQ(map_restricted("seize"), "grab (synonym)");
   EXPECT_EQ(map_restricted("tiny"), "small (vector)");
   // Not near enough, or no clear lead: stays unknown ("brown": white 0.82, gray 0.80).
   EXPECT_EQ(map("brown"), "<unk> (unknown)");
-  EXPECT_EQ(map("bulldoze"), "<unk> (unknown)");
+  EXPECT_EQ(map("haul"), "<unk> (unknown)");
   EXPECT_EQ(map("yesterday"), "<unk> (unknown)");
   // In the vocabulary already: itself.
   EXPECT_EQ(map("sprocket"), "sprocket");
   EXPECT_EQ(map("tumbler"), "tumbler");
+  EXPECT_EQ(map("bulldoze"), "bulldoze");  // the compositional families' figures of speech
   // A thing the robot has no word for is still refused, not guessed at.
   EXPECT_EQ(m->Encode("no, bring me the teapot instead").status, Status::kLowConfidence);
   EXPECT_EQ(m->Encode("no, grab the tiny one").status, Status::kOk);
@@ -269,19 +269,6 @@ TEST(WordVectorsFile, MapsWordsPeopleUseOntoTheDefaultVocabulary) {
 // vocabulary holds keeps its id, and every reminder whose tokens are all in the vocabulary
 // encodes to the same bits with and without vectors; and no unknown word of theirs maps
 // differently either.
-// The families the default model (h2r-at-v4) was not trained on: some of their words are new
-// to its vocabulary ("hockey", "drinking"), and mapping such words is what the vectors are for.
-// Empty this set when the default model is retrained on them (docs/words.md).
-const std::set<std::string>& FamiliesNewerThanTheDefaultModel() {
-  static const std::set<std::string> k{
-      "x_action_compound", "x_action_figure",   "x_action_and_then", "x_action_metaphor",
-      "x_region_compound", "x_region_negref",   "k_region_reason",   "f_region_reason",
-      "x_region_negate",   "k_region_drink",    "f_region_broken",   "x_pose_compound",
-      "x_pose_then",       "k_place_neg",       "f_bin_neg",         "k_place_instead",
-      "f_bin_instead"};
-  return k;
-}
-
 TEST(WordVectorsFile, GeneratorRemindersEncodeUnchanged) {
   REQUIRE_REAL_DATA();
   const auto with = DefaultModel(true), without = DefaultModel(false);
@@ -290,7 +277,7 @@ TEST(WordVectorsFile, GeneratorRemindersEncodeUnchanged) {
   ASSERT_NE(with->neighbours(), nullptr);
   ASSERT_EQ(without->neighbours(), nullptr);
   std::mt19937_64 rng(20);
-  int reminders = 0, all_known = 0, with_unknown = 0, changed = 0, tokens = 0, newer = 0;
+  int reminders = 0, all_known = 0, with_unknown = 0, changed = 0, tokens = 0;
   std::string first_change;
   std::map<std::string, int> changes;  // "word: before -> after" -> count
   for (uint64_t seed = 5000; seed < 5060; ++seed) {
@@ -303,10 +290,6 @@ TEST(WordVectorsFile, GeneratorRemindersEncodeUnchanged) {
           const auto r = participant::GenerateReminder(
               ctx, participant::WritingStyle::FromSeed(seed), split, rng);
           ASSERT_TRUE(r.error.empty()) << r.error;
-          if (FamiliesNewerThanTheDefaultModel().contains(r.family)) {
-            ++newer;
-            continue;
-          }
           const Encoding a = without->Encode(r.text), b = with->Encode(r.text);
           ++reminders;
           ASSERT_EQ(a.status, b.status) << r.text;
@@ -345,8 +328,7 @@ TEST(WordVectorsFile, GeneratorRemindersEncodeUnchanged) {
       reminders, tokens, all_known, with_unknown, changed, first_change.empty() ? "" : ", e.g. ",
       first_change.c_str());
   for (const auto& [what, n] : changes) std::printf("  %dx %s\n", n, what.c_str());
-  EXPECT_EQ(reminders + newer, 960);
-  EXPECT_GT(reminders, 480);
+  EXPECT_EQ(reminders, 960);
   EXPECT_GT(all_known, reminders / 2);
   // Vectors come last in the chain, so even the generator's unknown words (held-out families'
   // "number", "counting", typos) map as before: the default model's figures do not move. A
