@@ -75,6 +75,7 @@ struct EpisodeRequest {
   std::string simulator_id;
   double correction_deadline_s = 2.0;
   std::string reminder_text;
+  uint64_t confusion = 0;  // wrong region: 0 the nearest object of the kind, else any other
 };
 
 struct EpisodeStatus {

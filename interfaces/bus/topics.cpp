@@ -109,7 +109,7 @@ void FromC(const Seq& in, std::vector<T>& out) {
 #define CORRECTION(F) F(kind) F(action) F(target_object) F(grasp) F(relation) F(target_place)
 #define EPISODE_REQUEST(F)                                                                   \
   F(episode_id) F(sim_time_ns) F(study_id) F(scenario) F(mistake) F(seed) F(participant)    \
-  F(case_number) F(simulator_id) F(correction_deadline_s) F(reminder_text)
+  F(case_number) F(simulator_id) F(correction_deadline_s) F(reminder_text) F(confusion)
 #define EPISODE_STATUS(F) \
   F(episode_id) F(sim_time_ns) F(simulator_id) F(phase) F(paused) F(detail)
 #define EPISODE_OUTCOME(F)                                                                   \

@@ -106,6 +106,10 @@ int main(int argc, char** argv) {
                       "paced by the wall clock (max 5x real time), as with people at the console "
                       "(always for --console); for latency studies")
       ->excludes("--lockstep");
+  study_cmd->add_option("--confusion", study.confusion,
+                        "which object a wrong region takes: nearest of the kind (default), any "
+                        "other, or mix (each episode one or the other); reported apart")
+      ->check(CLI::IsMember({"nearest", "any", "mix"}));
   study_cmd->add_option("--reminders", study.reminders_file,
                         "JSONL of {scenario, mistake, seed, text}: run exactly these episodes "
                         "with these words (other fields, e.g. writer and sheet, are kept in "
@@ -347,7 +351,8 @@ int main(int argc, char** argv) {
   if (study_cmd->parsed()) {
     if (!resume_dir.empty()) {
       // A resumed study runs as it was planned: its settings come from DIR/study.json.
-      for (const char* flag : {"--participants", "--grid", "--seed", "--out", "--concurrency",
+      for (const char* flag : {"--participants", "--grid", "--confusion", "--seed", "--out",
+                               "--concurrency",
                                "--lockstep", "--real-time",
                                "--reminders", "--model", "--correction-deadline",
                                "--episode-timeout", "--swap-grace", "--stall-timeout",
@@ -370,6 +375,12 @@ int main(int argc, char** argv) {
     if (study.console && !study.reminders_file.empty()) {
       std::cerr << "h2r study: --console and --reminders exclude each other (people write "
                    "their own words)\n";
+      return bus::kExitUsage;
+    }
+    if (study_cmd->count("--confusion") && !study.reminders_file.empty()) {
+      std::cerr << "h2r study: a --reminders file says each line's confusion (\"confusion\": "
+                   "\"any\", default nearest): its words were written for those scenes; leave "
+                   "out --confusion\n";
       return bus::kExitUsage;
     }
     if (study.console && lockstep_flag) {

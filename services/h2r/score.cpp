@@ -150,6 +150,9 @@ nlohmann::json EpisodeJson(const EpisodeRecord& r) {
     j["scenario"] = Name(r.request->scenario);
     j["mistake"] = Name(r.request->mistake);
     j["seed"] = r.request->seed;
+    if (r.request->mistake == Mistake::kWrongRegion) {
+      j["confusion"] = r.request->confusion == 0 ? "nearest" : "any";
+    }
   }
   const bool ran = r.failure.empty() && r.outcome;
   j["success"] = ran && r.outcome->success;
@@ -195,7 +198,7 @@ bool Ran(const EpisodeRecord& r) {
 
 nlohmann::json Metrics(const std::vector<EpisodeRecord>& records) {
   std::vector<const EpisodeRecord*> all;
-  std::map<std::string, std::vector<const EpisodeRecord*>> by_case;
+  std::map<std::string, std::vector<const EpisodeRecord*>> by_case, by_confusion;
   nlohmann::json unrun = nlohmann::json::array();
   for (const EpisodeRecord& r : records) {
     // Only what ran is a figure; the rest is listed apart.
@@ -207,12 +210,20 @@ nlohmann::json Metrics(const std::vector<EpisodeRecord>& records) {
     if (r.request) {
       by_case[std::string(Name(r.request->scenario)) + "/" + std::string(Name(r.request->mistake))]
           .push_back(&r);
+      if (r.request->mistake == Mistake::kWrongRegion) {
+        by_confusion[r.request->confusion == 0 ? "nearest" : "any"].push_back(&r);
+      }
     }
   }
   nlohmann::json m = Figures(all);
   nlohmann::json cases = nlohmann::json::object();
   for (const auto& [key, rs] : by_case) cases[key] = Figures(rs);
   m["by_case"] = cases;
+  // A wrong region takes the nearest object of the kind, or any other (h2r study --confusion):
+  // apart, since "the one next to it" is only right for the nearest.
+  nlohmann::json confusions = nlohmann::json::object();
+  for (const auto& [key, rs] : by_confusion) confusions[key] = Figures(rs);
+  m["wrong_region_by_confusion"] = confusions;
   m["not_run"] = unrun;
   return m;
 }

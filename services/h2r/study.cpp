@@ -105,6 +105,12 @@ int CaseNumber(Scenario scenario, Mistake mistake) {
   }
 }
 
+// The number that picks a wrong region's object among the others of its kind (index: number
+// modulo their count; never 0, which means the nearest), from the episode's seed: the same
+// episode takes the same object anywhere. Odd and even alike, so that with two others either
+// can be taken.
+static uint64_t ConfusionNumber(uint64_t seed) { return 1 + Mix(seed, 0xc0f05e) % (1ull << 62); }
+
 std::vector<EpisodeRequest> PlanStudy(const StudyOptions& o) {
   std::vector<EpisodeRequest> plan;
   const std::string study_id = "s" + std::to_string(o.seed);
@@ -119,6 +125,8 @@ std::vector<EpisodeRequest> PlanStudy(const StudyOptions& o) {
       r.case_number = CaseNumber(c.scenario, c.mistake);
       r.seed = Mix(Mix(o.seed, static_cast<uint64_t>(p)), static_cast<uint64_t>(r.case_number));
       r.seed = r.seed % 1000000007ull + 1;  // keep seeds readable
+      const bool any = o.confusion == "any" || (o.confusion == "mix" && (Mix(r.seed, 7) & 2));
+      r.confusion = any ? ConfusionNumber(r.seed) : 0;
       r.correction_deadline_s = o.correction_deadline_s;
       r.episode_id = study_id + "-" + r.participant + "-" + std::string(Name(c.scenario)) + "-" +
                      std::string(Name(c.mistake));
@@ -176,6 +184,14 @@ bool PlanFromReminders(const StudyOptions& o, std::vector<EpisodeRequest>* plan,
     r.case_number = CaseNumber(*sc, *mi);
     r.seed = j["seed"].get<uint64_t>();
     r.reminder_text = j["text"].get<std::string>();
+    if (j.contains("confusion")) {
+      const nlohmann::json& c = j["confusion"];
+      if (!c.is_string() || (c != "nearest" && c != "any")) {
+        *error = where + "\"confusion\" must be \"nearest\" or \"any\"";
+        return false;
+      }
+      if (c == "any") r.confusion = ConfusionNumber(r.seed);
+    }
     r.correction_deadline_s = o.correction_deadline_s;
     r.episode_id = study_id + "-line" + Pad(line_no, 4) + "-" + std::string(Name(*sc)) + "-" +
                    std::string(Name(*mi));
@@ -183,7 +199,7 @@ bool PlanFromReminders(const StudyOptions& o, std::vector<EpisodeRequest>* plan,
       nlohmann::json rest = nlohmann::json::object();
       for (const auto& [key, value] : j.items()) {
         if (key != "scenario" && key != "mistake" && key != "seed" && key != "text" &&
-            key != "participant") {
+            key != "participant" && key != "confusion") {
           rest[key] = value;
         }
       }
@@ -321,6 +337,15 @@ std::string ReportMarkdown(const nlohmann::json& report, const std::string& trus
        << MetricCell(c["mean_top_solution_probability"]) << " | "
        << MetricCell(c["failure_avoidance_accuracy"]) << " | "
        << MetricCell(c["latency_ms"]["p50"], false) << " |\n";
+  }
+  if (m.contains("wrong_region_by_confusion") && m["wrong_region_by_confusion"].contains("any")) {
+    md << "\n## Wrong region, by the object the robot took\n\n"
+          "| confusion | episodes | attention transfer | failure avoidance |\n|---|---|---|---|\n";
+    for (const auto& [key, c] : m["wrong_region_by_confusion"].items()) {
+      md << "| " << (key == "nearest" ? "the nearest of the kind" : "any other of the kind")
+         << " | " << c["episodes"] << " | " << MetricCell(c["attention_transfer_accuracy"])
+         << " | " << MetricCell(c["failure_avoidance_accuracy"]) << " |\n";
+    }
   }
   md << "\n## Trust\n\n" << trust_md << "\n![trust curves](trust_curves.png)\n\n";
   md << "## Services\n\n| service | version | instance |\n|---|---|---|\n";
@@ -1224,6 +1249,7 @@ int RunStudy(const StudyOptions& given) {
   } else {
     if (o.reminders_file.empty()) {
       command << "h2r study --participants " << o.participants << " --grid " << o.grid;
+      if (o.confusion != "nearest") command << " --confusion " << o.confusion;
     } else {
       command << "h2r study --reminders " << o.reminders_file;  // participants and grid unused
     }
@@ -1236,6 +1262,8 @@ int RunStudy(const StudyOptions& given) {
       {"command", command.str()},
       {"participants", o.participants},
       {"grid", o.grid},
+      {"confusion", o.reminders_file.empty() ? nlohmann::json(o.confusion)
+                                             : nlohmann::json("per line of the reminders file")},
       {"seed", o.seed},
       {"domain", o.domain},
       {"concurrency", o.concurrency},

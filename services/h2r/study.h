@@ -34,6 +34,11 @@ struct StudyOptions {
   // the study stops as for a dead service.
   double swap_grace_s = 30.0;
   std::string reminders_file;      // --reminders FILE.jsonl: exactly these episodes
+  // Which object a wrong region takes: "nearest" of the target's kind (the believable
+  // confusion), "any" other of the kind, or "mix" (each episode one or the other, by its seed).
+  // A --reminders file says it per line ("confusion", default nearest): its words were written
+  // for those scenes.
+  std::string confusion = "nearest";
   std::string model;               // passed to the encoder and fusion ("" : their default)
   std::vector<std::string> services;  // launch only these ("" : all eight)
   // --console: real people in browsers take the simulated instructor's place

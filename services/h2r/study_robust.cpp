@@ -91,6 +91,7 @@ std::string AttemptId(const std::string& episode_id, int attempt) {
 nlohmann::json SettingsJson(const StudyOptions& o) {
   return {{"participants", o.participants},
           {"grid", o.grid},
+          {"confusion", o.confusion},
           {"seed", o.seed},
           {"concurrency", o.concurrency},
           {"lockstep", o.lockstep},
@@ -123,6 +124,7 @@ bool LoadStudyJson(const std::string& dir, StudyOptions* o, nlohmann::json* rest
     const nlohmann::json& s = j["settings"];
     o->participants = s.at("participants").get<int>();
     o->grid = s.at("grid").get<std::string>();
+    o->confusion = s.value("confusion", "nearest");  // studies saved before --confusion
     o->seed = s.at("seed").get<uint64_t>();
     o->concurrency = s.at("concurrency").get<int>();
     o->lockstep = s.value("lockstep", false);  // studies saved before lockstep ran in real time

@@ -71,6 +71,7 @@ void SimulatorCore::Start(const EpisodeRequest& request, int64_t wall_ns, Output
   cfg.scenario = request.scenario;
   cfg.mistake = request.mistake;
   cfg.seed = request.seed;
+  cfg.confusion = request.confusion;
   cfg.physics_dt_s = config_.physics_dt_s;
   cfg.max_sim_time_s = config_.max_sim_time_s;
   r->episode = std::make_unique<sim::Episode>(cfg);

@@ -7,6 +7,11 @@
 
 #include <gtest/gtest.h>
 
+#include <set>
+
+#include "sim/episode.h"
+#include "sim/scenario.h"
+
 namespace h2r::simulator {
 namespace {
 
@@ -490,6 +495,27 @@ TEST(SimulatorInterruption, TheSimulatedPanelsHoldStillEndsTheEpisode) {
   core.OnCorrection(hold, 30 * kMs, out);
   ASSERT_EQ(out.outcomes.size(), 1u);  // no person to answer a question: held, as before
   EXPECT_EQ(out.outcomes[0].reason, "held");
+}
+
+// h2r study --confusion: the request says which object a wrong region takes, and the episode
+// the simulator runs takes it (sim::InitialPlan's confusion; 0 the nearest).
+TEST(SimulatorRequest, AWrongRegionTakesTheObjectTheRequestNames) {
+  std::set<std::string> targets;
+  for (uint64_t confusion : {0ull, 1ull, 2ull, 3ull, 4ull, 5ull}) {
+    SimulatorCore core(TestConfig());
+    Outputs out;
+    EpisodeRequest r = Request("e1");
+    r.mistake = Mistake::kWrongRegion;
+    r.confusion = confusion;
+    core.OnRequest(r, 0, out);
+    ASSERT_FALSE(out.world.empty());
+    const sim::Layout layout = sim::MakeLayout(r.scenario, r.seed);
+    EXPECT_EQ(out.world.front().plan.target_object,
+              sim::InitialPlan(layout, Mistake::kWrongRegion, confusion).target_object)
+        << confusion;
+    targets.insert(out.world.front().plan.target_object);
+  }
+  EXPECT_GT(targets.size(), 1u) << "the confusion changed nothing";
 }
 
 }  // namespace
