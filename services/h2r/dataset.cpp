@@ -60,7 +60,8 @@ EpisodeAlerts Simulate(uint64_t seed, int index, int k, const std::vector<Scenar
   cfg.scenario = a.scenario;
   cfg.mistake = a.mistake;
   cfg.seed = a.seed;
-  if (any_wrong_object) cfg.confusion = rng() | 1;  // never 0 (0 is "the nearest")
+  // Never 0 (0 is "the nearest"); odd and even alike, so that with two others either is taken.
+  if (any_wrong_object) cfg.confusion = 1 + rng() % (1ull << 62);
   sim::Episode ep(cfg);
   a.layout = ep.layout();
   std::vector<double> reaction(static_cast<size_t>(k));
