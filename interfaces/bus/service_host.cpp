@@ -62,13 +62,14 @@ ServiceHost::ServiceHost(std::string service, std::unique_ptr<CycloneBus> bus)
   char host[256] = {0};
   gethostname(host, sizeof(host) - 1);
   instance_ = service_ + "@" + host + ":" + std::to_string(getpid());
+  participant_ = bus_->ParticipantId();
   shutdown_.OnSignal([this] { bus_->Wake(); });
   bus_->Advertise<ServiceHeartbeat>();
 }
 
 ServiceHost::~ServiceHost() { shutdown_.OnSignal({}); }
 
-void ServiceHost::Heartbeat(bool stopping) {
+void ServiceHost::Heartbeat(bool stopping, const CycloneBus::Matches& matched) {
   ServiceHeartbeat hb;
   hb.instance = instance_;
   hb.service = service_;
@@ -86,10 +87,9 @@ void ServiceHost::Heartbeat(bool stopping) {
   const BusCounters c = bus_->counters();
   hb.dropped = dropped_ + c.lost;
   hb.late = late_;
-  hb.participant = bus_->ParticipantId();
-  const CycloneBus::Matches m = bus_->Matched();
-  hb.matched_readers = m.readers;
-  hb.matched_writers = m.writers;
+  hb.participant = participant_;
+  hb.matched_readers = matched.readers;
+  hb.matched_writers = matched.writers;
   bus_->Publish(hb);
 }
 
@@ -108,7 +108,7 @@ int ServiceHost::Run(std::chrono::milliseconds tick, const std::function<void()>
       const CycloneBus::Matches now = bus_->Matched();
       if (std::chrono::steady_clock::now() - last >= std::chrono::seconds(1) ||
           now.readers != reported.readers || now.writers != reported.writers) {
-        Heartbeat(false);
+        Heartbeat(false, now);
         reported = now;
         last = std::chrono::steady_clock::now();
       }
@@ -130,6 +130,6 @@ int ServiceHost::Run(std::chrono::milliseconds tick, const std::function<void()>
   return 0;
 }
 
-void ServiceHost::AnnounceStop() { Heartbeat(true); }
+void ServiceHost::AnnounceStop() { Heartbeat(true, bus_->Matched()); }
 
 }  // namespace h2r::bus

@@ -83,12 +83,14 @@ class ServiceHost final {
 
  private:
   ServiceHost(std::string service, std::unique_ptr<CycloneBus> bus);
-  void Heartbeat(bool stopping);
+  // Publishes one heartbeat, with `matched` as its discovery counts (CycloneBus::Matched).
+  void Heartbeat(bool stopping, const CycloneBus::Matches& matched);
 
   ShutdownSignal shutdown_;
   std::string service_;
   std::string instance_;
   std::unique_ptr<CycloneBus> bus_;
+  std::string participant_;  // the bus's DDS participant GUID, for the heartbeats
   std::mutex mu_;
   std::string busy_episode_;
   std::atomic<uint64_t> dropped_{0};

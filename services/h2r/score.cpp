@@ -60,6 +60,9 @@ std::optional<bool> CorrectionAsExpected(const EpisodeRecord& r) {
 
 namespace {
 
+// Which object a wrong region took (h2r study --confusion): the nearest of the kind, or another.
+const char* ConfusionName(const EpisodeRequest& r) { return r.confusion == 0 ? "nearest" : "any"; }
+
 nlohmann::json OrNull(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
 
 // The probability of the solution the robot would adopt: its choice, or when it held, the
@@ -151,7 +154,7 @@ nlohmann::json EpisodeJson(const EpisodeRecord& r) {
     j["mistake"] = Name(r.request->mistake);
     j["seed"] = r.request->seed;
     if (r.request->mistake == Mistake::kWrongRegion) {
-      j["confusion"] = r.request->confusion == 0 ? "nearest" : "any";
+      j["confusion"] = ConfusionName(*r.request);
     }
   }
   const bool ran = r.failure.empty() && r.outcome;
@@ -211,7 +214,7 @@ nlohmann::json Metrics(const std::vector<EpisodeRecord>& records) {
       by_case[std::string(Name(r.request->scenario)) + "/" + std::string(Name(r.request->mistake))]
           .push_back(&r);
       if (r.request->mistake == Mistake::kWrongRegion) {
-        by_confusion[r.request->confusion == 0 ? "nearest" : "any"].push_back(&r);
+        by_confusion[ConfusionName(*r.request)].push_back(&r);
       }
     }
   }

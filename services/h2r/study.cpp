@@ -265,7 +265,7 @@ struct InFlight {
   // When its simulator last said something (a phase change): an episode times out only after
   // episode_timeout_s without news. In lockstep a loaded machine slows every episode in flight,
   // and one counted from its dispatch would fail while it still runs.
-  Clock::time_point last_news = started;
+  Clock::time_point last_news = started;  // set with `started` when none is given
 };
 
 std::string MetricCell(const nlohmann::json& v, bool percent = true) {
@@ -651,7 +651,9 @@ int RunStudy(const StudyOptions& given) {
   std::map<std::string, uint64_t> clocks_seen;  // "lockstep" / "real_time" -> episodes
   bus->Subscribe<EpisodeStatus>([&](const EpisodeStatus& s) {
     if (!collector.Find(s.episode_id)) return;
-    if (auto f = in_flight.find(s.episode_id); f != in_flight.end()) f->second.last_news = Clock::now();
+    if (auto f = in_flight.find(s.episode_id); f != in_flight.end()) {
+      f->second.last_news = Clock::now();
+    }
     if (s.detail.rfind("started", 0) != 0) return;
     ++clocks_seen[s.detail.find("lockstep") != std::string::npos ? "lockstep" : "real_time"];
   });
@@ -1077,7 +1079,7 @@ int RunStudy(const StudyOptions& given) {
       planned_of[r.episode_id] = r.episode_id;
       collector.Add(r);
       console_ran.push_back(r);
-      in_flight[r.episode_id] = {r, Clock::now(), std::nullopt, Clock::now()};
+      in_flight[r.episode_id] = {r, Clock::now(), std::nullopt};
     }
     console_started.clear();
     while (!o.console && !blocked && static_cast<int>(in_flight.size()) < o.concurrency) {
@@ -1098,7 +1100,7 @@ int RunStudy(const StudyOptions& given) {
       ++sim_load[best];
       collector.Add(r);
       bus->Publish(r);
-      in_flight[r.episode_id] = {r, Clock::now(), std::nullopt, Clock::now()};
+      in_flight[r.episode_id] = {r, Clock::now(), std::nullopt};
     }
     bus->Spin(std::chrono::milliseconds(5));
     const auto now = Clock::now();
