@@ -14,8 +14,10 @@
 # happens.
 #
 #   sudo deploy/netns-demo.sh [--bin DIR] [--out DIR] [--participants N] [--grid paper|full]
-#                             [--seed S] [--domain D] [--compare]
+#                             [--seed S] [--domain D] [--compare] [--manifest FILE]
 #                             [--secure [--protection authenticated|encrypted]]
+# --manifest places the services on the same three hosts otherwise (default
+# deploy/manifests/three-hosts.yaml; three-hosts-two-simulators.yaml runs two of each).
 # Exit status: 0 when the study completed (and, with --compare, every episode matched),
 # 1 when it failed, 2 on bad usage, 77 when network namespaces cannot be made here.
 set -euo pipefail
@@ -31,6 +33,7 @@ compare=0
 secure=0
 protection=authenticated
 domain=$(( 1 + ($$ % 200) ))
+manifest="$root/deploy/manifests/three-hosts.yaml"
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --bin) bin="$2"; shift 2 ;;
@@ -42,12 +45,13 @@ while [[ $# -gt 0 ]]; do
     --domain) domain="$2"; shift 2 ;;
     --secure) secure=1; shift ;;
     --protection) protection="$2"; shift 2 ;;
-    -h|--help) sed -n '2,20p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    --manifest) manifest="$(cd "$(dirname "$2")" && pwd)/$(basename "$2")"; shift 2 ;;
+    -h|--help) sed -n '2,22p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "netns-demo: unknown argument '$1' (--help)" >&2; exit 2 ;;
   esac
 done
 [[ -x "$bin/h2r" ]] || { echo "netns-demo: no $bin/h2r (build first, or --bin DIR)" >&2; exit 2; }
-manifest="$root/deploy/manifests/three-hosts.yaml"
+[[ -f "$manifest" ]] || { echo "netns-demo: no manifest $manifest" >&2; exit 2; }
 tag="h2r$$"                       # names of this run's namespaces and links (<= 15 chars)
 [[ -n "$out" ]] || out="$(mktemp -d /tmp/h2r-netns-XXXXXX)"
 mkdir -p "$out"

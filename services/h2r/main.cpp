@@ -96,6 +96,11 @@ int main(int argc, char** argv) {
                             " in lockstep, 1 in real time); a participant's own episodes run one "
                             "after another")
       ->check(CLI::Range(1, 64));
+  study_cmd->add_option("--simulators", study.simulators,
+                        "simulators and renderers to launch (default 1): each episode goes to the "
+                        "least loaded simulator, and renderer k of N draws the episodes whose id "
+                        "hashes to k")
+      ->check(CLI::Range(1, 16));
   bool real_time = false, lockstep_flag = false;
   study_cmd->add_flag("--lockstep", lockstep_flag,
                       "sim time is the only clock (the default for the simulated panel): the "
@@ -352,7 +357,7 @@ int main(int argc, char** argv) {
     if (!resume_dir.empty()) {
       // A resumed study runs as it was planned: its settings come from DIR/study.json.
       for (const char* flag : {"--participants", "--grid", "--confusion", "--seed", "--out",
-                               "--concurrency",
+                               "--concurrency", "--simulators",
                                "--lockstep", "--real-time",
                                "--reminders", "--model", "--correction-deadline",
                                "--episode-timeout", "--swap-grace", "--stall-timeout",
@@ -368,6 +373,11 @@ int main(int argc, char** argv) {
     }
     study.domain = domain;
     study.launch = !no_launch;
+    if (no_launch && study_cmd->count("--simulators")) {
+      std::cerr << "h2r study: --simulators says how many to launch; with --no-launch the "
+                   "manifest places them (deploy/manifests/two-simulators.yaml)\n";
+      return bus::kExitUsage;
+    }
     if (!study.console && (study_cmd->count("--listen") || study_cmd->count("--access-code"))) {
       std::cerr << "h2r study: --listen and --access-code need --console\n";
       return bus::kExitUsage;

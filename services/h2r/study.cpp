@@ -94,6 +94,25 @@ bool LockstepService(const std::string& service) {
          service == "h2r-corrector";
 }
 
+std::vector<std::string> WithInstances(const std::vector<std::string>& services, int simulators) {
+  std::vector<std::string> out;
+  for (const std::string& name : services) {
+    out.push_back(name);
+    if (name != "h2r-simulator" && name != "h2r-renderer") continue;
+    for (int k = 2; k <= simulators; ++k) out.push_back(name + "-" + std::to_string(k));
+  }
+  return out;
+}
+
+std::string ServiceOf(const std::string& child) {
+  const size_t dot = child.rfind('-');
+  if (dot == std::string::npos || dot + 1 == child.size()) return child;
+  for (size_t i = dot + 1; i < child.size(); ++i) {
+    if (child[i] < '0' || child[i] > '9') return child;
+  }
+  return child.substr(0, dot);
+}
+
 int CaseNumber(Scenario scenario, Mistake mistake) {
   const bool k = scenario == Scenario::kKitchen;
   switch (mistake) {
@@ -459,6 +478,7 @@ int RunStudy(const StudyOptions& given) {
   std::vector<std::string> services = o.services.empty() ? AllServices() : o.services;
   ConsoleStudy console;
   const std::vector<EpisodeRequest> planned_as = plan;  // a console study renames episodes
+  if (o.launch) services = WithInstances(services, o.simulators);
   if (o.console) {
     services = ConsoleServices(services);
     if (!PrepareConsoleStudy(o, plan, &console, &error)) {
@@ -466,9 +486,15 @@ int RunStudy(const StudyOptions& given) {
       return bus::kExitFailure;
     }
   }
+  std::vector<std::string> programs;  // each service once, however many of it are launched
+  for (const std::string& name : services) {
+    if (std::find(programs.begin(), programs.end(), ServiceOf(name)) == programs.end()) {
+      programs.push_back(ServiceOf(name));
+    }
+  }
   SecureEnv secure;
   if (!secure.Prepare(o.security, o.domain, std::getenv("CYCLONEDDS_URI"),
-                      o.launch ? services : std::vector<std::string>{}, "study", &error)) {
+                      o.launch ? programs : std::vector<std::string>{}, "study", &error)) {
     std::cerr << "h2r study: " << error << "\n";
     return bus::kExitUsage;
   }
@@ -562,22 +588,29 @@ int RunStudy(const StudyOptions& given) {
   Supervisor supervisor(policy);
   if (o.launch && work_left) {
     const std::string bin = BinDir();
+    int renderers = 0;
     for (const std::string& name : services) {
+      const std::string program = ServiceOf(name);
       ChildSpec spec;
       spec.name = name;
-      spec.argv = {bin + "/" + name, "--domain", std::to_string(o.domain)};
-      if (name == "h2r-recorder") {
+      spec.argv = {bin + "/" + program, "--domain", std::to_string(o.domain)};
+      if (program == "h2r-recorder") {
         spec.argv.insert(spec.argv.end(), {"--out", recordings_dir.string()});
       }
-      if (!o.model.empty() && (name == "h2r-language-encoder" || name == "h2r-attention-fusion")) {
+      if (!o.model.empty() &&
+          (program == "h2r-language-encoder" || program == "h2r-attention-fusion")) {
         spec.argv.insert(spec.argv.end(), {"--model", o.model});
       }
-      if (o.lockstep && LockstepService(name)) spec.argv.push_back("--lockstep");
+      if (program == "h2r-renderer" && o.simulators > 1) {
+        spec.argv.insert(spec.argv.end(),
+                         {"--shard", std::to_string(renderers++) + "/" + std::to_string(o.simulators)});
+      }
+      if (o.lockstep && LockstepService(program)) spec.argv.push_back("--lockstep");
       if (o.console) {
-        for (std::string& a : ConsoleServiceArgs(name, o, console)) spec.argv.push_back(a);
+        for (std::string& a : ConsoleServiceArgs(program, o, console)) spec.argv.push_back(a);
       }
       spec.log_path = (out / "logs" / (name + ".log")).string();
-      spec.env = secure.ChildEnv(name);
+      spec.env = secure.ChildEnv(program);
       if (!supervisor.Start(spec, &error)) {
         std::cerr << "h2r study: " << error << "\n";
         return bus::kExitFailure;
@@ -670,9 +703,23 @@ int RunStudy(const StudyOptions& given) {
   // An instance counts for its service when it is our supervised child while that runs (not
   // the instance that died before it); with no child of that name running (--no-launch, or ours
   // stopped cleanly for a live swap) whichever instance serves counts.
+  // With several children of a service (--simulators), an instance counts when it is any of
+  // them, and for one child (counts_for) when it is that child.
   auto current = [&](const ServiceSeen& s) {
     if (!o.launch) return true;
-    const pid_t child = supervisor.pid(s.service);
+    bool running = false;
+    for (const std::string& name : services) {
+      if (ServiceOf(name) != s.service) continue;
+      const pid_t child = supervisor.pid(name);
+      if (child != 0 && s.pid == child) return true;
+      running |= child != 0;
+    }
+    return !running;
+  };
+  auto counts_for = [&](const ServiceSeen& s, const std::string& name) {
+    if (s.service != ServiceOf(name)) return false;
+    if (!o.launch) return true;
+    const pid_t child = supervisor.pid(name);
     return child == 0 || s.pid == child;
   };
   auto fresh = [&](const ServiceSeen& s, Clock::time_point now) {
@@ -855,7 +902,7 @@ int RunStudy(const StudyOptions& given) {
       if (dead.contains(name)) continue;
       bool any = false, alive = false, stopped = false;
       for (const auto& [inst, s] : seen) {
-        if (s.service != name || !current(s)) continue;
+        if (!counts_for(s, name)) continue;
         any = true;
         alive |= !s.stopping && fresh(s, now);
         stopped |= s.stopping;
@@ -865,7 +912,8 @@ int RunStudy(const StudyOptions& given) {
         const pid_t child = supervisor.pid(name);
         bool back = false;
         for (const auto& [inst, s] : seen) {
-          back |= s.service == name && child != 0 && s.pid == child && !s.stopping && fresh(s, now);
+          back |= s.service == ServiceOf(name) && child != 0 && s.pid == child && !s.stopping &&
+                  fresh(s, now);
         }
         if (!back) continue;
         const double after = std::chrono::duration<double>(now - d->second).count();
@@ -937,12 +985,16 @@ int RunStudy(const StudyOptions& given) {
       }
     }
   };
-  auto missing = [&] {
+  auto missing = [&] {  // as many live instances of each service as it has children
+    std::map<std::string, int> want;
+    for (const std::string& name : services) ++want[ServiceOf(name)];
     std::vector<std::string> m;
-    for (const std::string& name : services) {
-      bool found = false;
-      for (const auto& [inst, s] : seen) found |= s.service == name && !s.stopping;
-      if (!found) m.push_back(name);
+    for (const auto& [service, n] : want) {
+      int found = 0;
+      for (const auto& [inst, s] : seen) found += s.service == service && !s.stopping;
+      if (found >= n) continue;
+      m.push_back(n == 1 ? service
+                         : service + " (" + std::to_string(found) + " of " + std::to_string(n) + ")");
     }
     return m;
   };
@@ -950,7 +1002,9 @@ int RunStudy(const StudyOptions& given) {
   // The request's readers (simulator, instructor, recorder) must be matched before we send.
   uint32_t request_readers = 0;
   for (const std::string& name : services) {
-    request_readers += name == "h2r-simulator" || name == "h2r-instructor" || name == "h2r-recorder";
+    const std::string program = ServiceOf(name);
+    request_readers +=
+        program == "h2r-simulator" || program == "h2r-instructor" || program == "h2r-recorder";
   }
   if (work_left) {
     // Discovery: every service heard, and its readers matched.
@@ -1256,6 +1310,7 @@ int RunStudy(const StudyOptions& given) {
       command << "h2r study --reminders " << o.reminders_file;  // participants and grid unused
     }
     command << " --seed " << o.seed << " --concurrency " << o.concurrency;
+    if (o.simulators > 1) command << " --simulators " << o.simulators;
     if (o.console) command << " --console --listen " << o.listen;
     if (!o.console) command << (o.lockstep ? " --lockstep" : " --real-time");
   }
@@ -1269,6 +1324,7 @@ int RunStudy(const StudyOptions& given) {
       {"seed", o.seed},
       {"domain", o.domain},
       {"concurrency", o.concurrency},
+      {"simulators", o.simulators},
       {"clock", o.lockstep ? "lockstep" : "real_time"},
       {"clocks_seen", clocks_seen},
       {"launched", o.launch},

@@ -20,6 +20,9 @@ struct StudyOptions {
   std::string out_dir = "study";
   bool launch = true;              // start the services (false: --no-launch)
   int concurrency = 1;             // episodes in flight at once
+  // Simulators and renderers launched (--simulators N): the study hands each episode to the
+  // least loaded simulator, and renderer k of N draws the episodes whose id hashes to k.
+  int simulators = 1;
   // Lockstep (the default for a simulated panel): sim time is the only clock, so every decision
   // depends on the seeds and inputs alone (services/simulator/simulator_core.h). The simulator,
   // the attention fusion and the corrector run with --lockstep. Off (--real-time): paced by the
@@ -102,5 +105,12 @@ int RunStudy(const StudyOptions& options);
 const std::vector<std::string>& AllServices();
 // The services that take --lockstep (the simulator, the attention fusion, the corrector).
 bool LockstepService(const std::string& service);
+
+// With --simulators N the study launches N simulators and N renderers: the services' list
+// holds one name per child, the first as the service is named, the others "<service>-<k>"
+// (k = 2..N, after the first; as `h2r launch` names a manifest's second simulator). ServiceOf
+// gives the service a child name stands for.
+std::vector<std::string> WithInstances(const std::vector<std::string>& services, int simulators);
+std::string ServiceOf(const std::string& child);
 
 }  // namespace h2r::front

@@ -59,6 +59,10 @@ bool CheckStudyOptions(const StudyOptions& o, std::string* error) {
     *error = "--concurrency must be at least 1";
     return false;
   }
+  if (o.simulators < 1 || o.simulators > 16) {
+    *error = "--simulators must be 1..16";
+    return false;
+  }
   if (o.console && o.resume) {
     *error = "--resume continues a simulated panel's study; a console study is paced by its "
              "participants and is not resumed (start a new one with --out elsewhere)";
@@ -94,6 +98,7 @@ nlohmann::json SettingsJson(const StudyOptions& o) {
           {"confusion", o.confusion},
           {"seed", o.seed},
           {"concurrency", o.concurrency},
+          {"simulators", o.simulators},
           {"lockstep", o.lockstep},
           {"correction_deadline_s", o.correction_deadline_s},
           {"episode_timeout_s", o.episode_timeout_s},
@@ -127,6 +132,7 @@ bool LoadStudyJson(const std::string& dir, StudyOptions* o, nlohmann::json* rest
     o->confusion = s.value("confusion", "nearest");  // studies saved before --confusion
     o->seed = s.at("seed").get<uint64_t>();
     o->concurrency = s.at("concurrency").get<int>();
+    o->simulators = s.value("simulators", 1);  // studies saved before --simulators
     o->lockstep = s.value("lockstep", false);  // studies saved before lockstep ran in real time
     o->correction_deadline_s = s.at("correction_deadline_s").get<double>();
     o->episode_timeout_s = s.at("episode_timeout_s").get<double>();

@@ -1,5 +1,8 @@
 // h2r-renderer: the robot's eyes on the bus, plus offline --snapshot and --bench.
 #include <iostream>
+#include <mutex>
+
+#include "bus/cdr_peek.h"
 
 #include "bus/cli.h"
 #include "bus/service_host.h"
@@ -67,6 +70,7 @@ int main(int argc, char** argv) {
   uint64_t seed = 1;
   double time_s = 3.0;
   int width = 320, height = 240, frames = 300;
+  std::string shard;
   app.add_flag("--snapshot", snapshot, "render one frame of an offline episode to --out");
   app.add_flag("--bench", bench, "render the kitchen scene with the arm moving; print fps");
   app.add_option("--scenario", scenario, "snapshot: kitchen|factory");
@@ -78,6 +82,9 @@ int main(int argc, char** argv) {
   app.add_option("--width", width, "image width")->check(CLI::Range(16, 4096));
   app.add_option("--height", height, "image height")->check(CLI::Range(16, 4096));
   app.add_option("--frames", frames, "bench: frames to render")->check(CLI::Range(1, 100000));
+  app.add_option("--shard", shard,
+                 "K/N: one of N renderers sharing the episodes, drawing those whose id hashes "
+                 "to K (h2r study --simulators N)");
   if (auto code = bus::ParseCommandLine(app, argc, argv)) return *code;
   if (snapshot) return Snapshot(scenario, seed, mistake, time_s, camera, width, height, out);
   if (bench) return Bench(width, height, frames);
@@ -97,6 +104,10 @@ int main(int argc, char** argv) {
     std::cerr << "h2r-renderer: " << error << "\n";
     return bus::kExitUsage;
   }
+  if (!shard.empty() && !renderer::ParseShard(shard, &config.shard, &config.shards, &error)) {
+    std::cerr << "h2r-renderer: " << error << "\n";
+    return bus::kExitUsage;
+  }
   if (config.encoding != "rgb8" && config.encoding != "jpeg") {
     std::cerr << "h2r-renderer: encoding must be rgb8 or jpeg\n";
     return bus::kExitUsage;
@@ -106,35 +117,62 @@ int main(int argc, char** argv) {
     std::cerr << "h2r-renderer: " << error << "\n";
     return bus::kExitFailure;
   }
+  // The frame clocks are read where world states arrive (the bus's receive thread) and by the
+  // spinning thread, hence the lock; both are declared before the bus, to outlive its threads.
+  renderer::RendererCore core(config);
+  std::mutex clocks_mu;
+  uint64_t undecodable = 0;
   auto host = bus::ServiceHost::Create("h2r-renderer", flags.domain, &error);
   if (!host) {
     std::cerr << "h2r-renderer: " << error << "\n";
     return bus::kExitFailure;
   }
-  renderer::RendererCore core(config);
   bus::Bus& bus = host->bus();
   bus.Advertise<CameraImage>();
   bus.Advertise<SegmentationImage>();
-  bus.Subscribe<WorldState>([&](const WorldState& w) {
-    if (!core.Due(w)) return;
-    const render::Camera cam = render::RobotCamera(w.scenario, w.seed, config.width, config.height);
-    const render::Frame frame = renderer->Render(w, cam);
-    bus.Publish(core.MakeImage(w, frame, "robot"));
-    if (config.segmentation) bus.Publish(core.MakeLabels(w, frame));
-    if (config.observer) {
-      const render::Camera obs = render::ObserverCamera(w.scenario, w.seed);
-      bus.Publish(core.MakeImage(w, renderer->Render(w, obs), "observer"));
-    }
+  // Which states become frames is decided from each state's stamp where it arrives: the 85 of
+  // every 100 world states a second that no frame shows, and every state of another shard's
+  // episodes, are turned away undecoded.
+  bus.SubscribeCdr(
+      bus::Topic<WorldState>(),
+      [&](bus::CdrSample sample) {
+        WorldState w;
+        std::string why;
+        if (!bus::DeserializeCdr(sample.bytes, &w, &why)) {
+          if (undecodable++ == 0) std::cerr << "h2r-renderer: a world state: " << why << "\n";
+          return;
+        }
+        const render::Camera cam =
+            render::RobotCamera(w.scenario, w.seed, config.width, config.height);
+        const render::Frame frame = renderer->Render(w, cam);
+        bus.Publish(core.MakeImage(w, frame, "robot"));
+        if (config.segmentation) bus.Publish(core.MakeLabels(w, frame));
+        if (config.observer) {
+          const render::Camera obs = render::ObserverCamera(w.scenario, w.seed);
+          bus.Publish(core.MakeImage(w, renderer->Render(w, obs), "observer"));
+        }
+      },
+      [&](std::span<const uint8_t> cdr) {
+        const auto stamp = bus::PeekStamp(cdr);
+        if (!stamp) return false;  // every WorldState begins with its episode and stamp
+        std::lock_guard lock(clocks_mu);
+        return core.Due(stamp->episode_id, stamp->sim_time_ns);
+      });
+  bus.Subscribe<EpisodeOutcome>([&](const EpisodeOutcome& o) {
+    std::lock_guard lock(clocks_mu);
+    core.Forget(o.episode_id);
   });
-  bus.Subscribe<EpisodeOutcome>([&](const EpisodeOutcome& o) { core.Forget(o.episode_id); });
   uint64_t reported_skips = 0;
   const int code = host->Run(std::chrono::milliseconds(50), [&] {
+    std::lock_guard lock(clocks_mu);
     if (core.skipped() > reported_skips) {
       host->CountLate(core.skipped() - reported_skips);
       reported_skips = core.skipped();
     }
   });
   std::cerr << "h2r-renderer: " << core.frames() << " frames rendered, " << core.skipped()
-            << " skipped\n";
+            << " skipped"
+            << (undecodable ? ", " + std::to_string(undecodable) + " world states undecodable" : "")
+            << "\n";
   return code;
 }

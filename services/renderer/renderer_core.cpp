@@ -2,15 +2,43 @@
 
 #include <algorithm>
 #include <cmath>
+#include <sstream>
 
 namespace h2r::renderer {
 
-bool RendererCore::Due(const WorldState& world) {
+bool ParseShard(const std::string& text, int* shard, int* shards, std::string* error) {
+  int k = -1, n = -1;
+  char slash = 0;
+  std::istringstream in(text);
+  if (!(in >> k >> slash >> n) || slash != '/' || !in.eof() || n < 1 || n > 64 || k < 0 ||
+      k >= n) {
+    *error = "--shard must be K/N with 0 <= K < N <= 64 (got '" + text + "')";
+    return false;
+  }
+  *shard = k;
+  *shards = n;
+  return true;
+}
+
+bool RendererCore::Mine(std::string_view episode_id) const {
+  if (config_.shards <= 1) return true;
+  uint64_t h = 1469598103934665603ull;  // FNV-1a, 64 bits
+  for (const char c : episode_id) {
+    h ^= static_cast<uint8_t>(c);
+    h *= 1099511628211ull;
+  }
+  return static_cast<int>(h % static_cast<uint64_t>(config_.shards)) == config_.shard;
+}
+
+bool RendererCore::Due(std::string_view episode_id, int64_t sim_time_ns) {
+  if (!Mine(episode_id)) return false;
   const int64_t period = static_cast<int64_t>(std::llround(1e9 / config_.rate_hz));
-  auto [it, fresh] = next_frame_ns_.try_emplace(world.episode_id, 0);
-  if (world.sim_time_ns < it->second) return false;
+  auto it = next_frame_ns_.find(episode_id);
+  const bool fresh = it == next_frame_ns_.end();
+  if (fresh) it = next_frame_ns_.emplace(std::string(episode_id), 0).first;
+  if (sim_time_ns < it->second) return false;
   // Frame times that passed with no world state at all are frames skipped.
-  const int64_t missed = (world.sim_time_ns - it->second) / period;
+  const int64_t missed = (sim_time_ns - it->second) / period;
   if (!fresh && missed > 0) skipped_ += static_cast<uint64_t>(missed);
   it->second += (missed + 1) * period;
   ++frames_;

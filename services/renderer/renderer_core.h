@@ -12,6 +12,7 @@
 #include <deque>
 #include <map>
 #include <string>
+#include <string_view>
 
 #include "messages.h"
 #include "sim/render/renderer.h"
@@ -26,7 +27,14 @@ struct Config {
   int jpeg_quality = 90;
   bool segmentation = true;   // publish SegmentationImage with every robot frame
   bool observer = false;      // also publish the observer camera ("observer")
+  // Several renderers share the episodes (h2r study --simulators N, or a manifest's
+  // `--shard K/N`): this one draws the episodes whose id hashes to shard `shard` of `shards`.
+  int shard = 0;
+  int shards = 1;
 };
+
+// "K/N" (0 <= K < N <= 64) into shard and shards; false, with why, otherwise.
+bool ParseShard(const std::string& text, int* shard, int* shards, std::string* error);
 
 class RendererCore final {
  public:
@@ -34,7 +42,11 @@ class RendererCore final {
 
   // True when `world` is the first state at or past the episode's next frame time. Counts
   // frames skipped when states arrive with gaps (a frame time passed with no state).
-  bool Due(const WorldState& world);
+  bool Due(const WorldState& world) { return Due(world.episode_id, world.sim_time_ns); }
+  bool Due(std::string_view episode_id, int64_t sim_time_ns);
+  // Whether this renderer's shard draws the episode (always, with one shard). The same on
+  // every machine: a fixed hash of the id.
+  bool Mine(std::string_view episode_id) const;
   // The episode has ended (its outcome came). Its frame clock is kept a while longer: its last
   // world states may still be on their way (they travel on another topic than the outcome), and
   // they must be drawn as they would have been had they come first. The clocks of the
@@ -52,7 +64,7 @@ class RendererCore final {
 
  private:
   Config config_;
-  std::map<std::string, int64_t> next_frame_ns_;
+  std::map<std::string, int64_t, std::less<>> next_frame_ns_;
   std::deque<std::string> ended_;  // episodes whose outcome came, oldest first
   uint64_t frames_ = 0;
   uint64_t skipped_ = 0;

@@ -182,5 +182,45 @@ TEST(Study, LockstepGivesTheSameStudyIdleAndUnderLoad) {
   fs::remove_all(loaded);
 }
 
+// --simulators 2: two simulators and two renderers share the episodes (each renderer draws the
+// episodes whose id hashes to its shard), and the study is the same as with one of each.
+TEST(Study, TwoSimulatorsAndRenderersGiveTheSameStudyAsOne) {
+  const int domain = PrivateDomain(7);
+  const fs::path one = TempDir("simulators-1"), two = TempDir("simulators-2");
+  auto args = StudyArgs(domain, one, "paper");
+  args[3] = "2";  // 8 episodes
+  const fs::path log = TempDir("simulators-1.log");
+  ASSERT_EQ(Wait(Spawn(args, log), 600s), 0) << Slurp(log);
+  args[args.size() - 3] = two.string();  // --out
+  ASSERT_EQ(args[args.size() - 4], "--out");
+  args.insert(args.end(), {"--simulators", "2"});
+  const fs::path log2 = TempDir("simulators-2.log");
+  ASSERT_EQ(Wait(Spawn(args, log2), 600s), 0) << Slurp(log2);
+
+  const auto report = nlohmann::json::parse(Slurp(two / "report.json"));
+  EXPECT_EQ(report["study"]["simulators"], 2);
+  int simulators = 0, renderers = 0;
+  for (const auto& s : report["services"]) {
+    simulators += s["service"] == "h2r-simulator";
+    renderers += s["service"] == "h2r-renderer";
+  }
+  EXPECT_EQ(simulators, 2) << report["services"].dump();
+  EXPECT_EQ(renderers, 2) << report["services"].dump();
+  // Both renderers drew frames (each says how many as it stops).
+  for (const char* name : {"h2r-renderer.log", "h2r-renderer-2.log"}) {
+    const std::string text = Slurp(two / "logs" / name);
+    const size_t at = text.find(" frames rendered");
+    ASSERT_NE(at, std::string::npos) << name << ": " << text;
+    const size_t from = text.rfind(' ', at - 1) + 1;
+    EXPECT_GT(std::stoi(text.substr(from, at - from)), 0) << name << ": " << text;
+  }
+  const auto [same, text] = testing::RunCommand(std::string(H2R_BIN_DIR) + "/h2r diff " +
+                                                one.string() + " " + two.string() + " 2>&1");
+  EXPECT_EQ(same, 0) << text;
+  EXPECT_NE(text.find("8 episodes compared, 0 differences"), std::string::npos) << text;
+  fs::remove_all(one);
+  fs::remove_all(two);
+}
+
 }  // namespace
 }  // namespace h2r

@@ -15,6 +15,8 @@
 #include <sstream>
 #include <thread>
 
+#include "study.h"
+
 namespace h2r::front {
 namespace {
 
@@ -176,6 +178,25 @@ TEST_F(SupervisorTest, StopAllCancelsPendingRestarts) {
   std::this_thread::sleep_for(std::chrono::milliseconds(250));
   EXPECT_TRUE(supervisor.RestartDue().empty());
   EXPECT_EQ(Starts(log), 1);
+}
+
+// --simulators N: one child per simulator and renderer, named after the service, the first
+// as the service is named; the other services once.
+TEST(SupervisedChildren, SimulatorsAndRenderersAreLaunchedOncePerSimulator) {
+  const std::vector<std::string> one = WithInstances(AllServices(), 1);
+  EXPECT_EQ(one, AllServices());
+  const std::vector<std::string> three = WithInstances(AllServices(), 3);
+  ASSERT_EQ(three.size(), AllServices().size() + 4);
+  for (const char* child : {"h2r-simulator", "h2r-simulator-2", "h2r-simulator-3", "h2r-renderer",
+                            "h2r-renderer-2", "h2r-renderer-3"}) {
+    EXPECT_EQ(std::count(three.begin(), three.end(), child), 1) << child;
+  }
+  EXPECT_EQ(std::count(three.begin(), three.end(), "h2r-corrector-2"), 0);
+  EXPECT_EQ(ServiceOf("h2r-renderer-3"), "h2r-renderer");
+  EXPECT_EQ(ServiceOf("h2r-renderer"), "h2r-renderer");
+  EXPECT_EQ(ServiceOf("h2r-simulator-12"), "h2r-simulator");
+  EXPECT_EQ(ServiceOf("h2r-language-encoder"), "h2r-language-encoder");  // no number: whole
+  EXPECT_EQ(ServiceOf("trailing-"), "trailing-");
 }
 
 }  // namespace

@@ -1,0 +1,1 @@
+h2r_add_test(renderer_core_test SOURCES renderer_core_test.cpp LIBS h2r_renderer_core)
