@@ -19,6 +19,11 @@
 
 namespace h2r::fusion {
 
+// How long before the alert the frame the person saw was shown: two frames at 15 Hz, the most the
+// renderer may trail the simulator (camera_frames_ahead = 2). At another frame rate
+// (--camera-rate) frames_behind is set to keep this lag.
+inline constexpr double kDisplayLagS = 2.0 / 15;
+
 struct Config {
   size_t frames_kept = 24;          // per episode: the newest frames, with their features
   double frame_wait_s = 0.25;       // wall time to wait for the alert's frame to arrive

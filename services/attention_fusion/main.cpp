@@ -21,6 +21,11 @@ int main(int argc, char** argv) {
                "of frame_wait_s): in lockstep the frame always comes, and the choice of frame "
                "must not depend on delivery timing; and compute the region features of the frame "
                "an alert picks alone, not of every frame on arrival");
+  double camera_rate_hz = 0;
+  app.add_option("--camera-rate", camera_rate_hz,
+                 "the renderer's frame rate (sim time), over the config's frame_period_s; the "
+                 "alert's frame stays the one shown 2/15 s before it (h2r study --camera-rate)")
+      ->check(CLI::Range(1.0, 120.0));
   if (auto code = bus::ParseCommandLine(app, argc, argv)) return *code;
   fusion::Config config;
   std::string error;
@@ -32,6 +37,10 @@ int main(int argc, char** argv) {
       !file->Get("frames_behind", &config.frames_behind, &error) || !file->Finish(&error)) {
     std::cerr << "h2r-attention-fusion: " << error << "\n";
     return bus::kExitUsage;
+  }
+  if (camera_rate_hz > 0) {
+    config.frame_period_s = 1.0 / camera_rate_hz;
+    config.frames_behind = fusion::kDisplayLagS * camera_rate_hz;
   }
   if (!(config.frame_wait_s >= 0) || !(config.frame_period_s > 0) || !(config.frames_behind >= 0)) {
     std::cerr << "h2r-attention-fusion: frame_wait_s >= 0, frame_period_s > 0 and "

@@ -382,6 +382,16 @@ int RunLaunch(const LaunchOptions& o) {
       }
     }
   }
+  if (o.camera_rate_hz > 0) {
+    for (ChildSpec& s : specs) {
+      const std::string service = std::filesystem::path(s.argv[0]).filename().string();
+      if ((service == "h2r-simulator" || service == "h2r-renderer" ||
+           service == "h2r-attention-fusion") &&
+          std::find(s.argv.begin(), s.argv.end(), "--camera-rate") == s.argv.end()) {
+        s.argv.insert(s.argv.end(), {"--camera-rate", FormatRate(o.camera_rate_hz)});
+      }
+    }
+  }
   // An explicit CYCLONEDDS_URI in our environment wins over the loopback default only; a
   // manifest's own choice (unicast or a file) wins over the environment.
   if (std::getenv("CYCLONEDDS_URI") && cyclone_xml.empty() &&

@@ -74,6 +74,9 @@ struct LaunchOptions {
   bool print_cyclonedds = false;       // print the group's CYCLONEDDS_URI and exit
   bool dry_run = false;                // print the command lines and exit
   bool lockstep = false;               // --lockstep to the services that take it (study.h)
+  // --camera-rate HZ to the simulator, the renderer and the fusion (0: none; with --lockstep,
+  // kLockstepCameraRateHz unless --camera-rate says otherwise, as `h2r study` does).
+  double camera_rate_hz = 0;
   bus::Security security;              // --secure DIR / --protection (over the manifest's)
 };
 

@@ -101,6 +101,12 @@ int main(int argc, char** argv) {
                         "least loaded simulator, and renderer k of N draws the episodes whose id "
                         "hashes to k")
       ->check(CLI::Range(1, 16));
+  study_cmd->add_option("--camera-rate", study.camera_rate_hz,
+                        "robot camera frames per second of sim time (default " +
+                            front::FormatRate(front::kLockstepCameraRateHz) +
+                            " in lockstep, 15 in real time); the fusion still takes the frame "
+                            "shown 2/15 s before the alert")
+      ->check(CLI::Range(1.0, 120.0));
   bool real_time = false, lockstep_flag = false;
   study_cmd->add_flag("--lockstep", lockstep_flag,
                       "sim time is the only clock (the default for the simulated panel): the "
@@ -174,6 +180,12 @@ int main(int argc, char** argv) {
   launch_cmd->add_flag("--lockstep", launch.lockstep,
                        "run the simulator, the attention fusion and the corrector with --lockstep, "
                        "for `h2r study --no-launch` in lockstep (the default study clock)");
+  launch_cmd->add_option("--camera-rate", launch.camera_rate_hz,
+                         "robot camera frames per second of sim time for the simulator, the "
+                         "renderer and the fusion (default with --lockstep: " +
+                             front::FormatRate(front::kLockstepCameraRateHz) +
+                             ", as h2r study; else the services' own, 15)")
+      ->check(CLI::Range(1.0, 120.0));
   front::AddSecurityOptions(launch_cmd, &launch.security);
 
   // h2r trust-stats
@@ -357,7 +369,7 @@ int main(int argc, char** argv) {
     if (!resume_dir.empty()) {
       // A resumed study runs as it was planned: its settings come from DIR/study.json.
       for (const char* flag : {"--participants", "--grid", "--confusion", "--seed", "--out",
-                               "--concurrency", "--simulators",
+                               "--concurrency", "--simulators", "--camera-rate",
                                "--lockstep", "--real-time",
                                "--reminders", "--model", "--correction-deadline",
                                "--episode-timeout", "--swap-grace", "--stall-timeout",
@@ -373,9 +385,10 @@ int main(int argc, char** argv) {
     }
     study.domain = domain;
     study.launch = !no_launch;
-    if (no_launch && study_cmd->count("--simulators")) {
-      std::cerr << "h2r study: --simulators says how many to launch; with --no-launch the "
-                   "manifest places them (deploy/manifests/two-simulators.yaml)\n";
+    if (no_launch && (study_cmd->count("--simulators") || study_cmd->count("--camera-rate"))) {
+      std::cerr << "h2r study: --simulators and --camera-rate set up the services it launches; "
+                   "with --no-launch the manifest does (deploy/manifests/two-simulators.yaml; "
+                   "camera_rate_hz, rate_hz and frame_period_s in their config)\n";
       return bus::kExitUsage;
     }
     if (!study.console && (study_cmd->count("--listen") || study_cmd->count("--access-code"))) {
@@ -402,6 +415,9 @@ int main(int argc, char** argv) {
     if (!study_cmd->count("--concurrency") && study.lockstep) {
       study.concurrency = front::kLockstepConcurrency;
     }
+    if (!study_cmd->count("--camera-rate") && study.lockstep && !no_launch) {
+      study.camera_rate_hz = front::kLockstepCameraRateHz;
+    }
     // People take their time: one participant by default, and an episode may last minutes.
     if (study.participants == 0) study.participants = study.console ? 1 : kDefaultParticipants;
     if (study.console && !study_cmd->count("--episode-timeout")) study.episode_timeout_s = 900;
@@ -413,6 +429,9 @@ int main(int argc, char** argv) {
     launch.domain = domain;
     launch.domain_given = launch_cmd->count("--domain") > 0 || std::getenv("H2R_DOMAIN");
     launch.services = SplitList(launch_services);
+    if (launch.lockstep && !launch_cmd->count("--camera-rate")) {
+      launch.camera_rate_hz = front::kLockstepCameraRateHz;
+    }
     return front::RunLaunch(launch);
   }
   if (trust_cmd->parsed()) return trust::TrustStatsMain(csv, json, std::cout, std::cerr);

@@ -94,6 +94,12 @@ bool LockstepService(const std::string& service) {
          service == "h2r-corrector";
 }
 
+std::string FormatRate(double hz) {
+  std::ostringstream s;
+  s << hz;  // 7.5, 15, 30: as typed
+  return s.str();
+}
+
 std::vector<std::string> WithInstances(const std::vector<std::string>& services, int simulators) {
   std::vector<std::string> out;
   for (const std::string& name : services) {
@@ -243,6 +249,8 @@ struct ServiceSeen {
   int32_t pid = 0;
   std::string participant;           // DDS participant GUID
   bus::CycloneBus::Matches matched;  // what its endpoints have matched, as it last said
+  uint64_t dropped = 0;              // messages it lost (DDS samples lost or rejected, and its own)
+  uint64_t late = 0;                 // and those it handled late (frames skipped, waited out)
 };
 
 // Who has not yet matched every endpoint it should, as "service: readers r of R, writers w of
@@ -367,10 +375,12 @@ std::string ReportMarkdown(const nlohmann::json& report, const std::string& trus
     }
   }
   md << "\n## Trust\n\n" << trust_md << "\n![trust curves](trust_curves.png)\n\n";
-  md << "## Services\n\n| service | version | instance |\n|---|---|---|\n";
+  md << "## Services\n\n| service | version | instance | messages lost | handled late |\n"
+        "|---|---|---|---|---|\n";
   for (const auto& s : report["services"]) {
     md << "| " << s["service"].get<std::string>() << " | " << s["version"].get<std::string>()
-       << " | " << s["instance"].get<std::string>() << " |\n";
+       << " | " << s["instance"].get<std::string>() << " | " << s.value("dropped", 0) << " | "
+       << s.value("late", 0) << " |\n";
   }
   std::map<std::string, int> reasons;
   for (const auto& e : report["episodes"]) {
@@ -541,7 +551,7 @@ int RunStudy(const StudyOptions& given) {
     ServiceSeen& s = seen[hb.instance];
     s = {hb.service,     hb.version, hb.host,        Clock::now(),
          hb.stopping,    hb.busy_episode, hb.pid, hb.participant,
-         {hb.matched_readers, hb.matched_writers}};
+         {hb.matched_readers, hb.matched_writers}, hb.dropped, hb.late};
   });
   // The study announces itself as the services do, so that a second study on this domain sees
   // it: one study per domain (two would record and score each other's episodes).
@@ -606,6 +616,10 @@ int RunStudy(const StudyOptions& given) {
                          {"--shard", std::to_string(renderers++) + "/" + std::to_string(o.simulators)});
       }
       if (o.lockstep && LockstepService(program)) spec.argv.push_back("--lockstep");
+      if (o.camera_rate_hz > 0 && (program == "h2r-simulator" || program == "h2r-renderer" ||
+                                   program == "h2r-attention-fusion")) {
+        spec.argv.insert(spec.argv.end(), {"--camera-rate", FormatRate(o.camera_rate_hz)});
+      }
       if (o.console) {
         for (std::string& a : ConsoleServiceArgs(program, o, console)) spec.argv.push_back(a);
       }
@@ -1217,8 +1231,13 @@ int RunStudy(const StudyOptions& given) {
   nlohmann::json service_list = nlohmann::json::array();
   for (const auto& [inst, s] : seen) {
     if (s.service == kStudyService) continue;  // the study itself (or one refused at its start)
+    // What each lost or handled late, as its last heartbeat said: a message lost is not silent.
     service_list.push_back({{"service", s.service}, {"version", s.version}, {"instance", inst},
-                            {"host", s.host}});
+                            {"host", s.host}, {"dropped", s.dropped}, {"late", s.late}});
+    if (s.dropped > 0) {
+      std::cerr << "h2r study: warning: " << inst << " lost " << s.dropped
+                << " messages (its heartbeats' count of DDS samples lost or rejected)\n";
+    }
   }
   beat(true);
   for (const ChildExit& e : supervisor.StopAll()) {
@@ -1311,6 +1330,7 @@ int RunStudy(const StudyOptions& given) {
     }
     command << " --seed " << o.seed << " --concurrency " << o.concurrency;
     if (o.simulators > 1) command << " --simulators " << o.simulators;
+    if (o.camera_rate_hz > 0) command << " --camera-rate " << FormatRate(o.camera_rate_hz);
     if (o.console) command << " --console --listen " << o.listen;
     if (!o.console) command << (o.lockstep ? " --lockstep" : " --real-time");
   }
@@ -1325,6 +1345,7 @@ int RunStudy(const StudyOptions& given) {
       {"domain", o.domain},
       {"concurrency", o.concurrency},
       {"simulators", o.simulators},
+      {"camera_rate_hz", o.camera_rate_hz > 0 ? nlohmann::json(o.camera_rate_hz) : nlohmann::json()},
       {"clock", o.lockstep ? "lockstep" : "real_time"},
       {"clocks_seen", clocks_seen},
       {"launched", o.launch},

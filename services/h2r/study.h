@@ -23,6 +23,10 @@ struct StudyOptions {
   // Simulators and renderers launched (--simulators N): the study hands each episode to the
   // least loaded simulator, and renderer k of N draws the episodes whose id hashes to k.
   int simulators = 1;
+  // The robot camera's frames per second of sim time (--camera-rate): the renderer draws at
+  // it, the simulator's flow control and the fusion's choice of the alert's frame follow it.
+  // 0: kLockstepCameraRateHz in lockstep, the renderer's own 15 Hz in real time (people watch).
+  double camera_rate_hz = 0;
   // Lockstep (the default for a simulated panel): sim time is the only clock, so every decision
   // depends on the seeds and inputs alone (services/simulator/simulator_core.h). The simulator,
   // the attention fusion and the corrector run with --lockstep. Off (--real-time): paced by the
@@ -67,6 +71,9 @@ struct StudyOptions {
 
 // Episodes in flight at once in a lockstep study unless --concurrency says otherwise.
 inline constexpr int kLockstepConcurrency = 8;
+// The robot camera's rate in a lockstep study unless --camera-rate says otherwise: half the
+// renderer's 15 Hz, which drew 58 % of a study's CPU (docs/results.md, "Lockstep").
+inline constexpr double kLockstepCameraRateHz = 7.5;
 
 // A service silent this long (no heartbeat; they come once a second) is called stalled.
 inline constexpr double kHeartbeatLossSeconds = 4.0;
@@ -112,5 +119,7 @@ bool LockstepService(const std::string& service);
 // gives the service a child name stands for.
 std::vector<std::string> WithInstances(const std::vector<std::string>& services, int simulators);
 std::string ServiceOf(const std::string& child);
+// A frame rate as a service's --camera-rate takes it ("7.5", "15").
+std::string FormatRate(double hz);
 
 }  // namespace h2r::front

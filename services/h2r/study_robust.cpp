@@ -59,6 +59,10 @@ bool CheckStudyOptions(const StudyOptions& o, std::string* error) {
     *error = "--concurrency must be at least 1";
     return false;
   }
+  if (!(o.camera_rate_hz == 0 || (o.camera_rate_hz >= 1 && o.camera_rate_hz <= 120))) {
+    *error = "--camera-rate must be 1..120 frames per second";
+    return false;
+  }
   if (o.simulators < 1 || o.simulators > 16) {
     *error = "--simulators must be 1..16";
     return false;
@@ -99,6 +103,7 @@ nlohmann::json SettingsJson(const StudyOptions& o) {
           {"seed", o.seed},
           {"concurrency", o.concurrency},
           {"simulators", o.simulators},
+          {"camera_rate_hz", o.camera_rate_hz},
           {"lockstep", o.lockstep},
           {"correction_deadline_s", o.correction_deadline_s},
           {"episode_timeout_s", o.episode_timeout_s},
@@ -133,6 +138,8 @@ bool LoadStudyJson(const std::string& dir, StudyOptions* o, nlohmann::json* rest
     o->seed = s.at("seed").get<uint64_t>();
     o->concurrency = s.at("concurrency").get<int>();
     o->simulators = s.value("simulators", 1);  // studies saved before --simulators
+    // Studies saved before --camera-rate drew at the renderer's own 15 Hz.
+    o->camera_rate_hz = s.value("camera_rate_hz", 15.0);
     o->lockstep = s.value("lockstep", false);  // studies saved before lockstep ran in real time
     o->correction_deadline_s = s.at("correction_deadline_s").get<double>();
     o->episode_timeout_s = s.at("episode_timeout_s").get<double>();

@@ -71,6 +71,7 @@ int main(int argc, char** argv) {
   double time_s = 3.0;
   int width = 320, height = 240, frames = 300;
   std::string shard;
+  double camera_rate_hz = 0;
   app.add_flag("--snapshot", snapshot, "render one frame of an offline episode to --out");
   app.add_flag("--bench", bench, "render the kitchen scene with the arm moving; print fps");
   app.add_option("--scenario", scenario, "snapshot: kitchen|factory");
@@ -82,6 +83,10 @@ int main(int argc, char** argv) {
   app.add_option("--width", width, "image width")->check(CLI::Range(16, 4096));
   app.add_option("--height", height, "image height")->check(CLI::Range(16, 4096));
   app.add_option("--frames", frames, "bench: frames to render")->check(CLI::Range(1, 100000));
+  app.add_option("--camera-rate", camera_rate_hz,
+                 "frames per second of sim time, over the config's rate_hz (h2r study "
+                 "--camera-rate)")
+      ->check(CLI::Range(1.0, 120.0));
   app.add_option("--shard", shard,
                  "K/N: one of N renderers sharing the episodes, drawing those whose id hashes "
                  "to K (h2r study --simulators N)");
@@ -104,6 +109,7 @@ int main(int argc, char** argv) {
     std::cerr << "h2r-renderer: " << error << "\n";
     return bus::kExitUsage;
   }
+  if (camera_rate_hz > 0) config.rate_hz = camera_rate_hz;
   if (!shard.empty() && !renderer::ParseShard(shard, &config.shard, &config.shards, &error)) {
     std::cerr << "h2r-renderer: " << error << "\n";
     return bus::kExitUsage;

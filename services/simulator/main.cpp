@@ -71,6 +71,11 @@ int main(int argc, char** argv) {
                "frames, the participant's WatchProgress and the correction allow, unpaced; a wait "
                "longer than lockstep_wait_s (config, 30 s) fails the episode. Runs up to 16 "
                "episodes at once unless max_concurrent_episodes says otherwise");
+  double camera_rate_hz = 0;
+  app.add_option("--camera-rate", camera_rate_hz,
+                 "the renderer's frame rate (sim time), over the config's camera_rate_hz: the "
+                 "flow control's period (h2r study --camera-rate)")
+      ->check(CLI::Range(1.0, 120.0));
   bool offline = false, json = false;
   std::string scenario = "kitchen", mistake = "none", correction = "none";
   uint64_t seed = 1;
@@ -111,6 +116,7 @@ int main(int argc, char** argv) {
     std::cerr << "h2r-simulator: " << error << "\n";
     return bus::kExitUsage;
   }
+  if (camera_rate_hz > 0) config.camera_rate_hz = camera_rate_hz;
   if (!(config.camera_rate_hz > 0) || !(config.frame_wait_s >= 0) ||
       config.camera_frames_ahead < 1 ||
       config.camera_frames_ahead * config.world_rate_hz / config.camera_rate_hz > 32) {

@@ -186,4 +186,30 @@ TEST(Launch, StartsOnlyTheGroupsServices) {
   EXPECT_NE(out.find("runs no services of those named"), std::string::npos) << out;
 }
 
+// --lockstep gives the simulator, the renderer and the fusion the lockstep camera rate, as
+// `h2r study` does, and --camera-rate another; the two renderers of a manifest keep their shards.
+TEST(Launch, LockstepSetsTheCameraRateOfTheServicesThatFollowIt) {
+  const std::string h2r = std::string(H2R_BIN_DIR) + "/h2r";
+  auto [code, out] = RunCommand(h2r + " launch --manifest " + kManifests +
+                                "three-hosts-two-simulators.yaml --host sim --lockstep --dry-run");
+  ASSERT_EQ(code, 0) << out;
+  EXPECT_NE(out.find("/h2r-simulator --domain 0 --lockstep --camera-rate 7.5"), std::string::npos)
+      << out;
+  EXPECT_NE(out.find("/h2r-renderer --domain 0 --shard 0/2 --camera-rate 7.5"), std::string::npos)
+      << out;
+  EXPECT_NE(out.find("/h2r-renderer --domain 0 --shard 1/2 --camera-rate 7.5"), std::string::npos)
+      << out;
+  std::tie(code, out) = RunCommand(h2r + " launch --manifest " + kManifests +
+                                   "three-hosts.yaml --host model --lockstep --camera-rate 15 --dry-run");
+  ASSERT_EQ(code, 0) << out;
+  EXPECT_NE(out.find("/h2r-attention-fusion --domain 0 --lockstep --camera-rate 15"),
+            std::string::npos) << out;
+  EXPECT_EQ(out.find("/h2r-corrector --domain 0 --lockstep --camera-rate"), std::string::npos)
+      << out;
+  std::tie(code, out) = RunCommand(h2r + " launch --manifest " + kManifests +
+                                   "three-hosts.yaml --host sim --dry-run");
+  ASSERT_EQ(code, 0) << out;
+  EXPECT_EQ(out.find("--camera-rate"), std::string::npos) << "real time keeps 15 Hz: " << out;
+}
+
 }  // namespace

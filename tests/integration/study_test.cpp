@@ -171,6 +171,7 @@ TEST(Study, LockstepGivesTheSameStudyIdleAndUnderLoad) {
 
   const auto report = nlohmann::json::parse(Slurp(loaded / "report.json"));
   EXPECT_EQ(report["study"]["clock"], "lockstep");
+  EXPECT_EQ(report["study"]["camera_rate_hz"], 7.5) << report["study"].dump();
   EXPECT_EQ(report["study"]["clocks_seen"]["lockstep"], 16) << report["study"].dump();
   EXPECT_EQ(report["episodes"].size(), 16u);
   const auto [same, text] = testing::RunCommand(std::string(H2R_BIN_DIR) + "/h2r diff " +

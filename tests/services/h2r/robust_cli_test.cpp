@@ -96,7 +96,8 @@ TEST_F(RobustCli, StudyRefusesSettingsThatMakeNoSense) {
        {"--correction-deadline -5", "--correction-deadline 0", "--episode-timeout 0",
         "--episode-timeout -1", "--episode-timeout 1 --correction-deadline 2",
         "--correction-deadline nan", "--stall-timeout 1", "--max-attempts 0",
-        "--simulators 0", "--simulators 17", "--simulators 2 --no-launch"}) {
+        "--simulators 0", "--simulators 17", "--simulators 2 --no-launch",
+        "--camera-rate 0", "--camera-rate 7.5 --no-launch"}) {
     const CommandResult r = Command(base + " " + bad, dir_);
     EXPECT_EQ(r.code, 2) << bad << "\n" << r.err;
     EXPECT_FALSE(r.err.empty()) << bad;
