@@ -19,9 +19,9 @@ namespace {
 
 using namespace h2r;
 
-// The default panel of `h2r study` with no options: the largest panel that finishes within
-// 15 minutes on a 2-core machine at the measured 17.3 episodes per minute (README).
-constexpr int kDefaultParticipants = 50;
+// The default panel of `h2r study` with no options: the paper's 252 participants (1,008
+// episodes of its four cases; docs/notebook.md, "The default study size").
+constexpr int kDefaultParticipants = 252;
 
 std::vector<std::string> SplitList(const std::string& s) {
   std::vector<std::string> out;
@@ -79,7 +79,7 @@ int main(int argc, char** argv) {
   CLI::App* study_cmd = app.add_subcommand("study", "run the trust-repair study end to end");
   study_cmd->add_option("--participants", study.participants,
                         "simulated participants (default " + std::to_string(kDefaultParticipants) +
-                            "; the paper had 252)")
+                            ", the paper's panel)")
       ->check(CLI::Range(1, 100000));
   study_cmd->add_option("--grid", study.grid, "paper: the paper's 4 cases; full: 2 scenarios x 4 "
                                               "mistakes")

@@ -1,5 +1,7 @@
 // h2r-simulator: the ODE world on the bus, or one episode offline (--offline).
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <iostream>
 #include <map>
 #include <mutex>
@@ -74,7 +76,8 @@ int main(int argc, char** argv) {
   double camera_rate_hz = 0;
   app.add_option("--camera-rate", camera_rate_hz,
                  "the renderer's frame rate (sim time), over the config's camera_rate_hz: the "
-                 "flow control's period (h2r study --camera-rate)")
+                 "flow control's period, the lead over the newest frame kept at 2/15 s (h2r "
+                 "study --camera-rate)")
       ->check(CLI::Range(1.0, 120.0));
   bool offline = false, json = false;
   std::string scenario = "kitchen", mistake = "none", correction = "none";
@@ -116,7 +119,15 @@ int main(int argc, char** argv) {
     std::cerr << "h2r-simulator: " << error << "\n";
     return bus::kExitUsage;
   }
-  if (camera_rate_hz > 0) config.camera_rate_hz = camera_rate_hz;
+  // At another frame rate the physics keeps the same lead over the newest frame, 2/15 s (two
+  // frames at 15 Hz, one at 7.5): the fusion's alert frame, shown 2/15 s before the alert, has
+  // then always come when the alert does (with two frames at 7.5 Hz it waited for the renderer,
+  // p99 75 ms of the path's latency).
+  if (camera_rate_hz > 0) {
+    config.camera_rate_hz = camera_rate_hz;
+    config.camera_frames_ahead =
+        std::max(1, static_cast<int>(std::lround(camera_rate_hz * 2 / 15)));
+  }
   if (!(config.camera_rate_hz > 0) || !(config.frame_wait_s >= 0) ||
       config.camera_frames_ahead < 1 ||
       config.camera_frames_ahead * config.world_rate_hz / config.camera_rate_hz > 32) {
