@@ -30,9 +30,22 @@ using testing::Wait;
 int PrivateDomain(int offset) { return testing::PrivateDomain(21, 20, offset); }
 fs::path TempDir(const std::string& name) { return testing::TempPath("test", name); }
 
-std::vector<std::string> StudyArgs(int domain, const fs::path& out, const std::string& grid) {
-  return {std::string(H2R_BIN_DIR) + "/h2r", "study", "--participants", "1", "--grid", grid,
-          "--domain", std::to_string(domain), "--out", out.string(), "--seed", "7"};
+std::vector<std::string> StudyArgs(int domain, const fs::path& out, const std::string& grid,
+                                   int participants = 1) {
+  return {std::string(H2R_BIN_DIR) + "/h2r", "study", "--participants",
+          std::to_string(participants), "--grid", grid, "--domain", std::to_string(domain),
+          "--out", out.string(), "--seed", "7"};
+}
+
+// `h2r diff A B` finds the two studies the same apart from the wall clock: every one of the
+// `episodes` in report.json, and as many recordings.
+void ExpectSameStudies(const fs::path& a, const fs::path& b, int episodes) {
+  const auto [same, text] = testing::RunCommand(std::string(H2R_BIN_DIR) + "/h2r diff " +
+                                                a.string() + " " + b.string() + " 2>&1");
+  EXPECT_EQ(same, 0) << text;
+  const std::string n = std::to_string(episodes);
+  EXPECT_NE(text.find(n + " episodes compared, 0 differences"), std::string::npos) << text;
+  EXPECT_NE(text.find(n + " files"), std::string::npos) << text;
 }
 
 TEST(Study, OneParticipantFullGridThroughEightProcesses) {
@@ -119,8 +132,7 @@ TEST(Study, TwoStudiesOnTwoDomainsDoNotMix) {
 TEST(Study, KilledServiceIsNamedAndNothingHangs) {
   const int domain = PrivateDomain(3);
   const fs::path out = TempDir("kill");
-  auto args = StudyArgs(domain, out, "full");
-  args[3] = "3";  // 24 episodes: enough to be mid-study
+  auto args = StudyArgs(domain, out, "full", 3);  // 24 episodes: enough to be mid-study
   args.insert(args.end(), {"--max-restarts", "0"});
   const fs::path log = TempDir("kill.log");
   const pid_t pid = Spawn(args, log);
@@ -155,17 +167,13 @@ TEST(Study, KilledServiceIsNamedAndNothingHangs) {
 TEST(Study, LockstepGivesTheSameStudyIdleAndUnderLoad) {
   const int domain = PrivateDomain(5);
   const fs::path idle = TempDir("lockstep-idle"), loaded = TempDir("lockstep-loaded");
-  auto args = StudyArgs(domain, idle, "paper");
-  args[3] = "4";  // 16 episodes
   const fs::path log = TempDir("lockstep-idle.log");
-  ASSERT_EQ(Wait(Spawn(args, log), 600s), 0) << Slurp(log);
+  ASSERT_EQ(Wait(Spawn(StudyArgs(domain, idle, "paper", 4), log), 600s), 0) << Slurp(log);
 
   std::vector<pid_t> hogs;
   for (int i = 0; i < 2; ++i) hogs.push_back(Spawn({"sh", "-c", "while :; do :; done"}, "/dev/null"));
-  args[args.size() - 3] = loaded.string();  // --out
-  ASSERT_EQ(args[args.size() - 4], "--out");
   const fs::path log2 = TempDir("lockstep-loaded.log");
-  const int code = Wait(Spawn(args, log2), 900s);
+  const int code = Wait(Spawn(StudyArgs(domain, loaded, "paper", 4), log2), 900s);
   for (pid_t h : hogs) Stop(h, 1s);
   ASSERT_EQ(code, 0) << Slurp(log2);
 
@@ -174,11 +182,7 @@ TEST(Study, LockstepGivesTheSameStudyIdleAndUnderLoad) {
   EXPECT_EQ(report["study"]["camera_rate_hz"], 7.5) << report["study"].dump();
   EXPECT_EQ(report["study"]["clocks_seen"]["lockstep"], 16) << report["study"].dump();
   EXPECT_EQ(report["episodes"].size(), 16u);
-  const auto [same, text] = testing::RunCommand(std::string(H2R_BIN_DIR) + "/h2r diff " +
-                                                idle.string() + " " + loaded.string() + " 2>&1");
-  EXPECT_EQ(same, 0) << text;
-  EXPECT_NE(text.find("16 episodes compared, 0 differences"), std::string::npos) << text;
-  EXPECT_NE(text.find("16 files"), std::string::npos) << text;
+  ExpectSameStudies(idle, loaded, 16);
   fs::remove_all(idle);
   fs::remove_all(loaded);
 }
@@ -188,12 +192,9 @@ TEST(Study, LockstepGivesTheSameStudyIdleAndUnderLoad) {
 TEST(Study, TwoSimulatorsAndRenderersGiveTheSameStudyAsOne) {
   const int domain = PrivateDomain(7);
   const fs::path one = TempDir("simulators-1"), two = TempDir("simulators-2");
-  auto args = StudyArgs(domain, one, "paper");
-  args[3] = "2";  // 8 episodes
   const fs::path log = TempDir("simulators-1.log");
-  ASSERT_EQ(Wait(Spawn(args, log), 600s), 0) << Slurp(log);
-  args[args.size() - 3] = two.string();  // --out
-  ASSERT_EQ(args[args.size() - 4], "--out");
+  ASSERT_EQ(Wait(Spawn(StudyArgs(domain, one, "paper", 2), log), 600s), 0) << Slurp(log);
+  auto args = StudyArgs(domain, two, "paper", 2);
   args.insert(args.end(), {"--simulators", "2"});
   const fs::path log2 = TempDir("simulators-2.log");
   ASSERT_EQ(Wait(Spawn(args, log2), 600s), 0) << Slurp(log2);
@@ -215,10 +216,7 @@ TEST(Study, TwoSimulatorsAndRenderersGiveTheSameStudyAsOne) {
     const size_t from = text.rfind(' ', at - 1) + 1;
     EXPECT_GT(std::stoi(text.substr(from, at - from)), 0) << name << ": " << text;
   }
-  const auto [same, text] = testing::RunCommand(std::string(H2R_BIN_DIR) + "/h2r diff " +
-                                                one.string() + " " + two.string() + " 2>&1");
-  EXPECT_EQ(same, 0) << text;
-  EXPECT_NE(text.find("8 episodes compared, 0 differences"), std::string::npos) << text;
+  ExpectSameStudies(one, two, 8);
   fs::remove_all(one);
   fs::remove_all(two);
 }
