@@ -90,8 +90,8 @@ const std::vector<std::string>& AllServices() {
 }
 
 bool LockstepService(const std::string& service) {
-  return service == "h2r-simulator" || service == "h2r-attention-fusion" ||
-         service == "h2r-corrector";
+  return service == "h2r-simulator" || service == "h2r-renderer" ||
+         service == "h2r-attention-fusion" || service == "h2r-corrector";
 }
 
 std::string FormatRate(double hz) {

@@ -1,4 +1,5 @@
 // h2r-renderer: the robot's eyes on the bus, plus offline --snapshot and --bench.
+#include <cstdlib>
 #include <iostream>
 #include <mutex>
 
@@ -62,7 +63,8 @@ int Bench(int width, int height, int frames) {
 
 int main(int argc, char** argv) {
   CLI::App app{"h2r-renderer: renders the robot's camera through EGL.\n"
-               "Reads WorldState; writes CameraImage and SegmentationImage."};
+               "Reads WorldState; writes CameraImage (and SegmentationImage with "
+               "--segmentation)."};
   bus::CommonFlags flags;
   bus::AddCommonFlags(app, flags);
   bool snapshot = false, bench = false;
@@ -87,10 +89,22 @@ int main(int argc, char** argv) {
                  "frames per second of sim time, over the config's rate_hz (h2r study "
                  "--camera-rate)")
       ->check(CLI::Range(1.0, 120.0));
+  bool lockstep = false;
+  app.add_flag("--lockstep", lockstep,
+               "the study runs in lockstep (h2r study, h2r launch --lockstep): no deadline waits "
+               "on a frame and the other cores step other episodes, so llvmpipe rasterises on "
+               "this thread (LP_NUM_THREADS=0 unless set), 5 % less CPU a frame");
+  bool segmentation = false;
+  app.add_flag("--segmentation", segmentation,
+               "also publish the robot camera's per-pixel labels (SegmentationImage) with every "
+               "frame, as the config's segmentation: true (training and scoring labels; no "
+               "service reads them)");
   app.add_option("--shard", shard,
                  "K/N: one of N renderers sharing the episodes, drawing those whose id hashes "
                  "to K (h2r study --simulators N)");
   if (auto code = bus::ParseCommandLine(app, argc, argv)) return *code;
+  // Mesa reads it when the context is made; an explicit setting is the user's to keep.
+  if (lockstep) setenv("LP_NUM_THREADS", "0", /*overwrite=*/0);
   if (snapshot) return Snapshot(scenario, seed, mistake, time_s, camera, width, height, out);
   if (bench) return Bench(width, height, frames);
 
@@ -110,6 +124,7 @@ int main(int argc, char** argv) {
     return bus::kExitUsage;
   }
   if (camera_rate_hz > 0) config.rate_hz = camera_rate_hz;
+  if (segmentation) config.segmentation = true;
   if (!shard.empty() && !renderer::ParseShard(shard, &config.shard, &config.shards, &error)) {
     std::cerr << "h2r-renderer: " << error << "\n";
     return bus::kExitUsage;

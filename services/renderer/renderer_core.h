@@ -3,7 +3,8 @@
 //
 // Reads:  WorldState, EpisodeOutcome (forget a finished episode).
 // Writes: CameraImage (robot camera, and the observer camera when asked),
-//         SegmentationImage (per-pixel labels of the robot camera: scoring and training only).
+//         SegmentationImage when asked (per-pixel labels of the robot camera: scoring and training
+//         only, and read by no service).
 // The simulator reads the robot camera's CameraImage stamps to stay at most a couple of frames
 // ahead of this renderer (SimulatorCore flow control), so at the default rate no frame time
 // passes without a world state and skipped() stays 0; it counts what is skipped regardless.
@@ -25,7 +26,9 @@ struct Config {
   int height = 240;
   std::string encoding = "rgb8";  // "rgb8" or "jpeg"
   int jpeg_quality = 90;
-  bool segmentation = true;   // publish SegmentationImage with every robot frame
+  // Publish SegmentationImage with every robot frame: labels for training and scoring, which
+  // no service reads; off, they cost a study 4 % of its CPU (docs/results.md).
+  bool segmentation = false;
   bool observer = false;      // also publish the observer camera ("observer")
   // Several renderers share the episodes (h2r study --simulators N, or a manifest's
   // `--shard K/N`): this one draws the episodes whose id hashes to shard `shard` of `shards`.

@@ -187,7 +187,8 @@ TEST(Launch, StartsOnlyTheGroupsServices) {
 }
 
 // --lockstep gives the simulator, the renderer and the fusion the lockstep camera rate, as
-// `h2r study` does, and --camera-rate another; the two renderers of a manifest keep their shards.
+// `h2r study` does, and --camera-rate another; the two renderers of a manifest keep their shards
+// and are told the study is in lockstep (they rasterise on their own thread).
 TEST(Launch, LockstepSetsTheCameraRateOfTheServicesThatFollowIt) {
   const std::string h2r = std::string(H2R_BIN_DIR) + "/h2r";
   auto [code, out] = RunCommand(h2r + " launch --manifest " + kManifests +
@@ -195,9 +196,9 @@ TEST(Launch, LockstepSetsTheCameraRateOfTheServicesThatFollowIt) {
   ASSERT_EQ(code, 0) << out;
   EXPECT_NE(out.find("/h2r-simulator --domain 0 --lockstep --camera-rate 7.5"), std::string::npos)
       << out;
-  EXPECT_NE(out.find("/h2r-renderer --domain 0 --shard 0/2 --camera-rate 7.5"), std::string::npos)
+  EXPECT_NE(out.find("/h2r-renderer --domain 0 --shard 0/2 --lockstep --camera-rate 7.5"), std::string::npos)
       << out;
-  EXPECT_NE(out.find("/h2r-renderer --domain 0 --shard 1/2 --camera-rate 7.5"), std::string::npos)
+  EXPECT_NE(out.find("/h2r-renderer --domain 0 --shard 1/2 --lockstep --camera-rate 7.5"), std::string::npos)
       << out;
   std::tie(code, out) = RunCommand(h2r + " launch --manifest " + kManifests +
                                    "three-hosts.yaml --host model --lockstep --camera-rate 15 --dry-run");
