@@ -4,6 +4,7 @@
 #include <cmath>
 #include <optional>
 
+#include "bus/topics.h"
 #include "grounding.h"
 #include "model/model.h"
 #include "sim/render/camera.h"
@@ -31,15 +32,19 @@ double AttentionMass(const std::vector<float>& attention, uint32_t cols, uint32_
   return mass;
 }
 
-void CorrectorCore::OnWorld(WorldState world) {
-  auto& states = worlds_[world.episode_id];
+void CorrectorCore::OnWorldCdr(const std::string& episode_id, int64_t sim_time_ns,
+                               std::vector<uint8_t> cdr) {
+  auto& states = worlds_[episode_id];
   // A state older than the newest starts the episode's history afresh (a restarted episode).
-  if (!states.empty() && world.sim_time_ns < states.back().sim_time_ns) states.clear();
-  const int64_t now_ns = world.sim_time_ns;
-  states.push_back(std::move(world));
-  while (states.size() > 1 && states.front().sim_time_ns < now_ns - kHistoryNs) {
+  if (!states.empty() && sim_time_ns < states.back().sim_time_ns) states.clear();
+  states.push_back({sim_time_ns, std::move(cdr)});
+  while (states.size() > 1 && states.front().sim_time_ns < sim_time_ns - kHistoryNs) {
     states.pop_front();
   }
+}
+
+void CorrectorCore::OnWorld(const WorldState& world) {
+  OnWorldCdr(world.episode_id, world.sim_time_ns, bus::SerializeCdr(world));
 }
 
 void CorrectorCore::OnImage(CameraImage image) {
@@ -62,16 +67,19 @@ void CorrectorCore::OnEncoding(const ReminderEncoding& encoding) {
   while (words.size() > 4) words.pop_front();
 }
 
-const WorldState* CorrectorCore::WorldAt(const std::string& episode_id,
-                                         int64_t sim_time_ns) const {
+std::optional<WorldState> CorrectorCore::WorldAt(const std::string& episode_id,
+                                                 int64_t sim_time_ns) const {
   const auto it = worlds_.find(episode_id);
-  if (it == worlds_.end() || it->second.empty()) return nullptr;
+  if (it == worlds_.end() || it->second.empty()) return std::nullopt;
   const auto& states = it->second;
-  const WorldState* best = &states.front();
-  for (const WorldState& w : states) {
+  const EncodedWorld* best = &states.front();
+  for (const EncodedWorld& w : states) {
     if (w.sim_time_ns <= sim_time_ns) best = &w;
   }
-  return best;
+  WorldState world;
+  std::string why;
+  if (!bus::DeserializeCdr(best->cdr, &world, &why)) return std::nullopt;
+  return world;
 }
 
 bool CorrectorCore::HasInputs(const AttentionMap& m) const {
@@ -112,8 +120,8 @@ CorrectionCommand CorrectorCore::Decide(const AttentionMap& m) const {
   if (m.status != Status::kOk) {
     return hold(m.status, m.status_detail.empty() ? std::string(Name(m.status)) : m.status_detail);
   }
-  const WorldState* seen = WorldAt(m.episode_id, m.image_sim_time_ns);
-  if (seen == nullptr) return hold(Status::kUpstreamError, "no world state for the episode");
+  const std::optional<WorldState> seen = WorldAt(m.episode_id, m.image_sim_time_ns);
+  if (!seen) return hold(Status::kUpstreamError, "no world state for the episode");
   const WorldState& world = *seen;
 
   // What the robot perceives, and where each thing lies under the attention.

@@ -24,7 +24,9 @@
 
 #include <deque>
 #include <map>
+#include <optional>
 #include <string>
+#include <vector>
 
 #include "messages.h"
 
@@ -40,8 +42,10 @@ class CorrectorCore final {
   explicit CorrectorCore(std::string served_by, Config config = {})
       : served_by_(std::move(served_by)), config_(config) {}
 
-  // Keeps the states of the last kHistoryNs of sim time per episode (moved in where it can).
-  void OnWorld(WorldState world);
+  // Keeps the states of the last kHistoryNs of sim time per episode, as their CDR bytes: of the
+  // 100 states a second only the attended frame's is ever read, and it is decoded then.
+  void OnWorldCdr(const std::string& episode_id, int64_t sim_time_ns, std::vector<uint8_t> cdr);
+  void OnWorld(const WorldState& world);  // the same, encoding it (for callers holding a state)
   // Keeps the robot camera's rgb8 frames of the last kHistoryNs per episode.
   void OnImage(CameraImage image);
   // Keeps the tokens of the episode's last few reminders.
@@ -60,13 +64,17 @@ class CorrectorCore final {
   static constexpr int64_t kHistoryNs = 2'000'000'000;
 
  private:
-  // The newest state at or before `sim_time_ns` (the oldest kept if all are later); null if
-  // the episode has none.
-  const WorldState* WorldAt(const std::string& episode_id, int64_t sim_time_ns) const;
+  // The newest state at or before `sim_time_ns` (the oldest kept if all are later), decoded;
+  // nullopt if the episode has none (or its bytes do not decode).
+  std::optional<WorldState> WorldAt(const std::string& episode_id, int64_t sim_time_ns) const;
 
   std::string served_by_;
   Config config_;
-  std::map<std::string, std::deque<WorldState>> worlds_;  // by episode, in sim-time order
+  struct EncodedWorld {
+    int64_t sim_time_ns = 0;
+    std::vector<uint8_t> cdr;
+  };
+  std::map<std::string, std::deque<EncodedWorld>> worlds_;  // by episode, in sim-time order
   std::map<std::string, std::deque<CameraImage>> frames_;  // by episode, in sim-time order
   struct Words {
     int64_t sim_time_ns = 0;

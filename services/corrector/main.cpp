@@ -3,8 +3,10 @@
 #include <iostream>
 #include <vector>
 
+#include "bus/cdr_peek.h"
 #include "bus/cli.h"
 #include "bus/service_host.h"
+#include "bus/topics.h"
 #include "corrector_core.h"
 
 int main(int argc, char** argv) {
@@ -36,8 +38,14 @@ int main(int argc, char** argv) {
   corrector::CorrectorCore core("h2r-corrector@" + bus::SoftwareVersion(), config);
   bus::Bus& bus = host->bus();
   bus.Advertise<CorrectionCommand>();
-  // The core keeps seconds of states and frames: they are moved in, not copied.
-  bus.SubscribeOwned<WorldState>([&](WorldState w) { core.OnWorld(std::move(w)); });
+  // The core keeps seconds of states and frames: they are moved in, not copied, and the states
+  // stay encoded (only the attended frame's is ever read).
+  bus.SubscribeCdr(bus::Topic<WorldState>(), [&](bus::CdrSample s) {
+    const auto stamp = bus::PeekStamp(s.bytes);
+    if (stamp) {
+      core.OnWorldCdr(std::string(stamp->episode_id), stamp->sim_time_ns, std::move(s.bytes));
+    }
+  });
   bus.SubscribeOwned<CameraImage>([&](CameraImage i) { core.OnImage(std::move(i)); });
   bus.Subscribe<ReminderEncoding>([&](const ReminderEncoding& e) { core.OnEncoding(e); });
   // A map whose frame, world state or words have not come yet waits for them, briefly in real
