@@ -80,6 +80,10 @@ class Bus {
   // The same for only the samples `accept` returns true for (see CdrFilter).
   virtual void SubscribeCdr(const TopicInfo& topic, CdrHandler handler, CdrFilter accept) = 0;
 
+  // Sends the samples a bus made to batch some topics holds back (CycloneBus::Create's
+  // `batched`); a no-op for every other bus. Thread-safe.
+  virtual void Flush() {}
+
   // Waits up to `timeout` for incoming messages and delivers them. Returns the number
   // delivered. Returns early when Wake() is called.
   virtual int Spin(std::chrono::milliseconds timeout) = 0;

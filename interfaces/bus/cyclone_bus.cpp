@@ -1,7 +1,10 @@
 #include "bus/cyclone_bus.h"
 
 #include <algorithm>
+#include <cstdlib>
 #include <cstring>
+#include <mutex>
+#include <set>
 #include <vector>
 
 #include "dds/dds.h"
@@ -70,13 +73,45 @@ std::vector<std::pair<std::string, std::string>> AliveEndpoints(dds_entity_t rea
   return out;
 }
 
+// The domains on which this process turned write batching on: every writer of such a domain in
+// this process batches, so a bus there that batches nothing still flushes each write.
+std::mutex batching_mu;
+std::set<uint32_t> batching_domains;
+
 }  // namespace
 
 std::unique_ptr<CycloneBus> CycloneBus::Create(uint32_t domain, std::string* error,
-                                               Writers writers) {
+                                               Writers writers,
+                                               std::vector<const TopicInfo*> batched) {
+  dds_entity_t configured = 0;  // the domain made with that configuration, deleted with the bus
+  if (!batched.empty()) {
+    // The domain's configuration is CYCLONEDDS_URI's with write batching on top (a later
+    // element of the list overrides an earlier one); it holds for this process's writers only.
+    const char* uri = std::getenv("CYCLONEDDS_URI");
+    std::string config = uri != nullptr && *uri != '\0' ? std::string(uri) + "," : std::string();
+    config += "<Internal><WriteBatch>true</WriteBatch></Internal>";
+    configured = dds_create_domain(domain, config.c_str());
+    if (configured < 0) {
+      if (error) {
+        *error = Err(("cannot configure DDS domain " + std::to_string(domain) +
+                      " for batched writes (a batching bus must be its process's first on the "
+                      "domain)").c_str(),
+                     configured);
+      }
+      return nullptr;
+    }
+    std::lock_guard lock(batching_mu);
+    batching_domains.insert(domain);
+  }
+  bool domain_batches = false;
+  {
+    std::lock_guard lock(batching_mu);
+    domain_batches = batching_domains.count(domain) > 0;
+  }
   const dds_entity_t pp = dds_create_participant(domain, nullptr, nullptr);
   if (pp < 0) {
     if (error) *error = Err(("cannot join DDS domain " + std::to_string(domain)).c_str(), pp);
+    if (configured > 0) dds_delete(configured);
     return nullptr;
   }
   const dds_entity_t ws = dds_create_waitset(pp);
@@ -84,17 +119,29 @@ std::unique_ptr<CycloneBus> CycloneBus::Create(uint32_t domain, std::string* err
   if (ws < 0 || guard < 0 || dds_waitset_attach(ws, guard, 0) < 0) {
     if (error) *error = "cannot create the DDS waitset";
     dds_delete(pp);
+    if (configured > 0) dds_delete(configured);
     return nullptr;
   }
-  return std::unique_ptr<CycloneBus>(new CycloneBus(domain, pp, ws, guard, writers));
+  auto bus = std::unique_ptr<CycloneBus>(
+      new CycloneBus(domain, pp, ws, guard, writers, std::move(batched)));
+  bus->configured_domain_ = configured;
+  bus->domain_batches_ = domain_batches;
+  return bus;
 }
 
 CycloneBus::CycloneBus(uint32_t domain, int32_t participant, int32_t waitset, int32_t guard,
-                       Writers writers)
+                       Writers writers, std::vector<const TopicInfo*> batched)
     : domain_(domain), participant_(participant), waitset_(waitset), guard_(guard),
-      writers_(writers) {}
+      writers_(writers), batched_(std::move(batched)) {}
 
-CycloneBus::~CycloneBus() { dds_delete(participant_); }
+CycloneBus::~CycloneBus() {
+  dds_delete(participant_);
+  if (configured_domain_ > 0) {
+    dds_delete(configured_domain_);
+    std::lock_guard lock(batching_mu);
+    batching_domains.erase(domain_);
+  }
+}
 
 CycloneBus::Endpoint& CycloneBus::Ensure(const TopicInfo& topic) {
   std::lock_guard lock(mu_);
@@ -182,14 +229,30 @@ bool CycloneBus::PublishCdr(const TopicInfo& topic, std::span<const uint8_t> cdr
 }
 
 void CycloneBus::WriteC(const TopicInfo& topic, const void* sample) {
-  const dds_return_t rc = dds_write(EnsureWriter(topic), sample);
+  const int32_t writer = EnsureWriter(topic);
+  const dds_return_t rc = dds_write(writer, sample);
+  const bool held = std::find(batched_.begin(), batched_.end(), &topic) != batched_.end();
+  // Where the domain batches, a topic not batched goes out now, as it would without.
+  if (domain_batches_ && !held) dds_write_flush(writer);
   std::lock_guard lock(mu_);
+  if (held && std::find(unflushed_.begin(), unflushed_.end(), writer) == unflushed_.end()) {
+    unflushed_.push_back(writer);
+  }
   if (rc < 0) {
     ++counters_.lost;
     fprintf(stderr, "warning: %s\n", Err(("dds_write " + std::string(topic.name)).c_str(), rc).c_str());
     return;
   }
   ++counters_.published;
+}
+
+void CycloneBus::Flush() {
+  std::vector<int32_t> writers;
+  {
+    std::lock_guard lock(mu_);
+    writers.swap(unflushed_);
+  }
+  for (const int32_t w : writers) dds_write_flush(w);
 }
 
 void CycloneBus::SubscribeErased(const TopicInfo& topic, std::function<void(const void*)> h) {

@@ -9,6 +9,7 @@
 #include <mutex>
 #include <string>
 #include <unordered_map>
+#include <vector>
 
 #include "bus/bus.h"
 
@@ -22,13 +23,21 @@ class CycloneBus final : public Bus {
   enum class Writers { kTopicHistory, kKeepAll };
   // Joins `domain`. The Cyclone configuration comes from CYCLONEDDS_URI, as for any Cyclone
   // program (deploy/cyclonedds/ holds the project's). Returns nullptr with *error on failure.
+  //
+  // Samples of the `batched` topics are held by their writer until Flush(), which sends them
+  // packed: a DDS message of many samples to each reader, one send and one wake-up of each
+  // reader's receive thread instead of one per sample (Cyclone's WriteBatch, turned on for
+  // this process only). Every other topic is still sent as it is written. The batching is the
+  // domain's: a batching bus must be its process's first on the domain (else nullptr).
   static std::unique_ptr<CycloneBus> Create(uint32_t domain, std::string* error,
-                                            Writers writers = Writers::kTopicHistory);
+                                            Writers writers = Writers::kTopicHistory,
+                                            std::vector<const TopicInfo*> batched = {});
   ~CycloneBus() override;
   CycloneBus(const CycloneBus&) = delete;
   CycloneBus& operator=(const CycloneBus&) = delete;
 
   bool PublishCdr(const TopicInfo& topic, std::span<const uint8_t> cdr) override;
+  void Flush() override;
   void SubscribeCdr(const TopicInfo& topic, CdrHandler handler) override;
   void SubscribeCdr(const TopicInfo& topic, CdrHandler handler, CdrFilter accept) override;
   int Spin(std::chrono::milliseconds timeout) override;
@@ -86,7 +95,7 @@ class CycloneBus final : public Bus {
     CycloneBus* bus = nullptr;
   };
   CycloneBus(uint32_t domain, int32_t participant, int32_t waitset, int32_t guard,
-             Writers writers);
+             Writers writers, std::vector<const TopicInfo*> batched);
   Endpoint& Ensure(const TopicInfo& topic);
   int32_t EnsureWriter(const TopicInfo& topic);
   void WriteC(const TopicInfo& topic, const void* c_sample);
@@ -105,6 +114,10 @@ class CycloneBus final : public Bus {
   int32_t waitset_;
   int32_t guard_;
   Writers writers_;
+  std::vector<const TopicInfo*> batched_;  // topics whose samples wait for Flush()
+  std::vector<int32_t> unflushed_;         // their writers written since, in order of writing
+  int32_t configured_domain_ = 0;          // the domain Create made for batching, if any
+  bool domain_batches_ = false;            // this process's writers on the domain batch
   int32_t builtin_writers_ = 0;  // readers of the built-in topics, made by ExpectedMatches
   int32_t builtin_readers_ = 0;
   mutable std::mutex mu_;  // guards endpoints_ (the map, not the handlers) and counters_

@@ -51,8 +51,10 @@ void ShutdownSignal::Request(int signo) {
 }
 
 std::unique_ptr<ServiceHost> ServiceHost::Create(const std::string& service, uint32_t domain,
-                                                 std::string* error) {
-  auto bus = CycloneBus::Create(domain, error);
+                                                 std::string* error,
+                                                 std::vector<const TopicInfo*> batched) {
+  auto bus = CycloneBus::Create(domain, error, CycloneBus::Writers::kTopicHistory,
+                                std::move(batched));
   if (!bus) return nullptr;
   return std::unique_ptr<ServiceHost>(new ServiceHost(service, std::move(bus)));
 }

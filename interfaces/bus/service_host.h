@@ -54,9 +54,11 @@ class ShutdownSignal final {
 
 class ServiceHost final {
  public:
-  // Joins `domain` as `service`. Returns nullptr with *error when DDS cannot start.
+  // Joins `domain` as `service`, holding the samples of the `batched` topics until
+  // bus().Flush() (CycloneBus::Create). Returns nullptr with *error when DDS cannot start.
   static std::unique_ptr<ServiceHost> Create(const std::string& service, uint32_t domain,
-                                             std::string* error);
+                                             std::string* error,
+                                             std::vector<const TopicInfo*> batched = {});
   ~ServiceHost();
 
   Bus& bus() { return *bus_; }

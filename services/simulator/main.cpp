@@ -140,7 +140,10 @@ int main(int argc, char** argv) {
   // flow control below); declared before the bus, so that they outlive its threads.
   std::mutex frames_mu;
   std::vector<std::pair<std::string, int64_t>> frames;
-  auto host = bus::ServiceHost::Create("h2r-simulator", flags.domain, &error);
+  // World states (100 a second per episode) go out packed, a round's at once: one send to
+  // each of their five readers where there were a dozen (CycloneBus::Create's `batched`).
+  auto host = bus::ServiceHost::Create("h2r-simulator", flags.domain, &error,
+                                       {&bus::Topic<WorldState>()});
   if (!host) {
     std::cerr << "h2r-simulator: " << error << "\n";
     return bus::kExitFailure;
@@ -157,6 +160,7 @@ int main(int argc, char** argv) {
   simulator::Outputs out;
   auto flush = [&] {
     for (const auto& m : out.world) bus.Publish(m);
+    bus.Flush();  // before the statuses and outcomes, which go out as written
     for (const auto& m : out.status) bus.Publish(m);
     for (const auto& m : out.outcomes) bus.Publish(m);
     out = {};
