@@ -6,6 +6,7 @@
 # `study_test` checks a small version (16 episodes, idle against loaded).
 #
 #   bench/study/determinism.sh [--bin DIR] [--out DIR] [--participants N] [--seed S] [--netns]
+#                              [--domain D]   (default: one of 21-40, the study tests' band)
 # Exit status: 0 all the same, 1 a difference or a failed study, 2 bad usage.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/../.." && pwd)"
@@ -14,6 +15,7 @@ out="$(mktemp -d /tmp/h2r-determinism-XXXXXX)"
 participants=50
 seed=1
 netns=0
+domain=$(( 21 + ($$ % 20) ))
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --bin) bin="$2"; shift 2 ;;
@@ -21,7 +23,8 @@ while [[ $# -gt 0 ]]; do
     --participants) participants="$2"; shift 2 ;;
     --seed) seed="$2"; shift 2 ;;
     --netns) netns=1; shift ;;
-    -h|--help) sed -n '2,9p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    --domain) domain="$2"; shift 2 ;;
+    -h|--help) sed -n '2,10p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "determinism: unknown argument '$1' (--help)" >&2; exit 2 ;;
   esac
 done
@@ -29,7 +32,6 @@ done
 mkdir -p "$out"
 hogs=()
 trap 'for h in "${hogs[@]}"; do kill "$h" 2> /dev/null || true; done' EXIT
-domain=$(( 21 + ($$ % 20) ))
 
 rate() {  # report.json -> "episodes successes per_minute clock"
   python3 -c 'import json,sys; r=json.load(open(sys.argv[1])); s=r["study"]; m=r["metrics"]

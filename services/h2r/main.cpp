@@ -97,7 +97,8 @@ int main(int argc, char** argv) {
                             "after another")
       ->check(CLI::Range(1, 64));
   study_cmd->add_option("--simulators", study.simulators,
-                        "simulators and renderers to launch (default 1): each episode goes to the "
+                        "simulators and renderers to launch (default 2 in lockstep, 1 in real "
+                        "time): each episode goes to the "
                         "least loaded simulator, and renderer k of N draws the episodes whose id "
                         "hashes to k")
       ->check(CLI::Range(1, 16));
@@ -414,6 +415,9 @@ int main(int argc, char** argv) {
     study.lockstep = !real_time && !study.console;
     if (!study_cmd->count("--concurrency") && study.lockstep) {
       study.concurrency = front::kLockstepConcurrency;
+    }
+    if (!study_cmd->count("--simulators") && study.lockstep && !no_launch) {
+      study.simulators = front::kLockstepSimulators;
     }
     if (!study_cmd->count("--camera-rate") && study.lockstep && !no_launch) {
       study.camera_rate_hz = front::kLockstepCameraRateHz;

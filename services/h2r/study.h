@@ -22,6 +22,7 @@ struct StudyOptions {
   int concurrency = 1;             // episodes in flight at once
   // Simulators and renderers launched (--simulators N): the study hands each episode to the
   // least loaded simulator, and renderer k of N draws the episodes whose id hashes to k.
+  // kLockstepSimulators in a lockstep study that launches its services, else 1.
   int simulators = 1;
   // The robot camera's frames per second of sim time (--camera-rate): the renderer draws at
   // it, the simulator's flow control and the fusion's choice of the alert's frame follow it.
@@ -71,6 +72,9 @@ struct StudyOptions {
 
 // Episodes in flight at once in a lockstep study unless --concurrency says otherwise.
 inline constexpr int kLockstepConcurrency = 8;
+// Simulators (and renderers) a lockstep study launches unless --simulators says otherwise: two
+// keep both cores busy (62.8 against 56.8 episodes a minute with one, docs/results.md).
+inline constexpr int kLockstepSimulators = 2;
 // The robot camera's rate in a lockstep study unless --camera-rate says otherwise: half the
 // renderer's 15 Hz, which drew 58 % of a study's CPU (docs/results.md, "Lockstep").
 inline constexpr double kLockstepCameraRateHz = 7.5;
@@ -110,7 +114,8 @@ int RunStudy(const StudyOptions& options);
 
 // The services of the system, as launched.
 const std::vector<std::string>& AllServices();
-// The services that take --lockstep (the simulator, the attention fusion, the corrector).
+// The services that take --lockstep (the simulator, the renderer, the attention fusion, the
+// corrector).
 bool LockstepService(const std::string& service);
 
 // With --simulators N the study launches N simulators and N renderers: the services' list

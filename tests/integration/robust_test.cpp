@@ -55,7 +55,10 @@ std::vector<std::string> StudyArgs(int domain, const fs::path& out) {
           "--out",
           out.string(),
           "--seed",
-          "11"};
+          "11",
+          // One of each service, so that killing "the simulator" kills the only one.
+          "--simulators",
+          "1"};
 }
 
 // How many episodes the study's progress line says are done.

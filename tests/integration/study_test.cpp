@@ -119,7 +119,8 @@ TEST(Study, TwoStudiesOnTwoDomainsDoNotMix) {
   for (const auto& [dir, prefix] : {std::pair{o1, std::string("s7-")}, {o2, std::string("s8-")}}) {
     const auto report = nlohmann::json::parse(Slurp(dir / "report.json"));
     EXPECT_EQ(report["episodes"].size(), 4u);
-    EXPECT_EQ(report["services"].size(), 8u) << "each study hears only its own eight services";
+    // Eight services, the simulator and the renderer twice (a lockstep study's default).
+    EXPECT_EQ(report["services"].size(), 10u) << "each study hears only its own ten services";
     for (const auto& f : fs::directory_iterator(dir / "recordings")) {
       EXPECT_EQ(f.path().filename().string().rfind(prefix, 0), 0u)
           << f.path() << " recorded by the wrong study";
