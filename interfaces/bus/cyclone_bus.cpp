@@ -100,12 +100,11 @@ std::unique_ptr<CycloneBus> CycloneBus::Create(uint32_t domain, std::string* err
       }
       return nullptr;
     }
-    std::lock_guard lock(batching_mu);
-    batching_domains.insert(domain);
   }
   bool domain_batches = false;
   {
     std::lock_guard lock(batching_mu);
+    if (configured > 0) batching_domains.insert(domain);
     domain_batches = batching_domains.count(domain) > 0;
   }
   const dds_entity_t pp = dds_create_participant(domain, nullptr, nullptr);

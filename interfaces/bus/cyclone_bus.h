@@ -28,7 +28,8 @@ class CycloneBus final : public Bus {
   // packed: a DDS message of many samples to each reader, one send and one wake-up of each
   // reader's receive thread instead of one per sample (Cyclone's WriteBatch, turned on for
   // this process only). Every other topic is still sent as it is written. The batching is the
-  // domain's: a batching bus must be its process's first on the domain (else nullptr).
+  // domain's: a batching bus must be its process's first on the domain (else nullptr), and
+  // its last (deleting it deletes the domain, with any other bus of the process on it).
   static std::unique_ptr<CycloneBus> Create(uint32_t domain, std::string* error,
                                             Writers writers = Writers::kTopicHistory,
                                             std::vector<const TopicInfo*> batched = {});

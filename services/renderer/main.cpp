@@ -150,7 +150,7 @@ int main(int argc, char** argv) {
   }
   bus::Bus& bus = host->bus();
   bus.Advertise<CameraImage>();
-  bus.Advertise<SegmentationImage>();
+  if (config.segmentation) bus.Advertise<SegmentationImage>();
   // Which states become frames is decided from each state's stamp where it arrives: the 85 of
   // every 100 world states a second that no frame shows, and every state of another shard's
   // episodes, are turned away undecoded.

@@ -27,7 +27,7 @@ struct Config {
   std::string encoding = "rgb8";  // "rgb8" or "jpeg"
   int jpeg_quality = 90;
   // Publish SegmentationImage with every robot frame: labels for training and scoring, which
-  // no service reads; off, they cost a study 4 % of its CPU (docs/results.md).
+  // no service reads; on, they cost a lockstep study 2-4 % of its CPU (docs/results.md).
   bool segmentation = false;
   bool observer = false;      // also publish the observer camera ("observer")
   // Several renderers share the episodes (h2r study --simulators N, or a manifest's
