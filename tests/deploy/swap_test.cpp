@@ -93,7 +93,11 @@ TEST(Swap, LiveEncoderSwapMidStudy) {
   EXPECT_GE(by_lstm, 2) << report["episodes"].dump();
   EXPECT_GE(by_bow, 1) << report["episodes"].dump();
   EXPECT_EQ(encoders.size(), 2u);
-  EXPECT_LE(gap, 2) << "only episodes in flight during the swap may miss their correction";
+  // A participant's episodes run one after another and no episode starts while the gap is open,
+  // so at most one episode per participant (3) was in flight to miss its correction. How many
+  // of those reach their reminder during the gap depends on the machine's speed and on how
+  // many simulators share the work (two by default).
+  EXPECT_LE(gap, 3) << "only episodes in flight during the swap may miss their correction";
   ASSERT_EQ(report["study"]["service_gaps"].size(), 1u) << report["study"].dump();
   EXPECT_EQ(report["study"]["service_gaps"][0]["service"], "h2r-language-encoder");
   EXPECT_FALSE(report["study"]["service_gaps"][0]["to_s"].is_null());
