@@ -33,8 +33,7 @@ WordSource GeneratedWords(Split split) {
 
 SimulatedPanel::SimulatedPanel(Config config, WordSource words)
     : config_(std::move(config)),
-      words_(words ? std::move(words) : GeneratedWords(config_.reminder_split)),
-      answers_(GeneratedWords(config_.reminder_split)) {}
+      words_(words ? std::move(words) : GeneratedWords(config_.reminder_split)) {}
 
 SimulatedPanel::~SimulatedPanel() = default;
 
@@ -208,6 +207,42 @@ void SimulatedPanel::Alert(Watch& w, const WorldState& world, Outputs& out) {
   out.trust.push_back(std::move(before));
 }
 
+std::string SimulatedPanel::Answer(const ReminderContext& context, const WritingStyle& style,
+                                   const CorrectionCommand& question,
+                                   std::mt19937_64& rng) const {
+  size_t retargets = 0;
+  for (const RankedCorrection& rc : question.alternatives) {
+    retargets += rc.correction.kind == CorrectionKind::kRetarget;
+  }
+  const GeneratedReminder first = GenerateReminder(context, style, config_.reminder_split, rng);
+  if (retargets < 2) return first.text;
+  // Asked which object, a person answers with what the one asking can tell apart: where it lies
+  // or what it looks like ("the one at the back on your right"), not again only what is wrong
+  // with it ("the chipped one"), which the robot has just shown it did not see. In their own
+  // words: the first of their next few drafts that does so, else the first.
+  auto seen = [](const GeneratedReminder& g) {
+    bool colour = false, shape = false;
+    for (AttributeKind a : g.attributes) {
+      if (a == AttributeKind::kPosition || a == AttributeKind::kOrdinal ||
+          a == AttributeKind::kLandmark) {
+        return true;
+      }
+      colour |= a == AttributeKind::kColour;
+      shape |= a == AttributeKind::kShape || a == AttributeKind::kKind;
+    }
+    return colour && !shape;  // "the dark grey one", not "the broken silver one"
+  };
+  if (seen(first)) return first.text;
+  WritingStyle pointing = style;
+  pointing.prefer_position = std::max(1.0, style.prefer_position) * 3;
+  pointing.prefer_shape *= 0.2;
+  for (int draft = 0; draft < 40; ++draft) {
+    const GeneratedReminder g = GenerateReminder(context, pointing, config_.reminder_split, rng);
+    if (seen(g)) return g.text;
+  }
+  return first.text;
+}
+
 void SimulatedPanel::OnCorrection(const CorrectionCommand& command, Outputs& out) {
   auto it = episodes_.find(command.episode_id);
   if (it == episodes_.end()) return;
@@ -226,7 +261,7 @@ void SimulatedPanel::OnCorrection(const CorrectionCommand& command, Outputs& out
   r.episode_id = w.request.episode_id;
   r.sim_time_ns = command.sim_time_ns;  // the arm has stood still since the reminder
   r.participant = w.request.participant;
-  r.text = answers_(context, w.style, rng);
+  r.text = Answer(context, w.style, command, rng);
   r.language = "en";
   r.published_wall_ns = WallNowNs();
   if (r.text.empty()) return;

@@ -83,10 +83,12 @@ class SimulatedPanel final {
   struct Watch;
   void Alert(Watch& w, const WorldState& world, Outputs& out);
   void Promise(Watch& w, Outputs& out);
+  // The participant's answer to the robot's question `question` (a hold that asks).
+  std::string Answer(const ReminderContext& context, const WritingStyle& style,
+                     const CorrectionCommand& question, std::mt19937_64& rng) const;
 
   Config config_;
   WordSource words_;
-  WordSource answers_;  // the generator's words, for answers to the robot's questions
   std::map<std::string, std::unique_ptr<Watch>> episodes_;
   // The newest world state of episodes whose request has not come yet (it travels from the
   // study, the state from the simulator, and across hosts the state may come first): taken in

@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iomanip>
 #include <optional>
+#include <sstream>
 
 #include "bus/topics.h"
 #include "grounding.h"
@@ -102,7 +104,16 @@ bool CorrectorCore::HasInputs(const AttentionMap& m) const {
          });
 }
 
-CorrectionCommand CorrectorCore::Decide(const AttentionMap& m) const {
+CorrectionCommand CorrectorCore::Decide(const AttentionMap& m, std::string* why) const {
+  std::ostringstream explain;
+  // Says why on the way out, whatever the way.
+  struct Said {
+    std::string* why;
+    std::ostringstream& text;
+    ~Said() {
+      if (why != nullptr) *why = text.str();
+    }
+  } said_on_exit{why, explain};
   CorrectionCommand cmd;
   cmd.episode_id = m.episode_id;
   cmd.sim_time_ns = m.sim_time_ns;
@@ -110,6 +121,7 @@ CorrectionCommand CorrectorCore::Decide(const AttentionMap& m) const {
   cmd.served_by = m.served_by;
   cmd.served_by.push_back(served_by_);
   auto hold = [&](Status status, std::string reason) {
+    explain << "hold: " << reason << "\n";
     cmd.status = status;
     cmd.reason = std::move(reason);
     cmd.choice = Correction{};
@@ -181,6 +193,8 @@ CorrectionCommand CorrectorCore::Decide(const AttentionMap& m) const {
     }
   }
   bool place_grounded = false;
+  std::string named_place;  // the one place the words name clearly, if any
+  bool place_named = false;  // the words name a place noun
   // The relation to the one place the words name ("to the left of the plate", in the person's
   // frame), when there is a single place of the kind to be left or right of.
   std::optional<Relation> named_relation;
@@ -188,8 +202,15 @@ CorrectionCommand CorrectorCore::Decide(const AttentionMap& m) const {
   // the others of its kind (-1: they describe none): a fix of how it handles that object
   // (action, grasp) is as likely as that.
   double current_share = -1;
+  bool object_grounded = false;  // the words described the object meant
   if (tokens != nullptr) {
     const Reading reading = ReadDescription(*tokens);
+    if (why != nullptr) {
+      explain << "words:";
+      for (const std::string& t : *tokens) explain << " " << t;
+      explain << "\n  object: " << Explain(reading.object) << "\n  place: "
+              << Explain(reading.place) << "\n";
+    }
     if (reading.place.inside) {
       named_relation = Relation::kInside;
     } else if (places.size() == 1) {
@@ -224,12 +245,23 @@ CorrectionCommand CorrectorCore::Decide(const AttentionMap& m) const {
       const std::vector<double> score = GroundingScores(words, candidates, looks, around);
       bool any = false;
       for (double g : score) any = any || std::abs(g) > 1e-9;
-      if (!any) return false;
-      for (size_t i = 0; i < shares.size(); ++i) {
-        shares[i].second = (shares[i].second + 0.05) * std::exp(score[i]);
+      const auto before = shares;
+      if (any) {
+        for (size_t i = 0; i < shares.size(); ++i) {
+          shares[i].second = (shares[i].second + 0.05) * std::exp(score[i]);
+        }
+        normalize(shares);
       }
-      normalize(shares);
-      return true;
+      if (why != nullptr) {
+        for (size_t i = 0; i < shares.size(); ++i) {
+          const Vec3& p = candidates[i].pose.position;
+          explain << "  " << candidates[i].id << " at (" << std::fixed << std::setprecision(3)
+                  << p.x << ", " << p.y << "): attention " << before[i].second << ", "
+                  << Explain(looks[i]) << ", score " << score[i] << " -> " << shares[i].second
+                  << "\n";
+        }
+      }
+      return any;
     };
     std::vector<Candidate> object_candidates, place_candidates;
     for (const auto& [id, share] : objects) {
@@ -255,6 +287,7 @@ CorrectionCommand CorrectorCore::Decide(const AttentionMap& m) const {
       auto candidates = object_candidates;
       candidates.push_back({current->id, current->category, current->pose, current->extents});
       if (weigh(reading.object, with_current, candidates)) {
+        object_grounded = true;
         current_share = with_current.back().second;
         with_current.pop_back();
         objects = with_current;  // the current target's share is dropped, not spread
@@ -268,7 +301,13 @@ CorrectionCommand CorrectorCore::Decide(const AttentionMap& m) const {
                                    [](const auto& a, const auto& b) { return a.second < b.second; });
       if (best->second > 0.9) {
         for (auto& [id, share] : places) share = (&share == &best->second) ? 1.0 : 0.0;
+        named_place = best->first;
       }
+    }
+    // Whether the words name the place itself ("of the plate", "the red bin"), not only a side.
+    for (const std::string& t : *tokens) {
+      place_named |= t == "plate" || t == "dish" || t == "side" || t == "bin" || t == "box" ||
+                     t == "container" || t == "crate" || t == "basket";
     }
   }
 
@@ -318,6 +357,21 @@ CorrectionCommand CorrectorCore::Decide(const AttentionMap& m) const {
       default: ranked.push_back({c, choice.probability}); break;
     }
   }
+  // Words that name a destination other than the one the robot means ("to the left of my plate"
+  // while it goes to the right; "the red bin" while it carries the gear to the green one) ask
+  // for that placement, whatever else the network reads in them: it is weighed up as a
+  // candidate the words describe (a floor, then e^4).
+  if (place_named) {
+    for (RankedCorrection& r : ranked) {
+      const Correction& c = r.correction;
+      if (c.kind != CorrectionKind::kChangePlacement) continue;
+      const bool other_relation = named_relation && c.relation == *named_relation &&
+                                  *named_relation != world.plan.relation;
+      const bool other_place = !named_place.empty() && c.target_place == named_place &&
+                               named_place != world.plan.target_place;
+      if (other_relation || other_place) r.probability = (r.probability + 0.05) * std::exp(4.0);
+    }
+  }
   // What the words ruled out goes to what they left: the candidates' probabilities sum to one.
   double sum = 0;
   for (const RankedCorrection& r : ranked) sum += r.probability;
@@ -329,6 +383,26 @@ CorrectionCommand CorrectorCore::Decide(const AttentionMap& m) const {
   if (ranked.empty()) return hold(Status::kUpstreamError, "the model proposed no correction");
   if (static_cast<int>(ranked.size()) > config_.alternatives) ranked.resize(config_.alternatives);
   cmd.alternatives = ranked;
+  if (why != nullptr) {
+    if (current_share >= 0) explain << "  the words fit the object handled now: " << current_share << "\n";
+    for (const RankedCorrection& r : ranked) {
+      explain << "  " << Describe(r.correction) << " " << r.probability << "\n";
+    }
+  }
+  // Another object, on the attention alone, the words saying nothing the robot can see of it:
+  // ask which one rather than guess.
+  double best_object = 0;
+  for (const auto& [id, share] : objects) best_object = std::max(best_object, share);
+  if (ranked.front().correction.kind == CorrectionKind::kRetarget && !object_grounded &&
+      objects.size() >= 2 && best_object < config_.min_object_share) {
+    CorrectionCommand held =
+        hold(Status::kLowConfidence,
+             "which one: the words do not say what the robot can see of the object meant, and "
+             "the attention gives " + Describe(ranked.front().correction) + " only " +
+             std::to_string(best_object) + " of the objects' share");
+    held.alternatives = ranked;
+    return held;
+  }
   if (ranked.front().probability < config_.min_probability) {
     CorrectionCommand held = hold(Status::kLowConfidence,
                                   "best correction " + Describe(ranked.front().correction) +

@@ -35,6 +35,10 @@ namespace h2r::corrector {
 struct Config {
   double min_probability = 0.25;  // below this the robot holds instead of acting
   int alternatives = 5;           // ranked alternatives carried in the command
+  // A retarget whose object the words do not describe (no colour, size or place the robot can
+  // see: "the chipped one", "the other one"), taken on the attention alone with less than this
+  // share of it, is asked about instead (a hold with status low_confidence).
+  double min_object_share = 0.9;
 };
 
 class CorrectorCore final {
@@ -55,7 +59,9 @@ class CorrectorCore final {
     frames_.erase(episode_id);
     words_.erase(episode_id);
   }
-  CorrectionCommand Decide(const AttentionMap& attention) const;
+  // With `why`, also says in a few lines why: the words as read, each candidate's attention
+  // share, looks and grounding score, and the ranked corrections (h2r-corrector --explain).
+  CorrectionCommand Decide(const AttentionMap& attention, std::string* why = nullptr) const;
   // Whether everything Decide reads for `attention` has come: the world state and the camera
   // frame of the attended moment and the reminder's words (they travel on other topics, so they
   // may come after the map). The edge holds a map until then, or until its wait runs out.

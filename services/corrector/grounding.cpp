@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <functional>
 #include <optional>
 #include <string_view>
@@ -81,9 +82,10 @@ std::optional<std::string> LandmarkNoun(std::string_view w) {
 bool LandmarkPreposition(const std::vector<std::string>& t, size_t i) {
   const std::string& w = t[i];
   if (In(w, {"beside", "besides", "by", "near", "neighbouring", "neighboring", "alongside",
-             "against", "touching"})) {
+             "against", "touching", "toward", "towards", "past"})) {
     return true;
   }
+  if (w == "where" && i + 1 < t.size() && In(t[i + 1], {"the", "a"})) return true;
   return In(w, {"next", "close", "closest", "nearest", "closer", "nearer"}) && i + 1 < t.size() &&
          t[i + 1] == "to";
 }
@@ -92,18 +94,45 @@ bool ClauseBreak(std::string_view w) {
   return In(w, {"and", "then", "but", "so", "or", "put", "place", "drop", "take", "grab", "get",
                 "pick", "lift", "move", "bring", "use", "want", "need", "meant", "mean", "go",
                 "please", "instead", "rather", "should", "is", "was", "are", "push", "slide",
-                "hold", "carry", "set", "toss", "throw", "leave", "stop", "wait", "give"});
+                "hold", "carry", "set", "toss", "throw", "leave", "stop", "wait", "give",
+                "goes", "going", "belongs"});
 }
 bool Negator(std::string_view w) {
   return In(w, {"not", "never", "dont", "doesnt", "isnt", "wont", "cant", "aint", "wasnt",
-                "except", "wrong", "incorrect"});
+                "except", "wrong", "incorrect", "leave"});
+}
+
+// Whether t[i..] reads "of it", "of that (one)", "of this (one)": a side of the object the robot
+// handles now.
+bool OfIt(const std::vector<std::string>& t, size_t i) {
+  return i + 1 < t.size() && t[i] == "of" && In(t[i + 1], {"it", "that", "this", "yours"});
+}
+// Whether t[i..] points at the object the robot handles: "it", "that (one)", "this (one)", or
+// "the one you are holding|grabbing|taking|have".
+bool ThatOne(const std::vector<std::string>& t, size_t i) {
+  if (i >= t.size()) return false;
+  if (In(t[i], {"it", "that", "this", "yours"})) return true;
+  return i + 2 < t.size() && t[i] == "the" && t[i + 1] == "one" && t[i + 2] == "you";
+}
+// Words of a position phrase ("in the back right corner of the tray"), which a negation of the
+// noun before them covers too.
+bool PositionPhraseWord(std::string_view w) {
+  return In(w, {"in", "at", "on", "of", "the", "a", "middle", "center", "centre", "back", "front",
+                "rear", "left", "right", "row", "corner", "far", "top", "bottom", "end", "side",
+                "tray", "table", "edge", "near", "nearest", "closest", "to", "my", "your", "me",
+                "you", "over", "from", "furthest", "farthest", "hand"});
+}
+// Position words after "in" ("in the middle", "in front"): not a container.
+bool PositionAfterIn(std::string_view w) {
+  return In(w, {"middle", "center", "centre", "front", "back", "rear", "corner", "row", "left",
+                "right", "top", "bottom", "between"});
 }
 
 // A frame word before "left"/"right" within two tokens: +1 the person's, -1 the robot's.
 int FrameBefore(const std::vector<std::string>& t, size_t i) {
   for (size_t k = i; k > 0 && k + 2 >= i; --k) {
     const std::string& w = t[k - 1];
-    if (In(w, {"your", "robot", "robots", "its", "yours"})) return -1;
+    if (In(w, {"your", "robot", "robots", "yours"})) return -1;
     if (In(w, {"my", "me", "mine", "our", "person"})) return +1;
   }
   return +1;  // people speak from where they sit
@@ -168,12 +197,16 @@ Reading ReadDescription(const std::vector<std::string>& t) {
       g.hues.insert(g.hues.end(), pending.hues.begin(), pending.hues.end());
     }
     if (pending.lightness) g.lightness = pending.lightness;
-    if (pending.size) g.size = pending.size;
+    if (pending.size) g.size = pending.size, g.height = pending.height;
     if (pending.lateral) g.lateral = pending.lateral;
     if (pending.middle) g.middle = true;
     if (pending.ordinal) g.ordinal = pending.ordinal;
     if (pending.depth) g.depth = pending.depth;
+    if (pending.rel_lateral) g.rel_lateral = pending.rel_lateral;
+    if (pending.rel_depth) g.rel_depth = pending.rel_depth;
     g.landmarks.insert(g.landmarks.end(), pending.landmarks.begin(), pending.landmarks.end());
+    g.landmark_hues.insert(g.landmark_hues.end(), pending.landmark_hues.begin(),
+                           pending.landmark_hues.end());
     pending = Description{};
   };
   auto default_group = [&]() { return into ? &out.place : &out.object; };
@@ -189,26 +222,64 @@ Reading ReadDescription(const std::vector<std::string>& t) {
          ++k) {
       negated_at[k] = true;
       if (ObjectNoun(t[k]) || PlaceNoun(t[k])) {
-        // A negated verb's destination is negated with it: "don't drop it in the green bin".
+        size_t m = k + 1;  // the first word after what is negated
+        // A negated verb's destination is negated with it: "don't drop the gear in the green
+        // bin", "do not put the one to my left to the left of the plate".
         const bool verb = i + 1 < t.size() && ClauseBreak(t[i + 1]) && t[i + 1] != "but";
-        if (!verb || PlaceNoun(t[k]) || k + 1 >= t.size() ||
-            !In(t[k + 1], {"in", "into", "inside", "on", "onto", "to"})) {
-          break;
+        if (verb && ObjectNoun(t[k]) && m < t.size() &&
+            In(t[m], {"in", "into", "inside", "on", "onto", "to"})) {
+          size_t end = k + 2;
+          while (end < t.size() && end < k + 10 && !ClauseBreak(t[end]) && !PlaceNoun(t[end])) {
+            ++end;
+          }
+          if (end < t.size() && PlaceNoun(t[end])) {
+            for (; m <= end; ++m) negated_at[m] = true;
+          }
         }
-        size_t end = k + 2;
-        while (end < t.size() && end < k + 7 && !ClauseBreak(t[end]) && !PlaceNoun(t[end])) ++end;
-        if (end < t.size() && PlaceNoun(t[end])) {
-          for (size_t m = k + 1; m <= end; ++m) negated_at[m] = true;
+        if (PlaceNoun(t[m - 1])) {
+          // A negated relation, with what it is to and its frame: "not on the left side of the
+          // plate, my left", "not to the right of the dish your right".
+          for (; m < t.size() && (PositionPhraseWord(t[m]) || PlaceNoun(t[m])); ++m) {
+            negated_at[m] = true;
+          }
+        } else if (m < t.size() && In(t[m], {"in", "at", "on", "of", "to", "over", "furthest",
+                                             "farthest", "closest", "nearest"})) {
+          // Where the negated object lies: "not the gear in the back right corner of the tray",
+          // "do not take the small part to your right" (a phrase naming a destination aside).
+          size_t end = m;
+          bool destination = false;
+          while (end < t.size() && PositionPhraseWord(t[end])) {
+            destination |= PlaceNoun(t[end]) && !In(t[end], {"tray", "side"});
+            ++end;
+          }
+          for (; m < end && !destination; ++m) negated_at[m] = true;
         }
         break;
       }
     }
-    if ((t[i] == "wrong" || t[i] == "incorrect") && i > 0 &&
+    // What "is wrong" or "is not ..." is said of: "the blue one is wrong", "the gear at the
+    // front right of the tray is not the chipped one".
+    if (In(t[i], {"wrong", "incorrect", "not"}) && i > 0 &&
         In(t[i - 1], {"is", "was", "are", "looks"})) {
-      for (size_t k = i - 1; k > 0 && k + 6 > i; --k) {
+      for (size_t k = i - 1; k > 0 && k + 10 > i; --k) {
         if (ClauseBreak(t[k - 1]) && !In(t[k - 1], {"is", "was", "are"})) break;
         negated_at[k - 1] = true;
       }
+    }
+  }
+  // "that is a white gear", "it is a good one": what the robot handles now, not the one meant
+  // (unlike "it is the dark one").
+  for (size_t i = 0; i + 2 < t.size(); ++i) {
+    if (!In(t[i], {"that", "this", "it"}) || (i > 0 && !ClauseBreak(t[i - 1]) &&
+                                              !In(t[i - 1], {"no", "nope", "nah", "wait", "oh"}))) {
+      continue;
+    }
+    size_t k = i + 1;
+    if (t[k] == "one") ++k;
+    if (k + 1 >= t.size() || t[k] != "is" || !In(t[k + 1], {"a", "an", "just", "only"})) continue;
+    for (size_t m = k + 1; m < t.size() && m < k + 7; ++m) {
+      negated_at[m] = true;
+      if (ObjectNoun(t[m])) break;
     }
   }
   for (size_t i = 0; i < t.size(); ++i) {
@@ -218,15 +289,39 @@ Reading ReadDescription(const std::vector<std::string>& t) {
     if (ClauseBreak(w)) {
       if (!pending.Empty()) flush(last_noun ? last_noun : default_group());
       last_noun = nullptr;
+      // After "goes", "put", "set": a bare description is of where it goes ("please" and
+      // "instead" do not change that).
+      if (!In(w, {"please", "instead", "rather"})) {
+        into = In(w, {"go", "goes", "going", "belongs", "put", "place", "set", "drop", "bring",
+                      "move"});
+      }
+      continue;
+    }
+    if (In(w, {"in", "into", "inside", "onto"})) {
+      // "in the middle", "in front": a position, not a container.
+      size_t k = i + 1;
+      while (k < t.size() && In(t[k], {"the", "a"})) ++k;
+      if (w != "in" || k >= t.size() || !PositionAfterIn(t[k])) into = true;
+    }
+    // The tray and the table hold what is described: "the back left of the tray" is the gear's
+    // place, not a destination.
+    if (In(w, {"tray", "table", "tabletop"})) {
       into = false;
       continue;
     }
-    if (In(w, {"in", "into", "inside", "onto"})) into = true;
     if (LandmarkPreposition(t, i)) {
       // "next to the jug", "closest to me", "beside it": the following noun is a landmark.
       size_t k = i + 1;
       if (k < t.size() && t[k] == "to") ++k;
+      std::vector<Hue> hues;  // of a landmark of the objects' own kind
       for (; k < t.size() && k < i + 6; ++k) {
+        if (const auto hue = HueWord(t[k])) hues.push_back(*hue);
+        if (ObjectNoun(t[k]) && !In(t[k], {"one", "ones", "mine"}) && !hues.empty()) {
+          if (!negated) {
+            pending.landmark_hues.insert(pending.landmark_hues.end(), hues.begin(), hues.end());
+          }
+          break;
+        }
         if (In(t[k], {"me", "person", "us"})) {
           if (!negated) pending.depth = +1;
           break;
@@ -248,6 +343,11 @@ Reading ReadDescription(const std::vector<std::string>& t) {
     if (ObjectNoun(w) || PlaceNoun(w)) {
       Description* group = ObjectNoun(w) ? &out.object : &out.place;
       if (w == "side") group = &out.place;  // "on the left side (of the plate)"
+      // "it goes in the one on your left": a container.
+      if (In(w, {"one", "ones"}) && i >= 2 && In(t[i - 1], {"the", "that"}) &&
+          In(t[i - 2], {"in", "into", "inside"})) {
+        group = &out.place;
+      }
       if (!negated) {
         flush(group);
         // One goes into a container, not beside it.
@@ -275,15 +375,25 @@ Reading ReadDescription(const std::vector<std::string>& t) {
     } else if (In(w, {"big", "bigger", "biggest", "large", "larger", "largest", "huge", "tall",
                       "taller", "tallest", "giant", "wide", "fat"})) {
       pending.size = +1;
+      pending.height = In(w, {"tall", "taller", "tallest"});
     } else if (In(w, {"small", "smaller", "smallest", "little", "tiny", "short", "shorter",
-                      "mini", "narrow", "thin"})) {
+                      "shortest", "mini", "narrow", "thin"})) {
       pending.size = -1;
+      pending.height = In(w, {"short", "shorter", "shortest"});
+    } else if (In(w, {"left", "right"}) && i > 0 && t[i - 1] == "its" && i + 1 < t.size() &&
+               In(t[i + 1], {"side", "edge", "half", "part"})) {
+      continue;  // a part of the object ("a bald spot on its right side"), not where it lies
+    } else if (In(w, {"left", "right"}) &&
+               ((i > 0 && t[i - 1] == "its") || OfIt(t, i + 1))) {
+      // Beside the object the robot handles: "just left of it", "to its right".
+      pending.rel_lateral = w == "right" ? +1 : -1;
+      if (OfIt(t, i + 1)) i += 2;
     } else if (In(w, {"left", "leftmost", "lefthand"})) {
       pending.lateral = FrameBefore(t, i) > 0 ? -1 : +1;
     } else if (In(w, {"rightmost", "righthand"}) ||
                (w == "right" && i > 0 &&
-                In(t[i - 1], {"my", "your", "on", "to", "far", "its", "robots", "robot", "at",
-                              "the"}) &&
+                In(t[i - 1], {"my", "your", "on", "to", "far", "robots", "robot", "at", "the",
+                              "front", "back", "rear", "top", "bottom"}) &&
                 !(t[i - 1] == "the" && i + 1 < t.size() && In(t[i + 1], {"one", "cup", "gear"})))) {
       pending.lateral = FrameBefore(t, i) > 0 ? +1 : -1;
     } else if (In(w, {"middle", "center", "centre", "central", "between"})) {
@@ -293,27 +403,82 @@ Reading ReadDescription(const std::vector<std::string>& t) {
                         : In(w, {"second", "2nd"}) ? 2
                         : In(w, {"third", "3rd"})  ? 3
                                                    : 4;
+    } else if ((w == "front" && OfIt(t, i + 1)) || (w == "behind" && ThatOne(t, i + 1))) {
+      // In front of or behind the object the robot handles: "right behind it".
+      pending.rel_depth = w == "front" ? +1 : -1;
+      i += w == "front" ? 2 : 1;
+    } else if (w == "back" && i > 0 && In(t[i - 1], {"it", "them", "go", "goes", "put", "set"})) {
+      continue;  // "put it back": where it was, not the back row
     } else if (In(w, {"front", "nearest", "closest", "nearer", "closer", "back", "rear", "far",
                       "farthest", "furthest", "farther", "further", "behind"})) {
-      // Near (front) is the person's side, far (back) the robot's; "from you" or "you" right
-      // after ("furthest from you", "nearest you") turns it round.
+      // Near (front) is the person's side, far (back) the robot's; "you" right after, or after
+      // "from" or "to" ("furthest from you", "nearest you"), turns it round.
       int depth = In(w, {"front", "nearest", "closest", "nearer", "closer"}) ? +1 : -1;
       for (size_t k = i + 1; k < t.size() && k <= i + 3; ++k) {
         if (In(t[k], {"you", "robot", "arm"})) depth = -depth;
-        if (In(t[k], {"you", "robot", "arm", "me"}) || ClauseBreak(t[k])) break;
+        // Not across another noun: "behind the one you are grabbing".
+        if (In(t[k], {"you", "robot", "arm", "me"}) || ClauseBreak(t[k]) || ObjectNoun(t[k])) {
+          break;
+        }
       }
       pending.depth = depth;
     } else {
       continue;
     }
-    // A position word right after a noun ("the red bin on my left") belongs to that noun.
-    if (last_noun && (pending.lateral || pending.middle || pending.depth) &&
+    // A position word right after a noun ("the red bin on my left") belongs to that noun, unless
+    // it begins a relation to what follows ("set the mug down on the right side of the plate").
+    const bool relation_follows =
+        i + 1 < t.size() && (In(t[i + 1], {"side", "of"}) ||
+                             (i + 2 < t.size() && t[i + 1] == "hand" && t[i + 2] == "side"));
+    if (last_noun && !relation_follows &&
+        (pending.lateral || pending.middle || pending.depth || pending.rel_lateral ||
+         pending.rel_depth) &&
         pending.hues.empty() && pending.size == 0 && pending.lightness == 0) {
       flush(last_noun);
     }
   }
   if (!pending.Empty()) flush(last_noun ? last_noun : default_group());
   return out;
+}
+
+std::string Explain(const Description& d) {
+  static const char* const kHueNames[] = {"red",   "orange", "yellow", "green", "blue",
+                                          "purple", "white",  "grey",   "dark"};
+  std::vector<std::string> cues;
+  for (Hue h : d.hues) cues.push_back(kHueNames[static_cast<int>(h)]);
+  if (d.lightness) cues.push_back(d.lightness > 0 ? "light" : "dark");
+  if (d.size) {
+    cues.push_back(d.height ? (d.size > 0 ? "tall" : "short") : (d.size > 0 ? "big" : "small"));
+  }
+  if (d.ordinal) cues.push_back("number " + std::to_string(d.ordinal));
+  if (d.lateral) cues.push_back(d.lateral > 0 ? "right" : "left");
+  if (d.middle) cues.push_back("middle");
+  if (d.depth) cues.push_back(d.depth > 0 ? "front" : "back");
+  if (d.rel_lateral) cues.push_back(d.rel_lateral > 0 ? "right of it" : "left of it");
+  if (d.rel_depth) cues.push_back(d.rel_depth > 0 ? "in front of it" : "behind it");
+  for (const std::string& l : d.landmarks) cues.push_back("next to " + l);
+  for (Hue h : d.landmark_hues) {
+    cues.push_back(std::string("by the ") + kHueNames[static_cast<int>(h)] + " one");
+  }
+  if (d.inside) cues.push_back("inside");
+  if (cues.empty()) return "no cue";
+  std::string out;
+  for (const std::string& c : cues) out += (out.empty() ? "" : ", ") + c;
+  return out;
+}
+
+std::string Explain(const Looks& l) {
+  if (!l.visible) return "not in the frame";
+  static const char* const kHueNames[] = {"red",   "orange", "yellow", "green", "blue",
+                                          "purple", "white",  "grey",   "dark"};
+  int top = 0;
+  for (int h = 1; h < static_cast<int>(Hue::kCount); ++h) {
+    if (l.hue_share[h] > l.hue_share[top]) top = h;
+  }
+  char buf[128];
+  std::snprintf(buf, sizeof buf, "%.0f px, mostly %s (%.2f), lightness %.3f", l.area_px,
+                kHueNames[top], l.hue_share[top], l.grey_lightness);
+  return buf;
 }
 
 std::vector<double> GroundingScores(const Description& words,
@@ -357,7 +522,7 @@ std::vector<double> GroundingScores(const Description& words,
     double mean = 0;
     for (size_t i = 0; i < n; ++i) {
       const Vec3& e = candidates[i].extents;
-      f[i] = std::cbrt(std::max(0.0, e.x * e.y * e.z));
+      f[i] = words.height ? e.z : std::cbrt(std::max(0.0, e.x * e.y * e.z));
       mean += f[i] / n;
     }
     for (size_t i = 0; i < n; ++i) f[i] *= words.size;
@@ -400,6 +565,43 @@ std::vector<double> GroundingScores(const Description& words,
     const double towards = around.person.x >= 0 ? 1.0 : -1.0;
     for (size_t i = 0; i < n; ++i) f[i] = words.depth * towards * candidates[i].pose.position.x;
     add(f, 0.03, 1.5);
+  }
+  if (words.rel_lateral != 0 || words.rel_depth != 0) {
+    // Beside the object the robot handles, on the side named, and the nearest such.
+    const Candidate* it = nullptr;
+    for (const Candidate& c : around.things) {
+      if (c.id == around.current_target) it = &c;
+    }
+    if (it != nullptr) {
+      const double towards = around.person.x >= 0 ? 1.0 : -1.0;
+      for (size_t i = 0; i < n; ++i) {
+        const double dx = candidates[i].pose.position.x - it->pose.position.x;
+        const double dy = candidates[i].pose.position.y - it->pose.position.y;
+        f[i] = -std::hypot(dx, dy) / 0.25;
+        if (words.rel_lateral != 0) f[i] += std::clamp(words.rel_lateral * dy / 0.06, -1.0, 1.0);
+        if (words.rel_depth != 0) {
+          f[i] += std::clamp(words.rel_depth * towards * dx / 0.06, -1.0, 1.0);
+        }
+        if (candidates[i].id == it->id) f[i] = -3;  // not beside itself
+      }
+      add(f, 0.03, 2.5);
+    }
+  }
+  if (!words.landmark_hues.empty() && all_visible) {
+    // By the candidate that looks most the colour named (not beside itself).
+    size_t mark = 0;
+    double best = -1;
+    for (size_t i = 0; i < n; ++i) {
+      double share = 0;
+      for (Hue h : words.landmark_hues) share += looks[i].hue_share[static_cast<int>(h)];
+      if (share > best) best = share, mark = i;
+    }
+    for (size_t i = 0; i < n; ++i) {
+      const Vec3& a = candidates[i].pose.position;
+      const Vec3& b = candidates[mark].pose.position;
+      f[i] = i == mark ? -1.0 : -std::hypot(a.x - b.x, a.y - b.y);
+    }
+    add(f, 0.03, 2.0);
   }
   for (const std::string& landmark : words.landmarks) {
     std::vector<const Candidate*> marks;

@@ -53,16 +53,24 @@ struct Description {
   std::vector<Hue> hues;       // colours named ("dark" and "black" are kDark)
   int lightness = 0;           // +1 light, silver, shiny; -1 dark (also in `hues`)
   int size = 0;                // +1 big, -1 small
+  bool height = false;         // the size said is the height ("tall", "short")
   int lateral = 0;             // +1 right, -1 left, in the person's frame (the robot's flipped)
   bool middle = false;         // "middle", "centre", "between"
   int ordinal = 0;             // with `lateral`: the n-th from that side ("the second from the left")
   int depth = 0;               // +1 near the person (front), -1 near the robot (back, far)
+  // Beside the object the robot handles now ("just left of it", "to its right", "in front of
+  // that one", "right behind it"): +1 on the person's right / nearer the person, -1 the other way.
+  int rel_lateral = 0, rel_depth = 0;
   std::vector<std::string> landmarks;  // categories or kinds next to which it lies; "it": the
                                        // robot's current target
+  // An object of the candidates' kind it lies by, named by its colour ("over by the purple
+  // cup", "where the red cup is"): the candidate that looks most so.
+  std::vector<Hue> landmark_hues;
   bool inside = false;         // a place: a container ("in the bin", "to the red box")
   bool Empty() const {
     return hues.empty() && lightness == 0 && size == 0 && lateral == 0 && !middle &&
-           depth == 0 && landmarks.empty() && !inside;
+           depth == 0 && rel_lateral == 0 && rel_depth == 0 && landmarks.empty() &&
+           landmark_hues.empty() && !inside;
   }
 };
 // A reminder's description of the object it means and of the place it names: each colour,
@@ -72,6 +80,11 @@ struct Reading {
   Description object, place;
 };
 Reading ReadDescription(const std::vector<std::string>& tokens);
+
+// One line each, for explanations: the cues a description holds ("dark, left, next to it"),
+// and what a candidate's pixels show.
+std::string Explain(const Description& description);
+std::string Explain(const Looks& looks);
 
 // Where the person sits (the kitchen's seat place, or across the table from the robot, which
 // stands at the origin facing +x) and what the scene holds, for positions and landmarks.

@@ -21,12 +21,17 @@ int main(int argc, char** argv) {
                "wait for the attended frame, its world state and the words as long as they take "
                "(up to 30 s of wall time; else 50 ms), so the choice never depends on delivery "
                "timing");
+  bool explain = false;
+  app.add_flag("--explain", explain,
+               "say on stderr why each correction was chosen: the words as read, each candidate's "
+               "attention share, looks and grounding score, the ranked corrections");
   if (auto code = bus::ParseCommandLine(app, argc, argv)) return *code;
   corrector::Config config;
   std::string error;
   auto file = bus::ConfigFile::Load(flags.config, &error);
   if (!file || !file->Get("min_probability", &config.min_probability, &error) ||
-      !file->Get("alternatives", &config.alternatives, &error) || !file->Finish(&error)) {
+      !file->Get("alternatives", &config.alternatives, &error) ||
+      !file->Get("min_object_share", &config.min_object_share, &error) || !file->Finish(&error)) {
     std::cerr << "h2r-corrector: " << error << "\n";
     return bus::kExitUsage;
   }
@@ -57,7 +62,13 @@ int main(int argc, char** argv) {
     const auto now = Clock::now();
     std::erase_if(pending, [&](const auto& p) {
       if (!core.HasInputs(p.first) && now < p.second) return false;
-      bus.Publish(core.Decide(p.first));
+      std::string why;
+      const CorrectionCommand cmd = core.Decide(p.first, explain ? &why : nullptr);
+      if (explain) {
+        std::cerr << p.first.episode_id << " at " << p.first.sim_time_ns / 1e9
+                  << " s: " << Describe(cmd.choice) << "\n" << why << std::flush;
+      }
+      bus.Publish(cmd);
       return true;
     });
   };

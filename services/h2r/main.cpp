@@ -108,6 +108,10 @@ int main(int argc, char** argv) {
                             " in lockstep, 15 in real time); the fusion still takes the frame "
                             "shown 2/15 s before the alert")
       ->check(CLI::Range(1.0, 120.0));
+  study_cmd->add_flag("--explain", study.explain,
+                      "the corrector says in logs/h2r-corrector.log why it chose each correction "
+                      "(the words as read, each candidate's attention share, looks and grounding "
+                      "score)");
   bool real_time = false, lockstep_flag = false;
   study_cmd->add_flag("--lockstep", lockstep_flag,
                       "sim time is the only clock (the default for the simulated panel): the "

@@ -616,6 +616,7 @@ int RunStudy(const StudyOptions& given) {
                          {"--shard", std::to_string(renderers++) + "/" + std::to_string(o.simulators)});
       }
       if (o.lockstep && LockstepService(program)) spec.argv.push_back("--lockstep");
+      if (o.explain && program == "h2r-corrector") spec.argv.push_back("--explain");
       if (o.camera_rate_hz > 0 && (program == "h2r-simulator" || program == "h2r-renderer" ||
                                    program == "h2r-attention-fusion")) {
         spec.argv.insert(spec.argv.end(), {"--camera-rate", FormatRate(o.camera_rate_hz)});

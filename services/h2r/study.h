@@ -48,6 +48,9 @@ struct StudyOptions {
   // for those scenes.
   std::string confusion = "nearest";
   std::string model;               // passed to the encoder and fusion ("" : their default)
+  // --explain: the corrector says in its log (logs/h2r-corrector.log) why it chose each
+  // correction: the words as read, each candidate's share, looks and score.
+  bool explain = false;
   std::vector<std::string> services;  // launch only these ("" : all eight)
   // --console: real people in browsers take the simulated instructor's place
   // (console_study.h); the participants start their episodes.

@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cctype>
+
 #include "sim/episode.h"
 
 namespace h2r::participant {
@@ -210,6 +212,67 @@ TEST(SimulatedPanel, AnswersTheRobotsFirstQuestionOnly) {
     panel.OnCorrection(unsure, out);
     EXPECT_TRUE(out.reminders.empty()) << "answered the robot twice";
   }
+}
+
+
+// Asked which object ("which one: this gear or that one?"), the participant says where it lies
+// or what it looks like, not again only what is wrong with it ("the chipped one"), which the
+// robot has just shown it cannot see: over 40 factory episodes, every answer has a word of
+// place or colour.
+TEST(SimulatedPanel, AskedWhichObjectTheAnswerSaysWhere) {
+  int answered = 0;
+  for (uint64_t seed = 1; seed <= 40; ++seed) {
+    SimulatedPanel panel(Config{});
+    EpisodeRequest request;
+    request.episode_id = "e1";
+    request.participant = "p" + std::to_string(seed % 7 + 1);
+    request.scenario = Scenario::kFactory;
+    request.mistake = Mistake::kWrongRegion;
+    request.seed = seed;
+    Outputs out;
+    panel.OnRequest(request, out);
+    sim::EpisodeConfig cfg;
+    cfg.scenario = request.scenario;
+    cfg.mistake = request.mistake;
+    cfg.seed = seed;
+    sim::Episode episode(cfg);
+    std::vector<Reminder> said;
+    while (said.empty() && !episode.done()) {
+      for (int i = 0; i < 10; ++i) episode.Step();
+      WorldState w = episode.State();
+      w.episode_id = "e1";
+      w.sim_time_ns = episode.sim_time_ns();
+      panel.OnWorld(w, out);
+      said = out.reminders;
+    }
+    ASSERT_EQ(said.size(), 1u) << seed;
+    out = {};
+    CorrectionCommand which;
+    which.episode_id = "e1";
+    which.sim_time_ns = said[0].sim_time_ns;
+    which.status = Status::kLowConfidence;
+    which.choice.kind = CorrectionKind::kHold;
+    for (const char* id : {"gear_1", "gear_2"}) {
+      RankedCorrection rc;
+      rc.correction.kind = CorrectionKind::kRetarget;
+      rc.correction.target_object = id;
+      rc.probability = 0.5;
+      which.alternatives.push_back(rc);
+    }
+    panel.OnCorrection(which, out);
+    ASSERT_EQ(out.reminders.size(), 1u) << seed;
+    std::string text = out.reminders[0].text;
+    for (char& c : text) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    bool where = false;
+    for (const char* w : {"left", "right", "front", "back", "closest", "nearest", "furthest",
+                          "farthest", "middle", "next to", "beside", "near", "dark", "grey",
+                          "gray", "first", "second", "third", "lef", "rig", "clos", "furth"}) {
+      where |= text.find(w) != std::string::npos;
+    }
+    EXPECT_TRUE(where) << seed << ": " << out.reminders[0].text;
+    ++answered;
+  }
+  EXPECT_EQ(answered, 40);
 }
 
 }  // namespace

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <memory>
+#include <set>
 #include <string>
 
 #include "corrector_core.h"
@@ -13,10 +14,12 @@
 #include "fusion_core.h"
 #include "../default_model.h"
 #include "model/model.h"
+#include "model/tokenizer.h"
 #include "renderer_core.h"
 #include "sim/assets.h"
 #include "sim/episode.h"
 #include "sim/offline.h"
+#include "sim/scenario.h"
 #include "sim/render/camera.h"
 #include "sim/render/renderer.h"
 
@@ -216,6 +219,94 @@ TEST_F(CorrectionPath, RetargetFollowsTheTargetAttention) {
     ++tried;
   }
   EXPECT_GE(tried, 2) << "the scene has at least two other cups";
+}
+
+// Words that say nothing the robot can see of the object meant ("the other cup"), with the
+// target layer split between two cups: the robot asks which one, listing both, instead of
+// guessing; with the layer on one cup it takes that one.
+TEST_F(CorrectionPath, AsksWhichOneWhenTheWordsDescribeNothingItSees) {
+  Result r = Run("no, not that one, take the other cup");
+  ASSERT_EQ(r.command.status, Status::kOk) << r.command.reason;
+  AttentionMap m = r.attention;
+  const render::Camera cam{m.camera_pose, m.intrinsics};
+  const double cw = double(m.intrinsics.width) / m.grid_cols;
+  const double ch = double(m.intrinsics.height) / m.grid_rows;
+  corrector::CorrectorCore cor("h2r-corrector@test");
+  WorldState w = scene_->world;
+  w.episode_id = m.episode_id;
+  cor.OnWorld(w);
+  std::vector<std::string> others;
+  m.target_attention.assign(m.attention2.size(), 0.0f);
+  for (const ObjectInfo& o : w.objects) {
+    if (o.category != "cup" || o.id == w.plan.target_object || others.size() == 2) continue;
+    const auto box = render::ProjectedBox(cam, o.pose, o.extents);
+    ASSERT_TRUE(box.has_value()) << o.id;
+    const auto col = static_cast<uint32_t>((box->u_min + box->u_max) / 2 / cw);
+    const auto row = static_cast<uint32_t>((box->v_min + box->v_max) / 2 / ch);
+    m.target_attention[row * m.grid_cols + col] = 0.5f;
+    others.push_back(o.id);
+  }
+  ASSERT_EQ(others.size(), 2u);
+  const CorrectionCommand asked = cor.Decide(m);
+  EXPECT_EQ(asked.status, Status::kLowConfidence) << Describe(asked.choice);
+  EXPECT_EQ(asked.choice.kind, CorrectionKind::kHold);
+  std::set<std::string> listed;
+  for (const RankedCorrection& a : asked.alternatives) {
+    if (a.correction.kind == CorrectionKind::kRetarget) listed.insert(a.correction.target_object);
+  }
+  EXPECT_TRUE(listed.contains(others[0]) && listed.contains(others[1])) << asked.reason;
+  // The words naming what it sees (the cup's colour, in the frame it attended) settle it.
+  const sim::Layout layout = sim::MakeLayout(Scenario::kKitchen, 11);
+  const ObjectInfo* named = sim::FindObject(layout, others[1]);
+  ASSERT_NE(named, nullptr);
+  CameraImage frame = scene_->image;
+  frame.episode_id = m.episode_id;
+  frame.world_seq = m.image_world_seq;
+  frame.sim_time_ns = m.image_sim_time_ns;
+  cor.OnImage(frame);
+  ReminderEncoding words;
+  words.episode_id = m.episode_id;
+  words.sim_time_ns = m.sim_time_ns;
+  words.tokens = model::Tokenize("no, the " + named->color + " one");
+  cor.OnEncoding(words);
+  const CorrectionCommand told = cor.Decide(m);
+  EXPECT_EQ(told.status, Status::kOk) << told.reason;
+  EXPECT_EQ(told.choice.kind, CorrectionKind::kRetarget);
+  EXPECT_EQ(told.choice.target_object, others[1]) << Describe(told.choice);
+}
+
+// A wrong side of the plate, said the way people put it: the cup in hand and a landmark cup by
+// their colours, and the side ("the white mug goes to the left of my plate, over by the red
+// cup"). The colours name no other cup to take: the robot moves the cup to the side named.
+TEST_F(CorrectionPath, AWrongSideNamedWithTheCupsAroundIsAPlacement) {
+  int tried = 0;
+  for (uint64_t seed = 1; seed < 40 && tried < 3; ++seed) {
+    const sim::Layout layout = sim::MakeLayout(Scenario::kKitchen, seed);
+    const Relation truth = layout.truth.relation;
+    if (truth != Relation::kLeftOf && truth != Relation::kRightOf) continue;
+    const ObjectInfo* held = sim::FindObject(layout, layout.truth.target_object);
+    const ObjectInfo* other = nullptr;
+    for (const ObjectInfo& o : layout.objects) {
+      if (o.category == "cup" && o.id != held->id) other = &o;
+    }
+    ASSERT_NE(other, nullptr);
+    SCOPED_TRACE("seed " + std::to_string(seed));
+    const Scene scene = AlertScene(Scenario::kKitchen, Mistake::kWrongSpatialRelation, seed);
+    const std::string side = truth == Relation::kLeftOf ? "left" : "right";
+    for (const std::string& text :
+         {"wrong side, the " + held->color + " " + held->shape + " goes to the " + side +
+              " of my plate, over by the " + other->color + " cup",
+          "please take the " + held->color + " " + held->shape + " to the " + side +
+              " of my plate instead, on the side where the " + other->color + " cup is"}) {
+      const Result r = Run(text, &scene);
+      ASSERT_EQ(r.command.status, Status::kOk) << text << ": " << r.command.reason;
+      EXPECT_EQ(r.command.choice.kind, CorrectionKind::kChangePlacement)
+          << text << ": " << Describe(r.command.choice);
+      EXPECT_EQ(r.command.choice.relation, truth) << text << ": " << Describe(r.command.choice);
+    }
+    ++tried;
+  }
+  EXPECT_EQ(tried, 3);
 }
 
 // Every other cup, named by its colour alone, is the one the robot turns to: the words are

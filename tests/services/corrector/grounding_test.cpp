@@ -67,6 +67,53 @@ TEST(ReadDescription, FramesPositionsAndLandmarks) {
   EXPECT_EQ(it.object.landmarks[0], "it");
 }
 
+// What people wrote about the factory's tray, from the development set's kinds of failure: the
+// place of the gear they do not mean, the gear the robot holds described, positions inside the
+// tray, and positions beside the gear the robot holds.
+TEST(ReadDescription, WhatIsSaidOfTheWrongOneDoesNotChoose) {
+  // Where the negated gear lies is negated with it.
+  EXPECT_TRUE(Read("not the gear in the back right corner of the tray please").object.Empty());
+  const Reading n = Read("Not the white gear in the middle of the back row, please. The dark "
+                         "grey one is just to the left of it");
+  EXPECT_EQ(n.object.lightness, -1);
+  EXPECT_FALSE(n.object.middle);
+  EXPECT_EQ(n.object.depth, 0);
+  EXPECT_EQ(n.object.rel_lateral, -1);
+  // ... unless that phrase is where it should go.
+  EXPECT_EQ(Read("don't put the gear in the red bin").place.hues.size(), 0u);
+  // "is not ..." and "leave ..." say what the robot handles now.
+  EXPECT_TRUE(Read("the gear at the front right of the tray is not the chipped one").object.Empty());
+  const Reading l = Read("nope leave the middle one alone. the chipped gear is front right");
+  EXPECT_FALSE(l.object.middle);
+  EXPECT_EQ(l.object.depth, +1);
+  EXPECT_EQ(l.object.lateral, +1);  // "front right": right after front is a side
+  // "that is a white gear" is the robot's gear; "it is the dark one" is the one meant.
+  const Reading w = Read("no that's a normal white gear, the dark grey one is next to it");
+  EXPECT_TRUE(w.object.hues.empty());
+  EXPECT_EQ(w.object.lightness, -1);
+  EXPECT_EQ(Read("wrong one, it's the dark one").object.lightness, -1);
+}
+
+TEST(ReadDescription, PositionsInTheTrayAndBesideTheHeldGear) {
+  // "in the middle", "in front": positions, not a container; the tray holds the gears.
+  const Reading m = Read("the dark grey one, back row in the middle");
+  EXPECT_TRUE(m.object.middle);
+  EXPECT_EQ(m.object.depth, -1);
+  EXPECT_FALSE(m.place.inside);
+  const Reading t = Read("the dark grey gear is just to its right at the back of the tray");
+  EXPECT_EQ(t.object.rel_lateral, +1);
+  EXPECT_EQ(t.object.depth, -1);
+  EXPECT_EQ(t.place.depth, 0);
+  EXPECT_EQ(Read("the one just left of it in front").object.rel_lateral, -1);
+  EXPECT_EQ(Read("the one just left of it in front").object.depth, +1);
+  EXPECT_EQ(Read("the one you want is right in front of that").object.rel_depth, +1);
+  EXPECT_EQ(Read("it's right behind the one you're grabbing").object.rel_depth, -1);
+  EXPECT_EQ(Read("the back left gear, behind the one you are grabbing").object.depth, -1);
+  // Its own side is a part of it, not where it lies; "put it back" is no back row.
+  EXPECT_TRUE(Read("it has a bald spot on its right side").object.Empty());
+  EXPECT_EQ(Read("put it back").object.depth, 0);
+}
+
 Candidate At(const std::string& id, double x, double y) {
   Candidate c;
   c.id = id;
@@ -107,6 +154,23 @@ TEST(GroundingScores, ColourPositionAndLandmark) {
   EXPECT_EQ(best("the second one from my left"), "a");
   EXPECT_EQ(best("the third one from my left"), "b");
   EXPECT_EQ(best("the first one from my right"), "c");
+  // Beside the object the robot handles: on that side, and the nearest such.
+  around.current_target = "b";
+  std::vector<Candidate> row = {At("a", 0.4, -0.3), At("b", 0.4, 0.0), At("c", 0.4, 0.3),
+                                At("d", 0.4, 0.45)};
+  std::vector<Looks> row_looks(4, looks[0]);
+  around.things = row;
+  auto beside = [&](const std::string& text) {
+    const auto s = GroundingScores(Read(text).object, row, row_looks, around);
+    return row[std::max_element(s.begin(), s.end()) - s.begin()].id;
+  };
+  EXPECT_EQ(beside("the one just to the right of it"), "c");
+  EXPECT_EQ(beside("the one to its left"), "a");
+  row[3].pose.position = {0.55, 0.0, 0.8};  // in front of "b", nearer the person
+  around.things = row;
+  EXPECT_EQ(beside("the one right in front of it"), "d");
+  around.things = cups;
+  around.current_target.clear();
   // No cue, or a single candidate: no preference.
   for (double g : GroundingScores(Read("the other one").object, cups, looks, around)) {
     EXPECT_EQ(g, 0.0);
