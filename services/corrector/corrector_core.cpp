@@ -351,6 +351,17 @@ CorrectionCommand CorrectorCore::Decide(const AttentionMap& m, std::string* why)
       }
       case CorrectionKind::kChangeAction:
       case CorrectionKind::kChangeGrasp:
+        // What the robot already does is no correction ("pick it up" while it grasps, "hold it
+        // from the side" while it holds it so); a grasp to change while it pushes means: grasp
+        // ("pick it up by the handle" while it shoves the mug).
+        if (c.kind == CorrectionKind::kChangeGrasp && world.plan.action != ActionKind::kGrasp) {
+          c.kind = CorrectionKind::kChangeAction;
+          c.action = ActionKind::kGrasp;
+        }
+        if ((c.kind == CorrectionKind::kChangeAction && c.action == world.plan.action) ||
+            (c.kind == CorrectionKind::kChangeGrasp && c.grasp == world.plan.grasp)) {
+          break;
+        }
         c.target_object = world.plan.target_object;  // the object the robot holds or nears
         ranked.push_back({c, choice.probability * (current_share >= 0 ? current_share : 1.0)});
         break;
@@ -370,6 +381,18 @@ CorrectionCommand CorrectorCore::Decide(const AttentionMap& m, std::string* why)
       const bool other_place = !named_place.empty() && c.target_place == named_place &&
                                named_place != world.plan.target_place;
       if (other_relation || other_place) r.probability = (r.probability + 0.05) * std::exp(4.0);
+    }
+  }
+  // One entry per change of action (a grasp change while pushing joined the grasp).
+  for (size_t i = 0; i < ranked.size(); ++i) {
+    if (ranked[i].correction.kind != CorrectionKind::kChangeAction) continue;
+    for (size_t j = i + 1; j < ranked.size();) {
+      if (ranked[j].correction == ranked[i].correction) {
+        ranked[i].probability += ranked[j].probability;
+        ranked.erase(ranked.begin() + static_cast<std::ptrdiff_t>(j));
+      } else {
+        ++j;
+      }
     }
   }
   // What the words ruled out goes to what they left: the candidates' probabilities sum to one.

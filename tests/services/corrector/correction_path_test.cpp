@@ -309,6 +309,33 @@ TEST_F(CorrectionPath, AWrongSideNamedWithTheCupsAroundIsAPlacement) {
   EXPECT_EQ(tried, 3);
 }
 
+// What the robot already does is no correction: while it pushes a cup, a grasp to change means
+// "grasp it"; while it grasps, "grasp it" is never the answer, and neither is the pose it holds.
+TEST_F(CorrectionPath, WhatTheRobotAlreadyDoesIsNoCorrection) {
+  const Scene push = AlertScene(Scenario::kKitchen, Mistake::kWrongAction, 11);
+  ASSERT_EQ(push.world.plan.action, ActionKind::kPush);
+  for (const char* text : {"stop pushing my cup, pick it up by the handle",
+                           "open your gripper and grab it around the middle"}) {
+    const Result r = Run(text, &push);
+    ASSERT_EQ(r.command.status, Status::kOk) << text << ": " << r.command.reason;
+    EXPECT_EQ(r.command.choice.kind, CorrectionKind::kChangeAction) << text;
+    EXPECT_EQ(r.command.choice.action, ActionKind::kGrasp) << text;
+    for (const RankedCorrection& a : r.command.alternatives) {
+      EXPECT_NE(a.correction.kind, CorrectionKind::kChangeGrasp) << Describe(a.correction);
+    }
+  }
+  const Scene pose = AlertScene(Scenario::kKitchen, Mistake::kWrongPose, 11);
+  ASSERT_EQ(pose.world.plan.action, ActionKind::kGrasp);
+  const Result r = Run("careful, keep the cup standing up", &pose);
+  for (const RankedCorrection& a : r.command.alternatives) {
+    const Correction& c = a.correction;
+    EXPECT_FALSE(c.kind == CorrectionKind::kChangeAction && c.action == ActionKind::kGrasp)
+        << "grasp it, while it grasps";
+    EXPECT_FALSE(c.kind == CorrectionKind::kChangeGrasp && c.grasp == pose.world.plan.grasp)
+        << "the pose it holds";
+  }
+}
+
 // Every other cup, named by its colour alone, is the one the robot turns to: the words are
 // grounded on the pixels inside each cup's box (the robot does not read the scene's colours).
 TEST_F(CorrectionPath, EachCupNamedByItsColourIsTaken) {
