@@ -357,6 +357,7 @@ CorrectionCommand CorrectorCore::Decide(const AttentionMap& m, std::string* why)
         if (c.kind == CorrectionKind::kChangeGrasp && world.plan.action != ActionKind::kGrasp) {
           c.kind = CorrectionKind::kChangeAction;
           c.action = ActionKind::kGrasp;
+          c.grasp = Correction{}.grasp;  // as the network's own "grasp it", to join it below
         }
         if ((c.kind == CorrectionKind::kChangeAction && c.action == world.plan.action) ||
             (c.kind == CorrectionKind::kChangeGrasp && c.grasp == world.plan.grasp)) {
