@@ -13,6 +13,8 @@ namespace h2r::corrector {
 namespace {
 
 constexpr int kHues = static_cast<int>(Hue::kCount);
+constexpr const char* kHueNames[kHues] = {"red",    "orange", "yellow", "green", "blue",
+                                          "purple", "white",  "grey",   "dark"};
 
 bool In(std::string_view w, std::initializer_list<std::string_view> list) {
   return std::find(list.begin(), list.end(), w) != list.end();
@@ -442,8 +444,6 @@ Reading ReadDescription(const std::vector<std::string>& t) {
 }
 
 std::string Explain(const Description& d) {
-  static const char* const kHueNames[] = {"red",   "orange", "yellow", "green", "blue",
-                                          "purple", "white",  "grey",   "dark"};
   std::vector<std::string> cues;
   for (Hue h : d.hues) cues.push_back(kHueNames[static_cast<int>(h)]);
   if (d.lightness) cues.push_back(d.lightness > 0 ? "light" : "dark");
@@ -469,8 +469,6 @@ std::string Explain(const Description& d) {
 
 std::string Explain(const Looks& l) {
   if (!l.visible) return "not in the frame";
-  static const char* const kHueNames[] = {"red",   "orange", "yellow", "green", "blue",
-                                          "purple", "white",  "grey",   "dark"};
   int top = 0;
   for (int h = 1; h < static_cast<int>(Hue::kCount); ++h) {
     if (l.hue_share[h] > l.hue_share[top]) top = h;
