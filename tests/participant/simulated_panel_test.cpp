@@ -153,36 +153,42 @@ TEST(SimulatedPanelLockstep, AnOutcomeFromAnotherSimulatorDoesNotEndTheWatch) {
   EXPECT_EQ(panel.active(), 0u);
 }
 
+// Starts episode "e1" of a wrong region on `panel` and plays its world states (every 10 steps)
+// until the participant speaks; returns what they said (empty if the episode ended first).
+std::vector<Reminder> FirstReminder(SimulatedPanel& panel, Scenario scenario,
+                                    const std::string& participant, uint64_t seed) {
+  EpisodeRequest request;
+  request.episode_id = "e1";
+  request.participant = participant;
+  request.scenario = scenario;
+  request.mistake = Mistake::kWrongRegion;
+  request.seed = seed;
+  Outputs out;
+  panel.OnRequest(request, out);
+  sim::EpisodeConfig cfg;
+  cfg.scenario = scenario;
+  cfg.mistake = request.mistake;
+  cfg.seed = seed;
+  sim::Episode episode(cfg);
+  while (out.reminders.empty() && !episode.done()) {
+    for (int i = 0; i < 10; ++i) episode.Step();
+    WorldState w = episode.State();
+    w.episode_id = "e1";
+    w.sim_time_ns = episode.sim_time_ns();
+    panel.OnWorld(w, out);
+  }
+  return out.reminders;
+}
+
 // The robot unsure of the words asks back once: the panel answers that question, with new
 // words, at the sim time the arm stopped, and says it has sent two reminders; a second hold, a
 // hold for another cause and a correction it is sure of get no answer.
 TEST(SimulatedPanel, AnswersTheRobotsFirstQuestionOnly) {
   for (Scenario scenario : {Scenario::kKitchen, Scenario::kFactory}) {
     SimulatedPanel panel(Config{});
-    EpisodeRequest request;
-    request.episode_id = "e1";
-    request.participant = "p003";
-    request.scenario = scenario;
-    request.mistake = Mistake::kWrongRegion;
-    request.seed = 5;
-    Outputs out;
-    panel.OnRequest(request, out);
-    sim::EpisodeConfig cfg;
-    cfg.scenario = scenario;
-    cfg.mistake = request.mistake;
-    cfg.seed = request.seed;
-    sim::Episode episode(cfg);
-    std::vector<Reminder> said;
-    while (said.empty() && !episode.done()) {
-      for (int i = 0; i < 10; ++i) episode.Step();
-      WorldState w = episode.State();
-      w.episode_id = "e1";
-      w.sim_time_ns = episode.sim_time_ns();
-      panel.OnWorld(w, out);
-      said = out.reminders;
-    }
+    const std::vector<Reminder> said = FirstReminder(panel, scenario, "p003", 5);
     ASSERT_EQ(said.size(), 1u);
-    out = {};
+    Outputs out;
     CorrectionCommand sure;
     sure.episode_id = "e1";
     sure.sim_time_ns = said[0].sim_time_ns;
@@ -223,30 +229,10 @@ TEST(SimulatedPanel, AskedWhichObjectTheAnswerSaysWhere) {
   int answered = 0;
   for (uint64_t seed = 1; seed <= 40; ++seed) {
     SimulatedPanel panel(Config{});
-    EpisodeRequest request;
-    request.episode_id = "e1";
-    request.participant = "p" + std::to_string(seed % 7 + 1);
-    request.scenario = Scenario::kFactory;
-    request.mistake = Mistake::kWrongRegion;
-    request.seed = seed;
-    Outputs out;
-    panel.OnRequest(request, out);
-    sim::EpisodeConfig cfg;
-    cfg.scenario = request.scenario;
-    cfg.mistake = request.mistake;
-    cfg.seed = seed;
-    sim::Episode episode(cfg);
-    std::vector<Reminder> said;
-    while (said.empty() && !episode.done()) {
-      for (int i = 0; i < 10; ++i) episode.Step();
-      WorldState w = episode.State();
-      w.episode_id = "e1";
-      w.sim_time_ns = episode.sim_time_ns();
-      panel.OnWorld(w, out);
-      said = out.reminders;
-    }
+    const std::vector<Reminder> said =
+        FirstReminder(panel, Scenario::kFactory, "p" + std::to_string(seed % 7 + 1), seed);
     ASSERT_EQ(said.size(), 1u) << seed;
-    out = {};
+    Outputs out;
     CorrectionCommand which;
     which.episode_id = "e1";
     which.sim_time_ns = said[0].sim_time_ns;

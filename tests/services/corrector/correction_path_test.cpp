@@ -186,14 +186,23 @@ TEST_F(CorrectionPath, WrongRegionRetargetsToTheCupDescribed) {
       << Describe(r.command.choice);
 }
 
+// The cell of `m`'s grid that holds the centre of `o`'s projected box (-1: off the frame).
+int CellOf(const AttentionMap& m, const ObjectInfo& o) {
+  const render::Camera cam{m.camera_pose, m.intrinsics};
+  const auto box = render::ProjectedBox(cam, o.pose, o.extents);
+  if (!box) return -1;
+  const double cw = double(m.intrinsics.width) / m.grid_cols;
+  const double ch = double(m.intrinsics.height) / m.grid_rows;
+  const auto col = static_cast<uint32_t>((box->u_min + box->u_max) / 2 / cw);
+  const auto row = static_cast<uint32_t>((box->v_min + box->v_max) / 2 / ch);
+  return static_cast<int>(row * m.grid_cols + col);
+}
+
 // The retarget follows the target layer where the map has one, over the second attention.
 TEST_F(CorrectionPath, RetargetFollowsTheTargetAttention) {
   Result r = Run("no, not that one, take the other cup");
   ASSERT_EQ(r.command.status, Status::kOk) << r.command.reason;
   AttentionMap m = r.attention;
-  const render::Camera cam{m.camera_pose, m.intrinsics};
-  const double cw = double(m.intrinsics.width) / m.grid_cols;
-  const double ch = double(m.intrinsics.height) / m.grid_rows;
   corrector::CorrectorCore cor("h2r-corrector@test");
   WorldState w = scene_->world;
   w.episode_id = m.episode_id;
@@ -201,12 +210,10 @@ TEST_F(CorrectionPath, RetargetFollowsTheTargetAttention) {
   int tried = 0;
   for (const ObjectInfo& o : w.objects) {
     if (o.category != "cup" || o.id == w.plan.target_object) continue;
-    const auto box = render::ProjectedBox(cam, o.pose, o.extents);
-    ASSERT_TRUE(box.has_value()) << o.id;
-    const auto col = static_cast<uint32_t>((box->u_min + box->u_max) / 2 / cw);
-    const auto row = static_cast<uint32_t>((box->v_min + box->v_max) / 2 / ch);
+    const int cell = CellOf(m, o);
+    ASSERT_GE(cell, 0) << o.id;
     m.target_attention.assign(m.attention2.size(), 0.0f);
-    m.target_attention[row * m.grid_cols + col] = 1.0f;
+    m.target_attention[cell] = 1.0f;
     const CorrectionCommand c = cor.Decide(m);
     bool retarget = false;
     for (const RankedCorrection& a : c.alternatives) {
@@ -228,9 +235,6 @@ TEST_F(CorrectionPath, AsksWhichOneWhenTheWordsDescribeNothingItSees) {
   Result r = Run("no, not that one, take the other cup");
   ASSERT_EQ(r.command.status, Status::kOk) << r.command.reason;
   AttentionMap m = r.attention;
-  const render::Camera cam{m.camera_pose, m.intrinsics};
-  const double cw = double(m.intrinsics.width) / m.grid_cols;
-  const double ch = double(m.intrinsics.height) / m.grid_rows;
   corrector::CorrectorCore cor("h2r-corrector@test");
   WorldState w = scene_->world;
   w.episode_id = m.episode_id;
@@ -239,11 +243,9 @@ TEST_F(CorrectionPath, AsksWhichOneWhenTheWordsDescribeNothingItSees) {
   m.target_attention.assign(m.attention2.size(), 0.0f);
   for (const ObjectInfo& o : w.objects) {
     if (o.category != "cup" || o.id == w.plan.target_object || others.size() == 2) continue;
-    const auto box = render::ProjectedBox(cam, o.pose, o.extents);
-    ASSERT_TRUE(box.has_value()) << o.id;
-    const auto col = static_cast<uint32_t>((box->u_min + box->u_max) / 2 / cw);
-    const auto row = static_cast<uint32_t>((box->v_min + box->v_max) / 2 / ch);
-    m.target_attention[row * m.grid_cols + col] = 0.5f;
+    const int cell = CellOf(m, o);
+    ASSERT_GE(cell, 0) << o.id;
+    m.target_attention[cell] = 0.5f;
     others.push_back(o.id);
   }
   ASSERT_EQ(others.size(), 2u);
