@@ -9,6 +9,7 @@
 #include "bus/topics.h"
 #include "grounding.h"
 #include "model/model.h"
+#include "model/tokenizer.h"
 #include "sim/render/camera.h"
 
 namespace h2r::corrector {
@@ -64,8 +65,21 @@ void CorrectorCore::OnImage(CameraImage image) {
 }
 
 void CorrectorCore::OnEncoding(const ReminderEncoding& encoding) {
+  // The grounding reads a misspelt word as the encoder corrected it ("on yoru right" -> "your"):
+  // only corrections of spelling (words of 3 letters or more, at edit distance at most 1 up
+  // to 4 letters, else 2: "ur" is no "uh"). Replacements by meaning (a synonym, a hypernym, a word vector's neighbour) are not
+  // taken: the grounding has its own words, and "medium" is not "small".
+  std::vector<std::string> tokens = encoding.tokens;
+  for (const TokenMapping& u : encoding.unknown_words) {
+    if (u.word.size() < 3 || u.mapped_to.empty() || u.mapped_to.front() == '<') continue;
+    const int most = u.word.size() <= 4 ? 1 : 2;
+    if (model::EditDistance(u.word, u.mapped_to, most) > most) continue;
+    for (std::string& t : tokens) {
+      if (t == u.word) t = u.mapped_to;
+    }
+  }
   auto& words = words_[encoding.episode_id];
-  words.push_back({encoding.sim_time_ns, encoding.tokens});
+  words.push_back({encoding.sim_time_ns, std::move(tokens)});
   while (words.size() > 4) words.pop_front();
 }
 

@@ -199,7 +199,8 @@ Reading ReadDescription(const std::vector<std::string>& t) {
       g.hues.insert(g.hues.end(), pending.hues.begin(), pending.hues.end());
     }
     if (pending.lightness) g.lightness = pending.lightness;
-    if (pending.size) g.size = pending.size, g.height = pending.height;
+    if (pending.size) g.size = pending.size, g.height = pending.height, g.medium = false;
+    if (pending.medium) g.medium = true, g.size = 0;
     if (pending.lateral) g.lateral = pending.lateral;
     if (pending.middle) g.middle = true;
     if (pending.ordinal) g.ordinal = pending.ordinal;
@@ -269,6 +270,34 @@ Reading ReadDescription(const std::vector<std::string>& t) {
       }
     }
   }
+  // What the robot is doing, said as such ("you are heading for the left side", "ur taking it
+  // to the left", "... instead of on the right"): the sides and places in it are where it
+  // should not go, not where it should.
+  auto doing_ing = [&](size_t k) {
+    return k < t.size() && t[k].size() > 4 && t[k].ends_with("ing") &&
+           !In(t[k], {"thing", "something", "nothing", "anything", "everything"});
+  };
+  for (size_t i = 0; i + 1 < t.size(); ++i) {
+    size_t from = 0;
+    if (t[i] == "you" && In(t[i + 1], {"are", "were"})) {
+      size_t k = i + 2;
+      if (k < t.size() && In(t[k], {"now", "still", "just", "clearly"})) ++k;
+      if (doing_ing(k)) from = k + 1;
+    } else if (In(t[i], {"ur", "youre", "yer"}) && doing_ing(i + 1)) {
+      from = i + 2;
+    } else if ((t[i] == "instead" && t[i + 1] == "of") || (t[i] == "rather" && t[i + 1] == "than")) {
+      from = i + 2;
+    }
+    if (from == 0) continue;
+    for (size_t k = from; k < t.size() && k < from + 10; ++k) {
+      if (k > from && ClauseBreak(t[k])) break;
+      if (In(t[k], {"i", "it", "its"}) && k > from + 1) break;
+      if (PositionPhraseWord(t[k]) || PlaceNoun(t[k]) ||
+          In(t[k], {"leftmost", "rightmost", "behind", "side"})) {
+        negated_at[k] = true;
+      }
+    }
+  }
   // "that is a white gear", "it is a good one": what the robot handles now, not the one meant
   // (unlike "it is the dark one").
   for (size_t i = 0; i + 2 < t.size(); ++i) {
@@ -295,7 +324,9 @@ Reading ReadDescription(const std::vector<std::string>& t) {
       // "instead" do not change that).
       if (!In(w, {"please", "instead", "rather"})) {
         into = In(w, {"go", "goes", "going", "belongs", "put", "place", "set", "drop", "bring",
-                      "move"});
+                      "move", "take", "carry"}) ||
+               // "i want it on the left", "i need them to the right of the plate"
+               (In(w, {"want", "need"}) && i + 1 < t.size() && In(t[i + 1], {"it", "them"}));
       }
       continue;
     }
@@ -350,6 +381,15 @@ Reading ReadDescription(const std::vector<std::string>& t) {
           In(t[i - 2], {"in", "into", "inside"})) {
         group = &out.place;
       }
+      // "the reject bin is the red one": the one is a place.
+      if (In(w, {"one", "ones"})) {
+        for (size_t k = i; k > 1 && k + 4 > i; --k) {
+          if (In(t[k - 1], {"is", "was"})) {
+            if (PlaceNoun(t[k - 2]) && t[k - 2] != "side") group = &out.place;
+            break;
+          }
+        }
+      }
       if (!negated) {
         flush(group);
         // One goes into a container, not beside it.
@@ -398,6 +438,10 @@ Reading ReadDescription(const std::vector<std::string>& t) {
                               "front", "back", "rear", "top", "bottom"}) &&
                 !(t[i - 1] == "the" && i + 1 < t.size() && In(t[i + 1], {"one", "cup", "gear"})))) {
       pending.lateral = FrameBefore(t, i) > 0 ? +1 : -1;
+    } else if (In(w, {"medium", "mid", "midsize", "midsized", "average"}) ||
+               (w == "middle" && i + 1 < t.size() && In(t[i + 1], {"size", "sized"}))) {
+      pending.medium = true;  // "the medium sized one", "the middle-sized gear"
+      if (i + 1 < t.size() && In(t[i + 1], {"size", "sized"})) ++i;
     } else if (In(w, {"middle", "center", "centre", "central", "between"})) {
       pending.middle = true;
     } else if (In(w, {"first", "1st", "second", "2nd", "third", "3rd", "fourth", "4th"})) {
@@ -435,7 +479,7 @@ Reading ReadDescription(const std::vector<std::string>& t) {
     if (last_noun && !relation_follows &&
         (pending.lateral || pending.middle || pending.depth || pending.rel_lateral ||
          pending.rel_depth) &&
-        pending.hues.empty() && pending.size == 0 && pending.lightness == 0) {
+        pending.hues.empty() && pending.size == 0 && !pending.medium && pending.lightness == 0) {
       flush(last_noun);
     }
   }
@@ -450,6 +494,7 @@ std::string Explain(const Description& d) {
   if (d.size) {
     cues.push_back(d.height ? (d.size > 0 ? "tall" : "short") : (d.size > 0 ? "big" : "small"));
   }
+  if (d.medium) cues.push_back("medium sized");
   if (d.ordinal) cues.push_back("number " + std::to_string(d.ordinal));
   if (d.lateral) cues.push_back(d.lateral > 0 ? "right" : "left");
   if (d.middle) cues.push_back("middle");
@@ -525,6 +570,23 @@ std::vector<double> GroundingScores(const Description& words,
     }
     for (size_t i = 0; i < n; ++i) f[i] *= words.size;
     add(f, 0.10 * mean, 1.5);
+  }
+  if (words.medium) {
+    // Nearest the middle size of everything of the kind (the current target included).
+    std::vector<double> sizes;
+    for (const Candidate& c : around.things) {
+      if (c.category != candidates[0].category) continue;
+      sizes.push_back(std::cbrt(std::max(0.0, c.extents.x * c.extents.y * c.extents.z)));
+    }
+    if (sizes.size() >= 3) {
+      std::sort(sizes.begin(), sizes.end());
+      const double median = sizes[sizes.size() / 2];
+      for (size_t i = 0; i < n; ++i) {
+        const Vec3& e = candidates[i].extents;
+        f[i] = -std::abs(std::cbrt(std::max(0.0, e.x * e.y * e.z)) - median);
+      }
+      add(f, 0.10 * median, 1.5);
+    }
   }
   // Positions in the person's frame: the person faces the robot (-x), so their right is +y.
   if (words.lateral != 0 && words.ordinal > 0) {

@@ -54,6 +54,7 @@ struct Description {
   int lightness = 0;           // +1 light, silver, shiny; -1 dark (also in `hues`)
   int size = 0;                // +1 big, -1 small
   bool height = false;         // the size said is the height ("tall", "short")
+  bool medium = false;         // neither big nor small: "the medium sized one"
   int lateral = 0;             // +1 right, -1 left, in the person's frame (the robot's flipped)
   bool middle = false;         // "middle", "centre", "between"
   int ordinal = 0;             // with `lateral`: the n-th from that side ("the second from the left")
@@ -68,7 +69,7 @@ struct Description {
   std::vector<Hue> landmark_hues;
   bool inside = false;         // a place: a container ("in the bin", "to the red box")
   bool Empty() const {
-    return hues.empty() && lightness == 0 && size == 0 && lateral == 0 && !middle &&
+    return hues.empty() && lightness == 0 && size == 0 && !medium && lateral == 0 && !middle &&
            depth == 0 && rel_lateral == 0 && rel_depth == 0 && landmarks.empty() &&
            landmark_hues.empty() && !inside;
   }

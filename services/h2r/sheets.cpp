@@ -63,7 +63,9 @@ std::string HtmlEscape(const std::string& s) {
 
 std::string CommandLine(const SheetsOptions& o) {
   std::ostringstream c;
-  c << "h2r sheets --per-cell " << o.per_cell << " --seed-base " << o.seed_base;
+  c << "h2r sheets --per-cell " << o.per_cell;
+  if (o.first != 1) c << " --first " << o.first;
+  c << " --seed-base " << o.seed_base;
   for (Scenario s : o.scenarios) c << " --scenario " << Name(s);
   for (Mistake m : o.mistakes) c << " --mistake " << Name(m);
   c << " --out " << o.out_dir;
@@ -235,6 +237,10 @@ CLI::App* AddSheetsCommand(CLI::App& app, SheetsOptions* o) {
                 "episode when its mistake shows, with the task briefing");
   cmd->add_option("--per-cell", o->per_cell, "sheets per scenario x mistake (default 25)")
       ->check(CLI::Range(1, 100000));
+  cmd->add_option("--first", o->first,
+                  "draw only the sheets numbered from this one on, to grow a set: with "
+                  "--per-cell 35 --first 26, the 10 per cell after the first 25 (default 1)")
+      ->check(CLI::Range(1, 100000));
   cmd->add_option("--seed-base", o->seed_base,
                   "first seed (default 3000000000: above every study and dataset seed)");
   cmd->add_option("--out", o->out_dir, "output directory (new or empty)")->required();
@@ -267,6 +273,10 @@ int RunSheets(const SheetsOptions& o) {
               << kCells * tries << "]\n";
     return bus::kExitUsage;
   }
+  if (o.first < 1 || o.first > o.per_cell) {
+    std::cerr << "h2r sheets: --first must be in [1, --per-cell]\n";
+    return bus::kExitUsage;
+  }
   if (o.out_dir.empty()) {
     std::cerr << "h2r sheets: --out is required\n";
     return bus::kExitUsage;
@@ -292,7 +302,8 @@ int RunSheets(const SheetsOptions& o) {
   const std::vector<Mistake> mistakes =
       o.mistakes.empty() ? std::vector<Mistake>(std::begin(kMistakes), std::end(kMistakes))
                          : o.mistakes;
-  const size_t total = scenarios.size() * mistakes.size() * static_cast<size_t>(o.per_cell);
+  const size_t total =
+      scenarios.size() * mistakes.size() * static_cast<size_t>(o.per_cell - o.first + 1);
 
   std::ofstream jsonl(out / "sheets.jsonl");
   if (!jsonl) {
@@ -323,6 +334,10 @@ int RunSheets(const SheetsOptions& o) {
           continue;
         }
         const std::string name = SheetName(scenario, mistake, made + 1);
+        if (made + 1 < o.first) {
+          ++made;  // an earlier sheet: its number and seed are taken, it is not drawn
+          continue;
+        }
         // The three pictures, each by running the episode again to its moment.
         nlohmann::ordered_json frames = nlohmann::ordered_json::array();
         nlohmann::ordered_json times = nlohmann::ordered_json::array();

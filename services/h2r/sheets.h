@@ -30,6 +30,8 @@ inline constexpr uint64_t kLargestStudySeed = 1000000007ull;
 
 struct SheetsOptions {
   int per_cell = 25;                   // sheets per (scenario, mistake)
+  int first = 1;                       // the first sheet number drawn; earlier ones are only
+                                       // found, so that the numbers and seeds stay the same
   uint64_t seed_base = kSheetSeedBase;
   std::string out_dir;
   std::vector<Scenario> scenarios;     // empty: both

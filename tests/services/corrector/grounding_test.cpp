@@ -45,6 +45,31 @@ TEST(ReadDescription, NegatedWordsDoNotChoose) {
   EXPECT_TRUE(Has(Read("dont push it, grab the red cup").object.hues, Hue::kRed));
 }
 
+TEST(ReadDescription, WhatTheRobotIsDoingIsWhereItShouldNotGo) {
+  EXPECT_EQ(Read("the cup belongs to the right of my plate, you are carrying it to the left")
+                .place.lateral,
+            +1);
+  EXPECT_EQ(Read("set it down on my left instead of on the right").place.lateral, -1);
+  EXPECT_EQ(Read("you're heading for the right side, but i want it on the left").place.lateral, -1);
+  EXPECT_EQ(Read("ur moving it to my right, it goes left of the plate").place.lateral, -1);
+  // Progressive words that are not what the robot does stop nothing.
+  EXPECT_EQ(Read("you are doing something odd, put it to the left of the plate").place.lateral,
+            -1);
+  // "the reject bin is the red one": a place, not an object.
+  const Reading bin = Read("that is the green bin. the reject bin is the red one on my left");
+  EXPECT_TRUE(Has(bin.place.hues, Hue::kRed));
+  EXPECT_TRUE(bin.object.Empty());
+}
+
+TEST(ReadDescription, MediumSizeIsNotTheMiddle) {
+  const Reading r = Read("grab the medium sized gear instead");
+  EXPECT_TRUE(r.object.medium);
+  EXPECT_FALSE(r.object.middle);
+  EXPECT_TRUE(Read("the middle-sized one").object.medium);
+  EXPECT_TRUE(Read("the gear in the middle").object.middle);
+  EXPECT_FALSE(Read("the gear in the middle").object.medium);
+}
+
 TEST(ReadDescription, FramesPositionsAndLandmarks) {
   EXPECT_EQ(Read("the one on my left").object.lateral, -1);
   EXPECT_EQ(Read("the one on your left").object.lateral, +1);  // the robot faces the person
@@ -144,6 +169,7 @@ TEST(GroundingScores, ColourPositionAndLandmark) {
   EXPECT_EQ(best("the one next to the jug"), "c");
   EXPECT_EQ(best("the big one"), "c");  // the largest perceived box
   EXPECT_EQ(best("the smallest cup"), "a");
+  EXPECT_EQ(best("the medium sized cup"), "b");  // b's default extents lie between a's and c's
   EXPECT_EQ(best("the one in the middle"), "b");
   cups[1].pose.position.x = 0.30;  // nearer the robot than the others, in the middle of the row
   EXPECT_EQ(best("the cup furthest from me"), "b");

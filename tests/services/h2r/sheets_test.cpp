@@ -137,5 +137,22 @@ TEST(Sheets, OnePerCellFramesAfterTheMistakeShows) {
   fs::remove_all(again);
 }
 
+TEST(Sheets, FirstDrawsOnlyTheLaterSheetsWithTheirOwnNumbersAndSeeds) {
+  const std::string all = TempDir("sheets-all"), later = TempDir("sheets-later");
+  const std::string cell = " --scenario factory --mistake wrong_pose";
+  ASSERT_EQ(RunH2r("--per-cell 2" + cell + " --out " + all), 0);
+  ASSERT_EQ(RunH2r("--per-cell 2 --first 2" + cell + " --out " + later), 0);
+  const auto both = ReadLines(fs::path(all) / "sheets.jsonl");
+  const auto second = ReadLines(fs::path(later) / "sheets.jsonl");
+  ASSERT_EQ(both.size(), 2u);
+  ASSERT_EQ(second.size(), 1u);
+  EXPECT_EQ(second[0]["sheet"], "f-wp-002");
+  EXPECT_EQ(second[0], both[1]);
+  EXPECT_FALSE(fs::exists(fs::path(later) / "f-wp-001-1.png"));
+  EXPECT_EQ(RunH2r("--per-cell 2 --first 3 --out " + TempDir("sheets-bad-first")), 2);
+  fs::remove_all(all);
+  fs::remove_all(later);
+}
+
 }  // namespace
 }  // namespace h2r::front
