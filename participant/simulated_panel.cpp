@@ -217,30 +217,35 @@ std::string SimulatedPanel::Answer(const ReminderContext& context, const Writing
   const GeneratedReminder first = GenerateReminder(context, style, config_.reminder_split, rng);
   if (retargets < 2) return first.text;
   // Asked which object, a person answers with what the one asking can tell apart: where it lies
-  // or what it looks like ("the one at the back on your right"), not again only what is wrong
-  // with it ("the chipped one"), which the robot has just shown it did not see. In their own
-  // words: the first of their next few drafts that does so, else the first.
+  // or what it looks like ("the one at the back on your right"), not again what is wrong with
+  // it ("the chipped one"), which the robot has just shown it did not see, nor a place among
+  // the chipped ones only ("the one with missing teeth on my right": a description singles the
+  // object out as a whole, so without the defect the place may fit another). In their own
+  // words: the first of their next few drafts that does so; else (no such words fit it alone:
+  // a gear in the middle of a row) the first that at least says where it lies; else the first.
+  // 2: what it looks like or where it lies, and not the defect; 1: where, with the defect.
   auto seen = [](const GeneratedReminder& g) {
-    bool colour = false, shape = false;
+    bool visible = false, where = false, shape = false;
     for (AttributeKind a : g.attributes) {
-      if (a == AttributeKind::kPosition || a == AttributeKind::kOrdinal ||
-          a == AttributeKind::kLandmark) {
-        return true;
-      }
-      colour |= a == AttributeKind::kColour;
+      where |= a == AttributeKind::kPosition || a == AttributeKind::kOrdinal ||
+               a == AttributeKind::kLandmark;
+      visible |= where || a == AttributeKind::kColour || a == AttributeKind::kSize;
       shape |= a == AttributeKind::kShape || a == AttributeKind::kKind;
     }
-    return colour && !shape;  // "the dark grey one", not "the broken silver one"
+    return visible && !shape ? 2 : where ? 1 : 0;  // "the dark grey one", not "the broken one"
   };
-  if (seen(first)) return first.text;
+  if (seen(first) == 2) return first.text;
+  std::string fallback = seen(first) == 1 ? first.text : "";
   WritingStyle pointing = style;
   pointing.prefer_position = std::max(1.0, style.prefer_position) * 3;
   pointing.prefer_shape *= 0.2;
   for (int draft = 0; draft < 40; ++draft) {
     const GeneratedReminder g = GenerateReminder(context, pointing, config_.reminder_split, rng);
-    if (seen(g)) return g.text;
+    const int s = seen(g);
+    if (s == 2) return g.text;
+    if (s == 1 && fallback.empty()) fallback = g.text;
   }
-  return first.text;
+  return fallback.empty() ? first.text : fallback;
 }
 
 void SimulatedPanel::OnCorrection(const CorrectionCommand& command, Outputs& out) {

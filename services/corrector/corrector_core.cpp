@@ -427,17 +427,26 @@ CorrectionCommand CorrectorCore::Decide(const AttentionMap& m, std::string* why)
       explain << "  " << Describe(r.correction) << " " << r.probability << "\n";
     }
   }
-  // Another object, on the attention alone, the words saying nothing the robot can see of it:
-  // ask which one rather than guess.
+  // Another object, on the attention alone, the words saying nothing the robot can see of it,
+  // or on the person's own guess ("maybe the small one at the back"): ask which one rather
+  // than guess.
   double best_object = 0;
   for (const auto& [id, share] : objects) best_object = std::max(best_object, share);
-  if (ranked.front().correction.kind == CorrectionKind::kRetarget && !object_grounded &&
-      objects.size() >= 2 && best_object < config_.min_object_share) {
+  const bool retarget = ranked.front().correction.kind == CorrectionKind::kRetarget &&
+                        objects.size() >= 2;
+  if (retarget && !object_grounded && best_object < config_.min_object_share) {
     CorrectionCommand held =
         hold(Status::kLowConfidence,
              "which one: the words do not say what the robot can see of the object meant, and "
              "the attention gives " + Describe(ranked.front().correction) + " only " +
              std::to_string(best_object) + " of the objects' share");
+    held.alternatives = ranked;
+    return held;
+  }
+  if (retarget && tokens != nullptr && Hedged(*tokens)) {
+    CorrectionCommand held = hold(Status::kLowConfidence,
+                                  "which one: the person is not sure of the object meant (" +
+                                      Describe(ranked.front().correction) + " is a guess)");
     held.alternatives = ranked;
     return held;
   }

@@ -487,6 +487,25 @@ Reading ReadDescription(const std::vector<std::string>& t) {
   return out;
 }
 
+bool Hedged(const std::vector<std::string>& t) {
+  for (size_t i = 0; i < t.size(); ++i) {
+    const std::string& w = t[i];
+    const std::string next = i + 1 < t.size() ? t[i + 1] : "";
+    if (In(w, {"maybe", "perhaps", "probably", "possibly", "unsure"})) return true;
+    if (w == "i" && In(next, {"think", "guess", "believe", "reckon"})) return true;
+    if (In(w, {"pretty", "not", "fairly"}) && In(next, {"sure", "certain"})) return true;
+    if (In(w, {"might", "could"}) && next == "be") return true;
+    if (w == "hard" && next == "to") return true;  // "hard to see", "hard to tell"
+    // "can not really see", "cant tell", "cannot quite make out", "couldnt see"
+    if (In(w, {"cant", "cannot", "couldnt"}) || (w == "not" && i > 0 && In(t[i - 1], {"can", "could"}))) {
+      size_t k = i + 1;
+      while (k < t.size() && In(t[k], {"really", "quite", "exactly", "even"})) ++k;
+      if (k < t.size() && In(t[k], {"see", "tell", "make"})) return true;
+    }
+  }
+  return false;
+}
+
 std::string Explain(const Description& d) {
   std::vector<std::string> cues;
   for (Hue h : d.hues) cues.push_back(kHueNames[static_cast<int>(h)]);

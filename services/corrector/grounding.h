@@ -82,6 +82,10 @@ struct Reading {
 };
 Reading ReadDescription(const std::vector<std::string>& tokens);
 
+// Whether the person says they are not sure ("maybe the one at the back", "i think it is the
+// front left one", "i can't really see which"): a guess, which the robot should not act on alone.
+bool Hedged(const std::vector<std::string>& tokens);
+
 // One line each, for explanations: the cues a description holds ("dark, left, next to it"),
 // and what a candidate's pixels show.
 std::string Explain(const Description& description);

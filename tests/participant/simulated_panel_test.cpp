@@ -223,11 +223,11 @@ TEST(SimulatedPanel, AnswersTheRobotsFirstQuestionOnly) {
 
 // Asked which object ("which one: this gear or that one?"), the participant says where it lies
 // or what it looks like, not again only what is wrong with it ("the chipped one"), which the
-// robot has just shown it cannot see: over 40 factory episodes, every answer has a word of
-// place or colour.
+// robot has just shown it cannot see, nor a place among the chipped ones only: over 400 factory
+// episodes, nearly every answer has a word of place, colour or size, and few the defect.
 TEST(SimulatedPanel, AskedWhichObjectTheAnswerSaysWhere) {
-  int answered = 0;
-  for (uint64_t seed = 1; seed <= 40; ++seed) {
+  int answered = 0, said_where = 0, plain = 0;
+  for (uint64_t seed = 1; seed <= 400; ++seed) {
     SimulatedPanel panel(Config{});
     const std::vector<Reminder> said =
         FirstReminder(panel, Scenario::kFactory, "p" + std::to_string(seed % 7 + 1), seed);
@@ -252,13 +252,27 @@ TEST(SimulatedPanel, AskedWhichObjectTheAnswerSaysWhere) {
     bool where = false;
     for (const char* w : {"left", "right", "front", "back", "closest", "nearest", "furthest",
                           "farthest", "middle", "next to", "beside", "near", "dark", "grey",
-                          "gray", "first", "second", "third", "lef", "rig", "clos", "furth"}) {
+                          "gray", "first", "second", "third", "lef", "rig", "clos", "furth", "small", "big",
+                          "large", "medium", "little", "tiny", "smal", "larg"}) {
       where |= text.find(w) != std::string::npos;
     }
-    EXPECT_TRUE(where) << seed << ": " << out.reminders[0].text;
+    said_where += where;
+    // Not the defect the robot has just shown it did not see, a place among the chipped ones.
+    bool defect = false;
+    // (The sentence around it may still call it "the bad one"; its description is the point.)
+    for (const char* w : {"chip", "missing", "teeth", "tooth", "broken", "damaged", "notch",
+                          "gap"}) {
+      defect |= text.find(w) != std::string::npos;
+    }
+    plain += !defect;
     ++answered;
   }
-  EXPECT_EQ(answered, 40);
+  // Over 400 people and scenes: where it lies or what it looks like, in nearly all (a few find
+  // no words for it but the defect), and seldom the defect again (the drafts' first choice
+  // alone gives 380: a place among the chipped ones, "the broken one on my right").
+  EXPECT_EQ(answered, 400);
+  EXPECT_GE(said_where, 390);
+  EXPECT_GE(plain, 385) << "answers that name the defect again";
 }
 
 }  // namespace

@@ -275,6 +275,14 @@ TEST_F(CorrectionPath, AsksWhichOneWhenTheWordsDescribeNothingItSees) {
   EXPECT_EQ(told.status, Status::kOk) << told.reason;
   EXPECT_EQ(told.choice.kind, CorrectionKind::kRetarget);
   EXPECT_EQ(told.choice.target_object, others[1]) << Describe(told.choice);
+  // The same colour as a guess ("maybe the ... one"): the robot asks rather than acts on it.
+  words.tokens = model::Tokenize("no, maybe the " + named->color + " one? i can't really tell");
+  cor.OnEncoding(words);
+  const CorrectionCommand guessed = cor.Decide(m);
+  EXPECT_EQ(guessed.status, Status::kLowConfidence) << Describe(guessed.choice);
+  EXPECT_EQ(guessed.choice.kind, CorrectionKind::kHold);
+  ASSERT_FALSE(guessed.alternatives.empty());
+  EXPECT_EQ(guessed.alternatives.front().correction.target_object, others[1]);
 }
 
 // A wrong side of the plate, said the way people put it: the cup in hand and a landmark cup by

@@ -61,6 +61,18 @@ TEST(ReadDescription, WhatTheRobotIsDoingIsWhereItShouldNotGo) {
   EXPECT_TRUE(bin.object.Empty());
 }
 
+TEST(Hedged, APersonSayingTheyAreNotSure) {
+  auto hedged = [](const std::string& text) { return Hedged(model::Tokenize(text)); };
+  EXPECT_TRUE(hedged("not that one, maybe the small one at the back"));
+  EXPECT_TRUE(hedged("I think it's the front left gear"));
+  EXPECT_TRUE(hedged("the chipped one, I can't really see which from here"));
+  EXPECT_TRUE(hedged("cant tell which is chipped, the back one i guess"));
+  EXPECT_TRUE(hedged("pretty sure it's the one behind it"));
+  EXPECT_FALSE(hedged("not that one, the small one at the back"));
+  EXPECT_FALSE(hedged("I want the gear in the front row, on my left"));
+  EXPECT_FALSE(hedged("I don't see why you took that one, take the dark one"));
+}
+
 TEST(ReadDescription, MediumSizeIsNotTheMiddle) {
   const Reading r = Read("grab the medium sized gear instead");
   EXPECT_TRUE(r.object.medium);
