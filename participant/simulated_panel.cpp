@@ -234,8 +234,9 @@ std::string SimulatedPanel::Answer(const ReminderContext& context, const Writing
     }
     return visible && !shape ? 2 : where ? 1 : 0;  // "the dark grey one", not "the broken one"
   };
-  if (seen(first) == 2) return first.text;
-  std::string fallback = seen(first) == 1 ? first.text : "";
+  const int first_seen = seen(first);
+  if (first_seen == 2) return first.text;
+  std::string fallback = first_seen == 1 ? first.text : "";
   WritingStyle pointing = style;
   pointing.prefer_position = std::max(1.0, style.prefer_position) * 3;
   pointing.prefer_shape *= 0.2;

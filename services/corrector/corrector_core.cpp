@@ -65,10 +65,11 @@ void CorrectorCore::OnImage(CameraImage image) {
 }
 
 void CorrectorCore::OnEncoding(const ReminderEncoding& encoding) {
-  // The grounding reads a misspelt word as the encoder corrected it ("on yoru right" -> "your"):
-  // only corrections of spelling (words of 3 letters or more, at edit distance at most 1 up
-  // to 4 letters, else 2: "ur" is no "uh"). Replacements by meaning (a synonym, a hypernym, a word vector's neighbour) are not
-  // taken: the grounding has its own words, and "medium" is not "small".
+  // The grounding reads a misspelt word as the encoder corrected it ("on the rihgt" ->
+  // "right"): only corrections of spelling (words of 3 letters or more, at edit distance at
+  // most 1 up to 4 letters, else 2: "ur" is no "uh"). Replacements by meaning (a synonym, a
+  // hypernym, a word vector's neighbour) are not taken: the grounding has its own words, and
+  // "medium" is not "small".
   std::vector<std::string> tokens = encoding.tokens;
   for (const TokenMapping& u : encoding.unknown_words) {
     if (u.word.size() < 3 || u.mapped_to.empty() || u.mapped_to.front() == '<') continue;

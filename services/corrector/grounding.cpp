@@ -16,6 +16,9 @@ constexpr int kHues = static_cast<int>(Hue::kCount);
 constexpr const char* kHueNames[kHues] = {"red",    "orange", "yellow", "green", "blue",
                                           "purple", "white",  "grey",   "dark"};
 
+// A box's size as one length: the cube root of its volume.
+double BoxSize(const Vec3& e) { return std::cbrt(std::max(0.0, e.x * e.y * e.z)); }
+
 bool In(std::string_view w, std::initializer_list<std::string_view> list) {
   return std::find(list.begin(), list.end(), w) != list.end();
 }
@@ -490,14 +493,15 @@ Reading ReadDescription(const std::vector<std::string>& t) {
 bool Hedged(const std::vector<std::string>& t) {
   for (size_t i = 0; i < t.size(); ++i) {
     const std::string& w = t[i];
-    const std::string next = i + 1 < t.size() ? t[i + 1] : "";
+    const std::string_view next = i + 1 < t.size() ? std::string_view(t[i + 1]) : "";
     if (In(w, {"maybe", "perhaps", "probably", "possibly", "unsure"})) return true;
     if (w == "i" && In(next, {"think", "guess", "believe", "reckon"})) return true;
     if (In(w, {"pretty", "not", "fairly"}) && In(next, {"sure", "certain"})) return true;
     if (In(w, {"might", "could"}) && next == "be") return true;
     if (w == "hard" && next == "to") return true;  // "hard to see", "hard to tell"
     // "can not really see", "cant tell", "cannot quite make out", "couldnt see"
-    if (In(w, {"cant", "cannot", "couldnt"}) || (w == "not" && i > 0 && In(t[i - 1], {"can", "could"}))) {
+    if (In(w, {"cant", "cannot", "couldnt"}) ||
+        (w == "not" && i > 0 && In(t[i - 1], {"can", "could"}))) {
       size_t k = i + 1;
       while (k < t.size() && In(t[k], {"really", "quite", "exactly", "even"})) ++k;
       if (k < t.size() && In(t[k], {"see", "tell", "make"})) return true;
@@ -584,7 +588,7 @@ std::vector<double> GroundingScores(const Description& words,
     double mean = 0;
     for (size_t i = 0; i < n; ++i) {
       const Vec3& e = candidates[i].extents;
-      f[i] = words.height ? e.z : std::cbrt(std::max(0.0, e.x * e.y * e.z));
+      f[i] = words.height ? e.z : BoxSize(e);
       mean += f[i] / n;
     }
     for (size_t i = 0; i < n; ++i) f[i] *= words.size;
@@ -595,15 +599,12 @@ std::vector<double> GroundingScores(const Description& words,
     std::vector<double> sizes;
     for (const Candidate& c : around.things) {
       if (c.category != candidates[0].category) continue;
-      sizes.push_back(std::cbrt(std::max(0.0, c.extents.x * c.extents.y * c.extents.z)));
+      sizes.push_back(BoxSize(c.extents));
     }
     if (sizes.size() >= 3) {
       std::sort(sizes.begin(), sizes.end());
       const double median = sizes[sizes.size() / 2];
-      for (size_t i = 0; i < n; ++i) {
-        const Vec3& e = candidates[i].extents;
-        f[i] = -std::abs(std::cbrt(std::max(0.0, e.x * e.y * e.z)) - median);
-      }
+      for (size_t i = 0; i < n; ++i) f[i] = -std::abs(BoxSize(candidates[i].extents) - median);
       add(f, 0.10 * median, 1.5);
     }
   }

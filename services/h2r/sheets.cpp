@@ -333,11 +333,11 @@ int RunSheets(const SheetsOptions& o) {
           skipped.push_back(cell_name + " seed " + std::to_string(seed));
           continue;
         }
-        const std::string name = SheetName(scenario, mistake, made + 1);
         if (made + 1 < o.first) {
           ++made;  // an earlier sheet: its number and seed are taken, it is not drawn
           continue;
         }
+        const std::string name = SheetName(scenario, mistake, made + 1);
         // The three pictures, each by running the episode again to its moment.
         nlohmann::ordered_json frames = nlohmann::ordered_json::array();
         nlohmann::ordered_json times = nlohmann::ordered_json::array();
