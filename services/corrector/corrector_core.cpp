@@ -65,8 +65,9 @@ void CorrectorCore::OnImage(CameraImage image) {
 }
 
 void CorrectorCore::OnEncoding(const ReminderEncoding& encoding) {
-  // The grounding reads a misspelt word as the encoder corrected it ("on the rihgt" ->
-  // "right"): only corrections of spelling (words of 3 letters or more, at edit distance at
+  // The grounding reads a misspelt word as the encoder corrected it ("the purplle cup" ->
+  // "purple"; the generator's common typos, "yoru", "lfet", are words of the model's vocabulary
+  // and stay as they are): only corrections of spelling (words of 3 letters or more, at edit distance at
   // most 1 up to 4 letters, else 2: "ur" is no "uh"). Replacements by meaning (a synonym, a
   // hypernym, a word vector's neighbour) are not taken: the grounding has its own words, and
   // "medium" is not "small".
