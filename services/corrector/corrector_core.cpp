@@ -256,8 +256,7 @@ CorrectionCommand CorrectorCore::Decide(const AttentionMap& m, std::string* why)
     // Weighs `shares` (normalised, by id) by the words' fit; true if the words chose at all.
     auto weigh = [&](const Description& words, std::vector<std::pair<std::string, double>>& shares,
                      const std::vector<Candidate>& candidates) {
-      std::vector<Looks> looks;
-      for (const Candidate& c : candidates) looks.push_back(PoolLooks(view, c.pose, c.extents));
+      const std::vector<Looks> looks = PoolLooksInLight(view, candidates);
       const std::vector<double> score = GroundingScores(words, candidates, looks, around);
       bool any = false;
       for (double g : score) any = any || std::abs(g) > 1e-9;

@@ -133,11 +133,14 @@ bool PositionAfterIn(std::string_view w) {
                 "right", "top", "bottom", "between"});
 }
 
+// "your", and how it is often typed ("ur", "yoru", "yuor").
+bool YourWord(std::string_view w) { return In(w, {"your", "ur", "yoru", "yuor", "yor"}); }
+
 // A frame word before "left"/"right" within two tokens: +1 the person's, -1 the robot's.
 int FrameBefore(const std::vector<std::string>& t, size_t i) {
   for (size_t k = i; k > 0 && k + 2 >= i; --k) {
     const std::string& w = t[k - 1];
-    if (In(w, {"your", "robot", "robots", "yours"})) return -1;
+    if (YourWord(w) || In(w, {"robot", "robots", "yours"})) return -1;
     if (In(w, {"my", "me", "mine", "our", "person"})) return +1;
   }
   return +1;  // people speak from where they sit
@@ -145,8 +148,9 @@ int FrameBefore(const std::vector<std::string>& t, size_t i) {
 
 }  // namespace
 
-Looks PoolLooks(const View& view, const Pose& pose, const Vec3& extents) {
+Looks PoolLooks(const View& view, const Pose& pose, const Vec3& extents, double gain) {
   Looks looks;
+  looks.gain = gain;
   if (view.rgb == nullptr || view.width <= 0 || view.height <= 0) return looks;
   const render::Camera cam{view.camera_pose, view.intrinsics};
   const auto hull = render::ProjectedHull(cam, pose, extents);
@@ -163,11 +167,19 @@ Looks PoolLooks(const View& view, const Pose& pose, const Vec3& extents) {
   const int j0 = std::max(0, int(std::floor(v0))), j1 = std::min(view.height, int(std::ceil(v1)));
   int count = 0, grey = 0;
   double grey_sum = 0;
+  std::vector<double> around;  // the coloured surface (tray, table) seen between its edges
   for (int j = j0; j < j1; ++j) {
     for (int i = i0; i < i1; ++i) {
       if (!render::InsideConvex(hull, {(i + 0.5) / sx, (j + 0.5) / sy})) continue;
       const uint8_t* px = view.rgb + (size_t(j) * view.width + i) * 3;
-      const double r = px[0] / 255.0, g = px[1] / 255.0, b = px[2] / 255.0;
+      const int mx = std::max({px[0], px[1], px[2]}), mn = std::min({px[0], px[1], px[2]});
+      if (mx >= 20 && mx - mn >= 0.25 * mx) around.push_back(mx / 255.0);
+      // Near-black grey pixels are the robot's own arm in front of the thing (nothing on the
+      // table is black): not the thing's looks.
+      if (mx < 0.17 * 255 && mx - mn < 0.35 * mx) continue;
+      const double r = std::min(1.0, gain * px[0] / 255.0);
+      const double g = std::min(1.0, gain * px[1] / 255.0);
+      const double b = std::min(1.0, gain * px[2] / 255.0);
       ++count;
       const auto hue = PixelHue(r, g, b);
       if (!hue) continue;
@@ -178,11 +190,43 @@ Looks PoolLooks(const View& view, const Pose& pose, const Vec3& extents) {
       }
     }
   }
+  if (around.size() >= 8) {
+    // The upper quartile: the lit surface, not the thing's own shadow cast beside it.
+    const auto q = around.begin() + around.size() * 3 / 4;
+    std::nth_element(around.begin(), q, around.end());
+    looks.surround = *q;
+  }
   if (count == 0) return looks;
   looks.visible = true;
   for (double& share : looks.hue_share) share /= count;
   looks.grey_lightness = grey > 0 ? grey_sum / grey : 0;
   looks.area_px = count;
+  return looks;
+}
+
+std::vector<Looks> PoolLooksInLight(const View& view, const std::vector<Candidate>& candidates) {
+  std::vector<Looks> looks;
+  for (const Candidate& c : candidates) looks.push_back(PoolLooks(view, c.pose, c.extents));
+  // Only grey things (gears, a white cup): the coloured pixels inside their box are then the
+  // surface they stand on, seen between their teeth and at the box's corners.
+  auto grey = [](const Looks& l) {
+    const auto share = [&](Hue h) { return l.hue_share[static_cast<int>(h)]; };
+    return l.visible && l.surround > 0 &&
+           share(Hue::kWhite) + share(Hue::kGrey) + share(Hue::kDark) >= 0.5;
+  };
+  std::vector<double> lit;
+  for (const Looks& l : looks) {
+    if (grey(l)) lit.push_back(l.surround);
+  }
+  if (lit.size() < 3) return looks;
+  // The light on most of them is the scene's: the median of their surroundings.
+  std::sort(lit.begin(), lit.end());
+  const double reference = lit[lit.size() / 2];
+  for (size_t i = 0; i < looks.size(); ++i) {
+    if (!grey(looks[i]) || looks[i].surround >= 0.75 * reference) continue;
+    const double gain = std::min(4.0, reference / std::max(looks[i].surround, 0.02));
+    looks[i] = PoolLooks(view, candidates[i].pose, candidates[i].extents, gain);
+  }
   return looks;
 }
 
@@ -263,19 +307,22 @@ Reading ReadDescription(const std::vector<std::string>& t) {
         break;
       }
     }
-    // What "is wrong" or "is not ..." is said of: "the blue one is wrong", "the gear at the
-    // front right of the tray is not the chipped one".
-    if (In(t[i], {"wrong", "incorrect", "not"}) && i > 0 &&
-        In(t[i - 1], {"is", "was", "are", "looks"})) {
-      for (size_t k = i - 1; k > 0 && k + 10 > i; --k) {
-        if (ClauseBreak(t[k - 1]) && !In(t[k - 1], {"is", "was", "are"})) break;
-        negated_at[k - 1] = true;
-      }
+  }
+  // What "is wrong", "is not ..." or "is fine" is said of: "the blue one is wrong", "the gear at
+  // the front right of the tray is not the chipped one", "the small cog to your left is fine".
+  for (size_t i = 1; i < t.size(); ++i) {
+    if (!In(t[i], {"wrong", "incorrect", "not", "fine", "ok", "okay", "good"}) ||
+        !In(t[i - 1], {"is", "was", "are", "looks"})) {
+      continue;
+    }
+    for (size_t k = i - 1; k > 0 && k + 10 > i; --k) {
+      if (ClauseBreak(t[k - 1]) && !In(t[k - 1], {"is", "was", "are"})) break;
+      negated_at[k - 1] = true;
     }
   }
   // What the robot is doing, said as such ("you are heading for the left side", "ur taking it
-  // to the left", "... instead of on the right"): the sides and places in it are where it
-  // should not go, not where it should.
+  // to the left", "... instead of dropping it in the green one"): the sides, colours and places
+  // in it are where it should not go, not where it should.
   auto doing_ing = [&](size_t k) {
     return k < t.size() && t[k].size() > 4 && t[k].ends_with("ing") &&
            !In(t[k], {"thing", "something", "nothing", "anything", "everything"});
@@ -295,8 +342,8 @@ Reading ReadDescription(const std::vector<std::string>& t) {
     for (size_t k = from; k < t.size() && k < from + 10; ++k) {
       if (k > from && ClauseBreak(t[k])) break;
       if (In(t[k], {"i", "it", "its"}) && k > from + 1) break;
-      if (PositionPhraseWord(t[k]) || PlaceNoun(t[k]) ||
-          In(t[k], {"leftmost", "rightmost", "behind", "side"})) {
+      if (PositionPhraseWord(t[k]) || PlaceNoun(t[k]) || HueWord(t[k]) ||
+          In(t[k], {"leftmost", "rightmost", "behind", "side", "one", "ones"})) {
         negated_at[k] = true;
       }
     }
@@ -379,10 +426,20 @@ Reading ReadDescription(const std::vector<std::string>& t) {
     if (ObjectNoun(w) || PlaceNoun(w)) {
       Description* group = ObjectNoun(w) ? &out.object : &out.place;
       if (w == "side") group = &out.place;  // "on the left side (of the plate)"
-      // "it goes in the one on your left": a container.
-      if (In(w, {"one", "ones"}) && i >= 2 && In(t[i - 1], {"the", "that"}) &&
-          In(t[i - 2], {"in", "into", "inside"})) {
-        group = &out.place;
+      // "the dark reject goes in the red one": a reject that goes somewhere is the gear.
+      if (In(w, {"reject", "rejects"}) && i + 1 < t.size() &&
+          In(t[i + 1], {"goes", "go", "belongs", "belong", "needs", "should", "has", "must"})) {
+        group = &out.object;
+      }
+      // "it goes in the one on your left", "in the red one": a container.
+      if (In(w, {"one", "ones"})) {
+        size_t k = i;
+        while (k > 0 && k + 3 > i && (HueWord(t[k - 1]) || In(t[k - 1], {"big", "small", "other"}))) {
+          --k;
+        }
+        if (k >= 2 && In(t[k - 1], {"the", "that"}) && In(t[k - 2], {"in", "into", "inside"})) {
+          group = &out.place;
+        }
       }
       // "the reject bin is the red one": the one is a place.
       if (In(w, {"one", "ones"})) {
@@ -437,8 +494,9 @@ Reading ReadDescription(const std::vector<std::string>& t) {
       pending.lateral = FrameBefore(t, i) > 0 ? -1 : +1;
     } else if (In(w, {"rightmost", "righthand"}) ||
                (w == "right" && i > 0 &&
-                In(t[i - 1], {"my", "your", "on", "to", "far", "robots", "robot", "at", "the",
-                              "front", "back", "rear", "top", "bottom"}) &&
+                (In(t[i - 1], {"my", "on", "to", "far", "robots", "robot", "at", "the", "front",
+                               "back", "rear", "top", "bottom"}) ||
+                 YourWord(t[i - 1])) &&
                 !(t[i - 1] == "the" && i + 1 < t.size() && In(t[i + 1], {"one", "cup", "gear"})))) {
       pending.lateral = FrameBefore(t, i) > 0 ? +1 : -1;
     } else if (In(w, {"medium", "mid", "midsize", "midsized", "average"}) ||
@@ -544,7 +602,16 @@ std::string Explain(const Looks& l) {
   char buf[128];
   std::snprintf(buf, sizeof buf, "%.0f px, mostly %s (%.2f), lightness %.3f", l.area_px,
                 kHueNames[top], l.hue_share[top], l.grey_lightness);
-  return buf;
+  std::string out = buf;
+  if (l.surround > 0) {
+    std::snprintf(buf, sizeof buf, ", surface %.2f", l.surround);
+    out += buf;
+  }
+  if (l.gain > 1) {
+    std::snprintf(buf, sizeof buf, " (in a shadow: pixels x%.2f)", l.gain);
+    out += buf;
+  }
+  return out;
 }
 
 std::vector<double> GroundingScores(const Description& words,
@@ -563,10 +630,21 @@ std::vector<double> GroundingScores(const Description& words,
     const double sd = std::max(std::sqrt(var / n), floor);
     for (size_t i = 0; i < n; ++i) score[i] += weight * std::clamp((f[i] - mean) / sd, -2.5, 2.5);
   };
-  bool all_visible = true;
-  for (const Looks& l : looks) all_visible = all_visible && l.visible;
+  // What looks say is compared among the candidates seen; one the arm hides entirely (the
+  // gear in its hand) stays neutral, at the others' mean.
+  size_t seen = 0;
+  for (const Looks& l : looks) seen += l.visible ? 1 : 0;
+  const auto add_seen = [&](std::vector<double>& f, double floor, double weight) {
+    double mean = 0;
+    for (size_t i = 0; i < n; ++i) mean += looks[i].visible ? f[i] / seen : 0;
+    for (size_t i = 0; i < n; ++i) {
+      if (!looks[i].visible) f[i] = mean;
+    }
+    add(f, floor, weight);
+  };
+  const bool comparable = seen >= 2;  // looks to compare
   std::vector<double> f(n);
-  if (all_visible) {
+  if (comparable) {
     if (!words.hues.empty()) {
       for (size_t i = 0; i < n; ++i) {
         f[i] = 0;
@@ -576,11 +654,11 @@ std::vector<double> GroundingScores(const Description& words,
           if (h == Hue::kWhite) f[i] += looks[i].hue_share[static_cast<int>(Hue::kGrey)];
         }
       }
-      add(f, 0.03, 3.0);
+      add_seen(f, 0.03, 3.0);
     }
     if (words.lightness != 0) {
       for (size_t i = 0; i < n; ++i) f[i] = words.lightness * looks[i].grey_lightness;
-      add(f, 0.04, 3.0);
+      add_seen(f, 0.04, 3.0);
     }
   }
   if (words.size != 0) {
@@ -667,7 +745,7 @@ std::vector<double> GroundingScores(const Description& words,
       add(f, 0.03, 2.5);
     }
   }
-  if (!words.landmark_hues.empty() && all_visible) {
+  if (!words.landmark_hues.empty() && comparable) {
     // By the candidate that looks most the colour named (not beside itself).
     size_t mark = 0;
     double best = -1;

@@ -44,9 +44,19 @@ struct Looks {
   bool visible = false;
   double hue_share[static_cast<int>(Hue::kCount)] = {};  // share of the pixels in each class
   double grey_lightness = 0;  // mean value (0..1) of the achromatic pixels (gears: dark or silver)
-  double area_px = 0;         // the silhouette's area in pixels (inside the frame)
+  double area_px = 0;         // the silhouette's area in pixels (inside the frame, not the arm)
+  double surround = 0;        // upper-quartile value (0..1) of the coloured pixels in its box
+  double gain = 1;            // the light the pixels were scaled by (> 1: in a shadow)
 };
-Looks PoolLooks(const View& view, const Pose& pose, const Vec3& extents);
+// The looks of one candidate, its pixels scaled by `gain` (clamped to 1) before they are
+// classed.
+Looks PoolLooks(const View& view, const Pose& pose, const Vec3& extents, double gain = 1);
+// The looks of each candidate, compensated for shadows. For grey things (gears), the coloured
+// pixels inside the box are the tray or table they stand on; where that surface is darker
+// than under most of the others by more than a quarter, the thing lies in a shadow (the
+// arm's, mostly) and its pixels are brightened by the ratio before they are classed, so that a
+// silver gear in the arm's shadow does not look like the dark one.
+std::vector<Looks> PoolLooksInLight(const View& view, const std::vector<Candidate>& candidates);
 
 // What a reminder says about the thing meant.
 struct Description {

@@ -4,7 +4,11 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
+#include <cstdint>
+
 #include "model/tokenizer.h"
+#include "sim/render/camera.h"
 
 namespace h2r::corrector {
 namespace {
@@ -59,6 +63,28 @@ TEST(ReadDescription, WhatTheRobotIsDoingIsWhereItShouldNotGo) {
   const Reading bin = Read("that is the green bin. the reject bin is the red one on my left");
   EXPECT_TRUE(Has(bin.place.hues, Hue::kRed));
   EXPECT_TRUE(bin.object.Empty());
+}
+
+TEST(ReadDescription, AGearThatIsARejectAndTheOneItGoesIn) {
+  // "reject" is a place ("the reject bin") unless it goes somewhere; "in the red one" is a bin.
+  const Reading r = Read("uhh no that is the green bin, the dark reject goes in the red one on my right");
+  EXPECT_EQ(r.object.lightness, -1);
+  EXPECT_TRUE(r.object.hues.empty());
+  EXPECT_TRUE(Has(r.place.hues, Hue::kRed));
+  EXPECT_EQ(r.place.lateral, +1);
+  // What it is doing instead is not where it goes, colour included.
+  const Reading d = Read("carry it over to the red bin on my left instead of dropping it in the green one");
+  EXPECT_TRUE(Has(d.place.hues, Hue::kRed));
+  EXPECT_FALSE(Has(d.place.hues, Hue::kGreen));
+  EXPECT_EQ(d.place.lateral, -1);
+}
+
+TEST(ReadDescription, WhatIsFineIsNotTheOneAndYourTypedAsPeopleDo) {
+  const Reading r = Read("The small cog to your left is fine, the damaged one is the bad one.");
+  EXPECT_EQ(r.object.size, 0);
+  EXPECT_EQ(r.object.lateral, 0);
+  EXPECT_EQ(Read("i want the gear on yoru right furthest from me").object.lateral, -1);
+  EXPECT_EQ(Read("grab the one on ur left").object.lateral, +1);
 }
 
 TEST(Hedged, APersonSayingTheyAreNotSure) {
@@ -214,6 +240,85 @@ TEST(GroundingScores, ColourPositionAndLandmark) {
     EXPECT_EQ(g, 0.0);
   }
   EXPECT_EQ(GroundingScores(Read("the red one").object, {cups[0]}, {looks[0]}, around)[0], 0.0);
+}
+
+// A robot-camera frame of gears on a tray, painted by hand: each gear's projected box holds the
+// gear's colour on three pixels of four and the tray's on the fourth (seen between the teeth).
+struct PaintedTray {
+  static constexpr int kW = 320, kH = 240;
+  render::Camera cam = render::RobotCamera(Scenario::kFactory, 1);
+  std::vector<uint8_t> rgb = std::vector<uint8_t>(size_t(kW) * kH * 3, 0);
+  std::vector<Candidate> gears;
+  corrector::View Frame() const {
+    corrector::View v;
+    v.rgb = rgb.data(), v.width = kW, v.height = kH;
+    v.intrinsics = cam.intrinsics, v.camera_pose = cam.pose;
+    return v;
+  }
+  using Rgb = std::array<uint8_t, 3>;
+  // arm: the share of the gear's pixels the black arm covers (from the box's left).
+  void Add(const std::string& id, double x, double y, Rgb gear, Rgb tray, double arm = 0) {
+    Candidate c = At(id, x, y);
+    c.category = "gear";
+    c.extents = {0.07, 0.07, 0.015};
+    c.pose.position.z = 0.75 + 0.0075;
+    gears.push_back(c);
+    const auto hull = render::ProjectedHull(cam, c.pose, c.extents);
+    double u0 = 1e9, u1 = -1e9;
+    for (const auto& p : hull) u0 = std::min(u0, p.x()), u1 = std::max(u1, p.x());
+    for (int j = 0; j < kH; ++j) {
+      for (int i = 0; i < kW; ++i) {
+        if (!render::InsideConvex(hull, {i + 0.5, j + 0.5})) continue;
+        Rgb px = (i + j) % 4 == 0 ? tray : gear;
+        if (i + 0.5 < u0 + arm * (u1 - u0)) px = {18, 18, 21};
+        std::copy(px.begin(), px.end(), rgb.begin() + (size_t(j) * kW + i) * 3);
+      }
+    }
+  }
+};
+
+TEST(PoolLooks, ASilverGearInTheArmsShadowIsNotTheDarkOne) {
+  // Colours as rendered: a lit and a shadowed tray; silver lit and shadowed; dark grey lit.
+  const PaintedTray::Rgb tray{118, 137, 185}, shade{39, 56, 93};
+  const PaintedTray::Rgb silver{200, 202, 208}, silver_shaded{113, 117, 126}, dark{129, 130, 135};
+  PaintedTray t;
+  t.Add("a", 0.40, -0.13, silver, tray);
+  t.Add("b", 0.40, 0.0, silver, tray);
+  t.Add("c", 0.40, 0.13, silver, tray);
+  t.Add("d", 0.53, -0.13, silver_shaded, shade);  // under the arm's shadow
+  t.Add("e", 0.53, 0.0, dark, tray);              // the defective one
+  t.Add("f", 0.53, 0.13, silver, tray, 0.5);      // half hidden behind the arm
+  const std::vector<Looks> plain = [&] {
+    std::vector<Looks> l;
+    for (const Candidate& c : t.gears) l.push_back(PoolLooks(t.Frame(), c.pose, c.extents));
+    return l;
+  }();
+  const std::vector<Looks> lit = PoolLooksInLight(t.Frame(), t.gears);
+  ASSERT_EQ(lit.size(), 6u);
+  // In its raw pixels the shaded silver gear is as dark as the dark grey one.
+  EXPECT_LT(plain[3].grey_lightness, plain[4].grey_lightness);
+  // Its surroundings say it lies in a shadow: brightened, it is silver again.
+  EXPECT_GT(lit[3].gain, 1.5);
+  EXPECT_EQ(lit[4].gain, 1.0);
+  EXPECT_GT(lit[3].grey_lightness, lit[4].grey_lightness + 0.2);
+  // The arm's black pixels are not the gear's: half hidden, it still looks silver.
+  EXPECT_GT(lit[5].grey_lightness, 0.7);
+  EXPECT_LT(lit[5].area_px, 0.7 * lit[2].area_px);
+  Surroundings around;
+  around.things = t.gears;
+  const auto best = [&](const std::string& text, const std::vector<Looks>& looks) {
+    const auto s = GroundingScores(Read(text).object, t.gears, looks, around);
+    return t.gears[std::max_element(s.begin(), s.end()) - s.begin()].id;
+  };
+  EXPECT_EQ(best("the dark grey gear", lit), "e");
+  EXPECT_EQ(best("the dark grey gear", plain), "d");  // what the robot chose before
+  // A gear the arm hides entirely stays neutral; the others are still compared.
+  std::vector<Looks> hidden = lit;
+  hidden[4] = Looks{};
+  EXPECT_NE(best("the silver one", hidden), "e");
+  hidden = lit;
+  hidden[0] = Looks{};
+  EXPECT_EQ(best("the dark grey gear", hidden), "e");
 }
 
 }  // namespace
