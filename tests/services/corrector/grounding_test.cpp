@@ -315,7 +315,9 @@ TEST(PoolLooks, ASilverGearInTheArmsShadowIsNotTheDarkOne) {
   // A gear the arm hides entirely stays neutral; the others are still compared.
   std::vector<Looks> hidden = lit;
   hidden[4] = Looks{};
-  EXPECT_NE(best("the silver one", hidden), "e");
+  const auto silver_scores = GroundingScores(Read("the silver one").object, t.gears, hidden, around);
+  EXPECT_NEAR(silver_scores[4], 0.0, 1e-9);  // neutral: at the others' mean
+  EXPECT_GT(*std::max_element(silver_scores.begin(), silver_scores.end()), 0.5);
   hidden = lit;
   hidden[0] = Looks{};
   EXPECT_EQ(best("the dark grey gear", hidden), "e");
